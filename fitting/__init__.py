@@ -1,0 +1,2 @@
+"""fitting: minimax (Remez) and Chebyshev polynomial fitting of scalar JAX functions, rigorous
+error bounds, coefficient quantisation, and the paper's claims C5-C6."""

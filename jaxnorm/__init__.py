@@ -1,0 +1,21 @@
+"""jaxnorm: fast unit normals for Phong shading in JAX.
+
+Implements every normal-computation and normalization/interpolation method of Voitko & Romanyuk,
+"Analysis of methods of normalizing normal vectors for forming three-dimensional images", as
+jit-compiled, vmap-able, differentiable JAX code, and a differentiable scanline Phong renderer in
+which the method is pluggable.
+"""
+
+import importlib.metadata
+
+from ._base import AbstractInterpolator as AbstractInterpolator
+from ._base import AbstractNormalizer as AbstractNormalizer
+from ._linear import Linear as Linear
+from ._registry import MethodInfo as MethodInfo
+from ._registry import get_interpolator as get_interpolator
+from ._registry import get_normalizer as get_normalizer
+from ._registry import interpolate as interpolate
+from ._registry import methods as methods
+from ._registry import normalize as normalize
+
+__version__ = importlib.metadata.version("jaxnorm")
