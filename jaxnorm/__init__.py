@@ -19,3 +19,8 @@ from ._registry import methods as methods
 from ._registry import normalize as normalize
 
 __version__ = importlib.metadata.version("jaxnorm")
+from ._benchmark import Timing as Timing
+from ._benchmark import machine_info as machine_info
+from ._benchmark import peak_rss_mb as peak_rss_mb
+from ._benchmark import time_jitted as time_jitted
+from ._benchmark import time_side_by_side as time_side_by_side
