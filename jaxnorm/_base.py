@@ -25,6 +25,11 @@ class AbstractNormalizer(eqx.Module):
     equation: ClassVar[str] = ""
     description: ClassVar[str] = ""
 
+    @property
+    def unit_output(self) -> bool:
+        """True when every output is unit length up to rounding; False for approximations."""
+        return False
+
     @abc.abstractmethod
     def __call__(self, v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
         raise NotImplementedError
@@ -42,6 +47,13 @@ class AbstractInterpolator(eqx.Module):
     equation: ClassVar[str] = ""
     description: ClassVar[str] = ""
     recurrent: ClassVar[bool] = False
+
+    @property
+    def unit_output(self) -> bool:
+        """True when every output is unit length up to rounding (for unit end normals); False
+        when the method only approximates unit length (polynomial factors, no renormalization).
+        """
+        return False
 
     @abc.abstractmethod
     def __call__(
@@ -82,3 +94,10 @@ class AbstractInterpolator(eqx.Module):
 def pixel_index(t: Float[Array, "..."], m: int) -> Int[Array, "..."]:
     """Pixel number `k = round(t m)` of span parameter `t` on a span of `m` pixels."""
     return jnp.round(t * m).astype(jnp.int32)
+
+
+def span_parameter(t: Float[Array, "..."], na: Float[Array, "3 ..."]) -> Float[Array, "1 ..."]:
+    """`t` in the dtype of `na`, broadcast against the batch shape of `na` and given a leading
+    axis of 1, so it multiplies component-first vectors without implicit rank promotion."""
+    t = jnp.asarray(t, dtype=na.dtype)
+    return jnp.broadcast_to(t, jnp.broadcast_shapes(t.shape, na.shape[1:]))[None]

@@ -1,9 +1,8 @@
 """Classic Phong interpolation: lerp the end normals, then normalize exactly."""
 
-import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ._base import AbstractInterpolator
+from ._base import AbstractInterpolator, span_parameter
 from ._vectors import normalize_exact
 
 
@@ -23,5 +22,9 @@ class Linear(AbstractInterpolator):
         nb: Float[Array, "3 ..."],
         t: Float[Array, "..."],
     ) -> Float[Array, "3 ..."]:
-        t = jnp.asarray(t, dtype=jnp.result_type(na, nb))
+        t = span_parameter(t, na)
         return normalize_exact(na + t * (nb - na))
+
+    @property
+    def unit_output(self) -> bool:
+        return True
