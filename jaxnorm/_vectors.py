@@ -58,4 +58,4 @@ def normalize_exact(v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
     squared = dot(v, v)
     positive = squared > tiny(squared.dtype)
     inverse = jnp.where(positive, 1 / jnp.sqrt(jnp.where(positive, squared, 1)), 0)
-    return v * inverse
+    return v * inverse[None]
