@@ -10,13 +10,27 @@ import importlib.metadata
 
 from ._base import AbstractInterpolator as AbstractInterpolator
 from ._base import AbstractNormalizer as AbstractNormalizer
+from ._dichotomy import EQ8_COEFFICIENTS as EQ8_COEFFICIENTS
+from ._dichotomy import EQ9_COEFFICIENTS as EQ9_COEFFICIENTS
+from ._dichotomy import Z_DOMAIN as Z_DOMAIN
+from ._dichotomy import Dichotomy as Dichotomy
 from ._linear import Linear as Linear
+from ._normalizers import Exact as Exact
+from ._normalizers import Newton as Newton
+from ._normalizers import NewtonPrinted as NewtonPrinted
+from ._normalizers import Taylor as Taylor
+from ._quadratic import Quadratic as Quadratic
 from ._registry import MethodInfo as MethodInfo
+from ._registry import domain_violation as domain_violation
 from ._registry import get_interpolator as get_interpolator
 from ._registry import get_normalizer as get_normalizer
 from ._registry import interpolate as interpolate
 from ._registry import methods as methods
 from ._registry import normalize as normalize
+from ._registry import unit_output as unit_output
+from ._slerp import Slerp as Slerp
+from ._spherical import Spherical as Spherical
+from ._spherical import SphericalRecurrence as SphericalRecurrence
 
 __version__ = importlib.metadata.version("jaxnorm")
 from ._benchmark import Timing as Timing

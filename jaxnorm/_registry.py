@@ -7,7 +7,12 @@ import jax.numpy as jnp
 from jaxtyping import Array, ArrayLike, Float
 
 from ._base import AbstractInterpolator, AbstractNormalizer
+from ._dichotomy import Dichotomy
 from ._linear import Linear
+from ._normalizers import Exact, Newton, NewtonPrinted, Taylor
+from ._quadratic import Quadratic
+from ._slerp import Slerp
+from ._spherical import Spherical, SphericalRecurrence
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,8 +35,18 @@ class MethodInfo:
 
 _INTERPOLATORS: dict[str, type[AbstractInterpolator]] = {
     "linear": Linear,
+    "slerp": Slerp,
+    "dichotomy": Dichotomy,
+    "quadratic": Quadratic,
+    "spherical": Spherical,
+    "spherical_recurrence": SphericalRecurrence,
 }
-_NORMALIZERS: dict[str, type[AbstractNormalizer]] = {}
+_NORMALIZERS: dict[str, type[AbstractNormalizer]] = {
+    "exact": Exact,
+    "newton": Newton,
+    "newton_printed": NewtonPrinted,
+    "taylor": Taylor,
+}
 
 
 def methods() -> tuple[MethodInfo, ...]:
@@ -173,3 +188,54 @@ def interpolate(
     t = jnp.broadcast_to(t, batch)
     out = interpolator(na, nb, t)
     return jnp.moveaxis(out, 0, -1).astype(dtype)
+
+
+def unit_output(method: str | AbstractInterpolator | AbstractNormalizer, **options) -> bool:
+    """Whether a method returns unit vectors up to rounding (True) or only approximately unit
+    ones (False: polynomial factors, no renormalization, or a wrong formula).
+
+    **Arguments:**
+
+    - `method`: a name from `jaxnorm.methods()` (interpolator names take precedence over
+      normalizer names; there is no overlap) or a method instance.
+    - `**options`: constructor options (for example `denominator="eq9"`).
+
+    **Returns:**
+
+    A Python bool, decided from the method's configuration (no arrays are inspected).
+    """
+    if isinstance(method, AbstractNormalizer):
+        return get_normalizer(method, **options).unit_output
+    if isinstance(method, str) and method in _NORMALIZERS:
+        return get_normalizer(method, **options).unit_output
+    return get_interpolator(method, **options).unit_output
+
+
+def domain_violation(
+    na: Float[ArrayLike, "... 3"],
+    nb: Float[ArrayLike, "... 3"],
+    method: str | AbstractInterpolator,
+    **options,
+):
+    """True where a span's end normals lie outside the domain the method's polynomial
+    approximation was fitted for (for `dichotomy` / `quadratic` with `denominator="eq8"`,
+    `"eq9"` or coefficients: `2 na.nb` outside `jaxnorm.Z_DOMAIN`, i.e. psi > 45 deg).
+    Methods without an approximation never flag.
+
+    **Arguments:**
+
+    - `na`, `nb`: end normals, shape `(..., 3)` (broadcasting together).
+    - `method`, `**options`: as for `interpolate`.
+
+    **Returns:**
+
+    Boolean array of the broadcast batch shape.
+    """
+    interpolator = get_interpolator(method, **options)
+    na = _as_vectors("na", na)
+    nb = _as_vectors("nb", nb)
+    dtype = jnp.result_type(na, nb)
+    batch = jnp.broadcast_shapes(na.shape[:-1], nb.shape[:-1])
+    na = jnp.moveaxis(jnp.broadcast_to(na, batch + (3,)).astype(dtype), -1, 0)
+    nb = jnp.moveaxis(jnp.broadcast_to(nb, batch + (3,)).astype(dtype), -1, 0)
+    return interpolator.out_of_domain(na, nb)

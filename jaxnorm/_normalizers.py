@@ -1,0 +1,90 @@
+"""Per-vector normalizers: exact (eq. 2), one Newton-Raphson step (eq. 4, corrected and as
+printed) and Lyon's three-term Taylor series (eq. 5).
+
+**Erratum in eq. 4.** The paper prints `N_n = (N / 3)(3 - N.N)`. One Newton-Raphson step for
+`y = 1/sqrt(x)` (root of `f(y) = 1/y^2 - x`) is `y_1 = y_0 (3 - x y_0^2) / 2`; from the guess
+`y_0 = 1` (a nearly unit vector) it is `y_1 = (3 - x) / 2`, so the corrected formula is
+`N_n = (N / 2)(3 - N.N)`, the form of Barrera, Hast & Bengtsson (SCCG 2006), whom the paper cites.
+Evidence that the printed `/3` is a transcription error: (a) the printed map sends every unit
+vector to `2/3` of itself (`(1/3)(3 - 1) = 2/3`), so it does not even fix unit vectors; its only
+fixed length is 0; (b) the corrected map fixes unit length with zero derivative there
+(`d/dl [l (3 - l^2)/2] = 3(1 - l^2)/2 = 0` at `l = 1`), the quadratic convergence of Newton's
+method; (c) the stated cost, 1 division, 6 multiplications, 3 additions, is that of
+`N * ((3 - N.N) / 2)` (and equally of the printed form). Both are registered: `"newton"` is the
+corrected one, `"newton_printed"` the printed one.
+
+Eq. 5 (Lyon 1993) is the Taylor series of `1/sqrt(x)` about `x = 1` to three terms,
+`1 - (x - 1)/2 + 3/8 (x - 1)^2`: printed correctly.
+"""
+
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from fitting import horner
+
+from ._base import AbstractNormalizer
+from ._vectors import dot, normalize_exact
+
+# Ascending Taylor coefficients of 1/sqrt(x) about x = 1, in powers of (x - 1) (eq. 5).
+TAYLOR_COEFFICIENTS = (1.0, -0.5, 0.375)
+
+
+class Exact(AbstractNormalizer):
+    """`v / |v|` (eq. 2), gradient-safe: the zero vector maps to zero with zero gradient.
+
+    Cost as written in the paper's classic form `v / sqrt(v.v)`: 3 divisions, 3 multiplications,
+    2 additions, 1 square root; this implementation divides once (`1 / |v|`) and multiplies
+    three times.
+    """
+
+    equation = "2"
+    description = "exact v / |v| (gradient-safe at 0)"
+
+    @property
+    def unit_output(self) -> bool:
+        return True
+
+    def __call__(self, v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
+        return normalize_exact(v)
+
+
+class Newton(AbstractNormalizer):
+    """One Newton-Raphson step for `1/sqrt(N.N)` from the guess 1: `N (3 - N.N) / 2` (eq. 4,
+    corrected; see the module docstring for the erratum).
+
+    Accurate only for nearly unit input: with `N.N = 1 + e` the result has length
+    `1 - 3 e^2 / 8 + O(e^3)`. Zero maps to zero; NaN gives NaN. Cost: 1 division,
+    6 multiplications, 3 additions (the paper's count).
+    """
+
+    equation = "4"
+    description = "one Newton-Raphson step N(3 - N.N)/2 (eq. 4 corrected)"
+
+    def __call__(self, v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
+        return v * ((3 - dot(v, v)) / 2)[None]
+
+
+class NewtonPrinted(AbstractNormalizer):
+    """Eq. 4 exactly as printed, `(N / 3)(3 - N.N)`: maps unit vectors to length `2/3`. Kept
+    to document the erratum; do not shade with it."""
+
+    equation = "4 (printed)"
+    description = "eq. 4 as printed, N(3 - N.N)/3 (erratum: unit -> 2/3)"
+
+    def __call__(self, v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
+        return v * ((3 - dot(v, v)) / 3)[None]
+
+
+class Taylor(AbstractNormalizer):
+    """Lyon's three-term Taylor series of `1/sqrt(N.N)` about 1 (eq. 5):
+    `N (1 - (N.N - 1)/2 + 3/8 (N.N - 1)^2)`.
+
+    With `N.N = 1 + e` the result has length `1 + 5 e^3 / 16 + O(e^4)`. Zero maps to zero.
+    """
+
+    equation = "5"
+    description = "Lyon's 3-term Taylor series of 1/sqrt(N.N) about 1"
+
+    def __call__(self, v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
+        coefficients = jnp.asarray(TAYLOR_COEFFICIENTS, dtype=v.dtype)
+        return v * horner(coefficients, dot(v, v) - 1)[None]
