@@ -19,6 +19,11 @@ from ._normalizers import Exact as Exact
 from ._normalizers import Newton as Newton
 from ._normalizers import NewtonPrinted as NewtonPrinted
 from ._normalizers import Taylor as Taylor
+from ._normals import corner_normals as corner_normals
+from ._normals import face_normals as face_normals
+from ._normals import split_normals as split_normals
+from ._normals import surface_normal as surface_normal
+from ._normals import vertex_normals as vertex_normals
 from ._quadratic import Quadratic as Quadratic
 from ._registry import MethodInfo as MethodInfo
 from ._registry import domain_violation as domain_violation
