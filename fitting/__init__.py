@@ -4,4 +4,21 @@ error bounds, coefficient quantisation, and the paper's claims C5-C6.
 Independent of `jaxnorm`: it fits any scalar JAX-traceable function.
 """
 
+from ._bounds import CertifiedBound as CertifiedBound
+from ._bounds import ErrorBounds as ErrorBounds
+from ._bounds import Float32Error as Float32Error
+from ._bounds import certified_bound as certified_bound
+from ._bounds import error_bounds as error_bounds
+from ._bounds import float32_error as float32_error
+from ._bounds import float32_grid as float32_grid
+from ._chebyshev import ChebyshevFit as ChebyshevFit
+from ._chebyshev import chebyshev_interpolant as chebyshev_interpolant
+from ._chebyshev import chebyshev_series as chebyshev_series
+from ._chebyshev import from_monomial as from_monomial
+from ._chebyshev import to_monomial as to_monomial
+from ._expr import Expr as Expr
+from ._expr import parse_constant as parse_constant
 from ._polynomial import horner as horner
+from ._remez import MinimaxResult as MinimaxResult
+from ._remez import remez as remez
+from ._remez import remez_batch as remez_batch

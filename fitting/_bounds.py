@@ -1,0 +1,350 @@
+"""How large is the error of given polynomial coefficients on `[a, b]`? Three answers:
+
+- `error_bounds`: the maximum absolute and relative error over the reals, *found* by dense
+  sampling plus local refinement (a lower bound on the true maximum that is sharp to rounding
+  for smooth errors);
+- `certified_bound`: an *upper* bound over the reals that is rigorous (outward-rounded
+  interval arithmetic in a first-order Taylor / mean-value form, see its docstring for the
+  proof), for functions given as a formula (`fitting.Expr`);
+- `float32_error`: the exact maximum over **every** float32 in `[a, b]` when the polynomial
+  is evaluated in float32 by `fitting.horner`, as the renderer does (reference in float64).
+"""
+
+import math
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from ._chebyshev import from_unit
+from ._expr import Expr
+from ._extrema import local_maxima, maximise_on_bracket
+from ._interval import Interval, Taylor1
+from ._polynomial import horner
+
+
+def _check_domain(a, b) -> tuple[float, float]:
+    a = float(a)
+    b = float(b)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ValueError(f"The domain [{a}, {b}] must be finite.")
+    if not a < b:
+        raise ValueError(f"The domain needs a < b; got a = {a}, b = {b} (swap them).")
+    return a, b
+
+
+def _check_coefficients(coefficients) -> np.ndarray:
+    c = np.asarray(coefficients, dtype=np.float64)
+    if c.ndim != 1 or c.shape[0] == 0 or not np.all(np.isfinite(c)):
+        raise ValueError(
+            f"`coefficients` must be a non-empty 1-D array of finite numbers (ascending "
+            f"powers); got {coefficients!r}."
+        )
+    return c
+
+
+class ErrorBounds(eqx.Module):
+    """Found maxima of the error of `p` against `f` on `[a, b]` (see `error_bounds`).
+
+    - `max_abs_error`, `argmax_abs`: `max |f - p|` and where.
+    - `max_rel_error`, `argmax_rel`: `max |f - p| / |f|` and where.
+    """
+
+    max_abs_error: Float[Array, ""]
+    argmax_abs: Float[Array, ""]
+    max_rel_error: Float[Array, ""]
+    argmax_rel: Float[Array, ""]
+
+
+@eqx.filter_jit
+def _error_bounds_jit(fn, coefficients, a, b, num_samples, num_peaks):
+    def abs_error(t):
+        x = from_unit(t, a, b)
+        return jnp.abs(fn(x) - horner(coefficients, x))
+
+    def rel_error(t):
+        x = from_unit(t, a, b)
+        f = fn(x)
+        return jnp.abs(f - horner(coefficients, x)) / jnp.abs(f)
+
+    t = jnp.linspace(-1.0, 1.0, num_samples, dtype=coefficients.dtype)
+    step = t[1] - t[0]
+
+    def refine(h):
+        values = jax.vmap(h)(t)
+        peaks = local_maxima(values, num_peaks)
+
+        def one(k):
+            lower = jnp.maximum(t[k] - step, -1.0)
+            upper = jnp.minimum(t[k] + step, 1.0)
+            x, value, _ = maximise_on_bracket(h, lower, upper, num_samples=5)
+            return x, value
+
+        xs, vs = jax.vmap(one)(peaks)
+        best = jnp.argmax(vs)
+        return from_unit(xs[best], a, b), vs[best]
+
+    x_abs, e_abs = refine(abs_error)
+    x_rel, e_rel = refine(rel_error)
+    return ErrorBounds(e_abs, x_abs, e_rel, x_rel)
+
+
+def error_bounds(
+    fn: Callable,
+    coefficients: Float[ArrayLike, " n"],
+    a: float,
+    b: float,
+    *,
+    num_samples: int = 16385,
+    num_peaks: int = 32,
+) -> ErrorBounds:
+    """Maximum absolute and relative error of `p = horner(coefficients, .)` against `fn` on
+    `[a, b]`, found by sampling `num_samples` equispaced points and refining the `num_peaks`
+    largest local maxima of the sampled error by bisection on the sign of its derivative
+    (`optimistix.Bisection`). Computed in float64 when x64 is enabled.
+
+    This is a found maximum (never above the true one, up to rounding); for a guarantee use
+    `certified_bound`.
+
+    **Arguments:**
+
+    - `fn`: scalar JAX function, finite on `[a, b]`.
+    - `coefficients`: ascending powers, shape `(n,)`.
+    - `a`, `b`: the interval, `a < b`.
+
+    **Returns:**
+
+    An `ErrorBounds`.
+    """
+    a, b = _check_domain(a, b)
+    c = _check_coefficients(coefficients)
+    if num_samples < 3 or num_peaks < 1:
+        raise ValueError("`num_samples` must be >= 3 and `num_peaks` >= 1.")
+    dtype = jnp.result_type(float)
+    grid = jnp.linspace(a, b, 1025, dtype=dtype)
+    f = jnp.asarray(fn(grid))
+    if not bool(jnp.all(jnp.isfinite(f))):
+        raise ValueError(f"f is not finite somewhere on [{a}, {b}]; choose a domain where it is.")
+    out = _error_bounds_jit(
+        fn, jnp.asarray(c, dtype), jnp.asarray(a, dtype), jnp.asarray(b, dtype),
+        int(num_samples), int(num_peaks),
+    )
+    if not bool(jnp.isfinite(out.max_rel_error)):
+        out = eqx.tree_at(lambda o: o.max_rel_error, out, jnp.asarray(jnp.inf, dtype))
+    return out
+
+
+class CertifiedBound(eqx.Module):
+    """Rigorous upper bounds over the reals (see `certified_bound`).
+
+    - `abs_upper`: `>= max_{x in [a, b]} |f(x) - p(x)|`.
+    - `rel_upper`: `>= max |f(x) - p(x)| / |f(x)|` (`inf` if `f` may vanish).
+    - `libm_functions`: transcendental functions the formula used; the bound assumes their
+      float64 implementations are accurate to 4 ulps (empty: the bound relies only on IEEE 754
+      correctly rounded `+ - * / sqrt`).
+    """
+
+    abs_upper: float = eqx.field(static=True)
+    rel_upper: float = eqx.field(static=True)
+    libm_functions: tuple[str, ...] = eqx.field(static=True)
+
+
+def certified_bound(
+    expr: Expr | str,
+    coefficients: Float[ArrayLike, " n"],
+    a: float,
+    b: float,
+    *,
+    num_cells: int = 8192,
+) -> CertifiedBound:
+    """A rigorous upper bound on `|f - p|` and `|f - p| / |f|` over the real interval
+    `[a, b]`, for `f` given as a formula and `p = sum_j c_j x^j`, each `c_j` any real within
+    one ulp of the given float64 (so a printed decimal such as `0.64` is covered exactly).
+
+    **Method (interval arithmetic, mean-value form).** Split `[a', b']` into `num_cells`
+    cells `X_k = [x_k, x_{k+1}]` whose union covers it, where `a' <= a` and `b' >= b` are the
+    floats one ulp outside (so a formula endpoint such as `sqrt(2)` is covered too). Let
+    `e = f - p` and `m_k` a float in `X_k`. By the mean value theorem, for `x in X_k` there is
+    `xi in X_k` with `e(x) = e(m_k) + e'(xi) (x - m_k)`, so
+
+        |e(x)| <= |E(m_k)| + |E'(X_k)| r_k,    r_k = max(m_k - x_k, x_{k+1} - m_k),
+
+    where `E(m_k)` is an interval containing `e(m_k)` and `E'(X_k)` an interval containing
+    `e'(X_k)`, both from forward-mode interval arithmetic (`fitting._interval.Taylor1`) on the
+    formula and on Horner's form of `p`. Every interval operation rounds outward, so each
+    enclosure contains the exact real value (the only assumption: libm accuracy, see
+    `CertifiedBound.libm_functions`). The bound is the maximum over cells of the right-hand
+    side, computed with upward rounding. Relative: `|e(x)| / |f(x)| <= (that cell's bound) /
+    min |F(X_k)|`. The overestimate is `O(max|e''| r^2)`, negligible for thousands of cells.
+    If `f` is undefined somewhere on a cell (sqrt of a negative, division by 0), the enclosure
+    is `[-inf, inf]` and the bound is `inf`: never a silently finite number.
+
+    **Arguments:**
+
+    - `expr`: a `fitting.Expr` or formula string in `z`.
+    - `coefficients`: ascending powers, shape `(n,)`.
+    - `a`, `b`: the interval, `a < b`.
+    - `num_cells`: number of cells.
+
+    **Returns:**
+
+    A `CertifiedBound` (Python floats).
+    """
+    if isinstance(expr, str):
+        expr = Expr(expr)
+    if not isinstance(expr, Expr):
+        raise ValueError(
+            "certified_bound needs f as a formula (fitting.Expr or a string) so it can be "
+            f"evaluated in interval arithmetic; got {type(expr).__name__}."
+        )
+    a, b = _check_domain(a, b)
+    c = _check_coefficients(coefficients)
+    if num_cells < 1:
+        raise ValueError(f"`num_cells` must be >= 1; got {num_cells}.")
+    lo_end = np.nextafter(a, -np.inf)
+    hi_end = np.nextafter(b, np.inf)
+    edges = np.linspace(lo_end, hi_end, num_cells + 1)
+    edges[0], edges[-1] = lo_end, hi_end
+    edges = np.maximum.accumulate(edges)
+    cell_lo, cell_hi = edges[:-1], edges[1:]
+    mid = 0.5 * (cell_lo + cell_hi)
+    mid = np.clip(mid, cell_lo, cell_hi)
+    radius = np.maximum(mid - cell_lo, cell_hi - mid)
+    radius = np.nextafter(radius, np.inf)
+
+    def polynomial(x: Taylor1) -> Taylor1:
+        out = Taylor1.constant(Interval.real(np.full_like(x.value.lo, c[-1])))
+        for coefficient in c[-2::-1]:
+            out = out * x + Taylor1.constant(Interval.real(np.full_like(x.value.lo, coefficient)))
+        return out
+
+    with np.errstate(all="ignore"):
+        at_mid = Taylor1.variable(Interval.point(mid))
+        on_cell = Taylor1.variable(Interval(cell_lo, cell_hi))
+        e_mid = (expr.taylor1(at_mid) - polynomial(at_mid)).value
+        f_cell = expr.taylor1(on_cell).value
+        e_slope = (expr.taylor1(on_cell) - polynomial(on_cell)).derivative
+        bound = np.nextafter(
+            e_mid.magnitude() + np.nextafter(e_slope.magnitude() * radius, np.inf), np.inf
+        )
+        bound = np.where(np.isnan(bound), np.inf, bound)
+        f_min = f_cell.mignitude()
+        rel = np.where(f_min > 0, np.nextafter(bound / f_min, np.inf), np.inf)
+    return CertifiedBound(float(bound.max()), float(rel.max()), expr.uses_libm)
+
+
+def float32_grid(a: float, b: float) -> tuple[int, int]:
+    """Ordered integer keys `(first, last)` of the float32 numbers in `[a, b]`: key `k >= 0`
+    is the float32 with bit pattern `k`, key `-k` its negative. Keys are consecutive exactly
+    when the floats are, so `np.arange(first, last + 1)` enumerates every float32 in `[a, b]`.
+    """
+    lo = np.float32(a)
+    if float(lo) < a:
+        lo = np.nextafter(lo, np.float32(np.inf))
+    hi = np.float32(b)
+    if float(hi) > b:
+        hi = np.nextafter(hi, np.float32(-np.inf))
+    return _key(lo), _key(hi)
+
+
+def _key(x: np.float32) -> int:
+    bits = int(np.asarray(x, np.float32).view(np.uint32))
+    return -(bits & 0x7FFFFFFF) if bits & 0x80000000 else bits
+
+
+def keys_to_float32(keys: np.ndarray) -> np.ndarray:
+    """Inverse of the key map of `float32_grid`."""
+    keys = np.asarray(keys, np.int64)
+    bits = np.where(keys < 0, (-keys) | 0x80000000, keys).astype(np.uint32)
+    return bits.view(np.float32)
+
+
+class Float32Error(eqx.Module):
+    """The exact maximum error over every float32 in `[a, b]` (see `float32_error`).
+
+    - `max_abs_error`, `argmax_abs`: `max |p32(x) - f(x)|` and the float32 `x` attaining it.
+    - `max_rel_error`, `argmax_rel`: `max |p32(x) - f(x)| / |f(x)|` and where.
+    - `count`: how many float32 numbers were checked.
+    """
+
+    max_abs_error: float = eqx.field(static=True)
+    argmax_abs: float = eqx.field(static=True)
+    max_rel_error: float = eqx.field(static=True)
+    argmax_rel: float = eqx.field(static=True)
+    count: int = eqx.field(static=True)
+
+
+@jax.jit
+def _float32_chunk(coefficients32, x32, reference):
+    p = horner(coefficients32, x32).astype(reference.dtype)
+    err = jnp.abs(p - reference)
+    return err, err / jnp.abs(reference)
+
+
+def float32_error(
+    fn: Callable,
+    coefficients: Float[ArrayLike, " n"],
+    a: float,
+    b: float,
+    *,
+    max_count: int = 2**27,
+    chunk: int = 2**22,
+) -> Float32Error:
+    """Exact maximum absolute and relative error over every float32 `x` in `[a, b]` of
+    `p32(x) = horner(float32(coefficients), x)` evaluated in float32 (one multiply and one add
+    per degree, as the renderer does), against `fn(x)` evaluated in float64.
+
+    The float32 numbers are enumerated through their bit patterns (`float32_grid`); for
+    `[sqrt(2), 2]` that is 3.5 million numbers.
+
+    **Arguments:**
+
+    - `fn`: scalar JAX function (evaluated in float64).
+    - `coefficients`: ascending powers; rounded to float32 as a shader would store them.
+    - `a`, `b`: the interval, `a < b`.
+    - `max_count`: refuse (ValueError) intervals holding more float32 numbers than this.
+    - `chunk`: numbers evaluated per batch (memory).
+
+    **Returns:**
+
+    A `Float32Error` (Python floats).
+
+    **Raises:**
+
+    `ValueError` if float64 is not enabled (the reference needs it), if the interval has no
+    float32 number or more than `max_count`, or if `fn` is not finite at some float32 point.
+    """
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "float32_error needs a float64 reference: enable it with "
+            "jax.config.update('jax_enable_x64', True)."
+        )
+    a, b = _check_domain(a, b)
+    c32 = jnp.asarray(_check_coefficients(coefficients).astype(np.float32))
+    first, last = float32_grid(a, b)
+    count = last - first + 1
+    if count < 1:
+        raise ValueError(f"[{a}, {b}] contains no float32 number.")
+    if count > max_count:
+        raise ValueError(
+            f"[{a}, {b}] holds {count} float32 numbers, more than max_count = {max_count}; "
+            "pass a larger max_count or a shorter interval."
+        )
+    best_abs = (-1.0, 0.0)
+    best_rel = (-1.0, 0.0)
+    for start in range(first, last + 1, chunk):
+        x32 = keys_to_float32(np.arange(start, min(start + chunk, last + 1)))
+        reference = jnp.asarray(fn(jnp.asarray(x32, jnp.float64)))
+        if not bool(jnp.all(jnp.isfinite(reference))):
+            raise ValueError(f"f is not finite at some float32 point of [{a}, {b}].")
+        err, rel = _float32_chunk(c32, jnp.asarray(x32), reference)
+        k = int(jnp.argmax(err))
+        if float(err[k]) > best_abs[0]:
+            best_abs = (float(err[k]), float(x32[k]))
+        k = int(jnp.argmax(rel))
+        if float(rel[k]) > best_rel[0]:
+            best_rel = (float(rel[k]), float(x32[k]))
+    return Float32Error(best_abs[0], best_abs[1], best_rel[0], best_rel[1], int(count))

@@ -1,0 +1,212 @@
+"""Chebyshev basis on an interval `[a, b]`, Chebyshev interpolation and truncated Chebyshev
+series.
+
+Throughout, `t = (2 x - a - b) / (b - a)` maps `[a, b]` onto `[-1, 1]`, and a polynomial is
+held as Chebyshev coefficients `q` with `p(x) = sum_k q_k T_k(t)`. `to_monomial` converts to
+ascending powers of `x`, the form `fitting.horner` evaluates and shading code uses.
+
+The paper calls eqs. 8-9 "Chebyshev approximations"; that name covers three different
+polynomials of the same degree, which this package computes side by side:
+
+- the **minimax** (best uniform) polynomial, `fitting.remez`;
+- the **Chebyshev interpolant**, through the `n + 1` Chebyshev points of the first kind
+  (roots of `T_{n+1}`), `chebyshev_interpolant`;
+- the **truncated Chebyshev series** `sum_{k<=n} c_k T_k`, `chebyshev_series`.
+"""
+
+import math
+from collections.abc import Callable
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from ._polynomial import horner
+
+
+def to_unit(x: Float[ArrayLike, "..."], a, b) -> Float[Array, "..."]:
+    """`t = (2 x - a - b) / (b - a)`: `[a, b] -> [-1, 1]`."""
+    return (2 * x - a - b) / (b - a)
+
+
+def from_unit(t: Float[ArrayLike, "..."], a, b) -> Float[Array, "..."]:
+    """`x = (a + b) / 2 + (b - a) / 2 t`: `[-1, 1] -> [a, b]`."""
+    return 0.5 * (a + b) + 0.5 * (b - a) * t
+
+
+def clenshaw(q: Float[ArrayLike, " n"], t: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
+    """`sum_k q_k T_k(t)` by Clenshaw's recurrence (stable for `|t| <= 1`); shape of `t`."""
+    q = jnp.asarray(q)
+    t = jnp.asarray(t)
+    b1 = jnp.zeros_like(t * q[0])
+    b2 = jnp.zeros_like(b1)
+    for k in range(q.shape[0] - 1, 0, -1):
+        b1, b2 = 2 * t * b1 - b2 + q[k], b1
+    return t * b1 - b2 + q[0]
+
+
+def vandermonde(t: Float[ArrayLike, " m"], n: int) -> Float[Array, "m n"]:
+    """`V[i, k] = T_k(t_i)` for `k = 0 .. n - 1`, by the three-term recurrence."""
+    t = jnp.asarray(t)
+    columns = [jnp.ones_like(t)]
+    if n > 1:
+        columns.append(t)
+    for _ in range(2, n):
+        columns.append(2 * t * columns[-1] - columns[-2])
+    return jnp.stack(columns[:n], axis=-1)
+
+
+def _chebyshev_to_power_matrix(n: int) -> np.ndarray:
+    """Integer matrix `M` with `T_k(t) = sum_j M[j, k] t^j`, `k, j < n`."""
+    m = np.zeros((n, n))
+    m[0, 0] = 1.0
+    if n > 1:
+        m[1, 1] = 1.0
+    for k in range(2, n):
+        m[1:, k] = 2 * m[:-1, k - 1]
+        m[:, k] -= m[:, k - 2]
+    return m
+
+
+def to_monomial(q: Float[ArrayLike, " n"], a, b) -> Float[Array, " n"]:
+    """Chebyshev coefficients on `[a, b]` -> ascending monomial coefficients in `x`.
+
+    `p(x) = sum_k q_k T_k(alpha x + beta)` with `alpha = 2 / (b - a)`,
+    `beta = -(a + b) / (b - a)`; expanded exactly (binomial theorem), rounded once per term.
+    """
+    q = jnp.asarray(q)
+    n = q.shape[0]
+    power_t = jnp.asarray(_chebyshev_to_power_matrix(n), dtype=q.dtype) @ q
+    alpha = 2 / (b - a)
+    beta = -(a + b) / (b - a)
+    rows = []
+    for j in range(n):
+        terms = [
+            power_t[k] * math.comb(k, j) * alpha**j * beta ** (k - j) for k in range(j, n)
+        ]
+        rows.append(sum(terms[1:], terms[0]))
+    return jnp.stack(rows)
+
+
+def from_monomial(c: Float[ArrayLike, " n"], a, b) -> Float[Array, " n"]:
+    """Ascending monomial coefficients in `x` -> Chebyshev coefficients on `[a, b]` (exact
+    inverse of `to_monomial`, via interpolation at `n` Chebyshev points)."""
+    c = jnp.asarray(c)
+    n = c.shape[0]
+    t = jnp.asarray(first_kind_points(n), dtype=c.dtype)
+    values = horner(c, from_unit(t, a, b))
+    return jnp.linalg.solve(vandermonde(t, n), values)
+
+
+def first_kind_points(count: int) -> np.ndarray:
+    """Chebyshev points of the first kind on `[-1, 1]`, increasing: roots of `T_count`."""
+    k = np.arange(count)
+    return -np.cos((2 * k + 1) * np.pi / (2 * count))
+
+
+class ChebyshevFit(eqx.Module):
+    """A polynomial of degree `n` from Chebyshev interpolation or a truncated Chebyshev series.
+
+    - `coefficients`: ascending monomial coefficients in `x`, shape `(n + 1,)`.
+    - `chebyshev_coefficients`: coefficients of `T_k(t)`, `t` on `[a, b]` as above.
+    - `domain`: `(a, b)`, shape `(2,)`.
+    - `kind`: `"interpolant"` or `"series"`.
+    """
+
+    coefficients: Float[Array, " n"]
+    chebyshev_coefficients: Float[Array, " n"]
+    domain: Float[Array, " 2"]
+    kind: str = eqx.field(static=True)
+
+    def __call__(self, x: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
+        """Evaluate at `x` (any shape) by `fitting.horner` on the monomial coefficients."""
+        return horner(self.coefficients, x)
+
+
+def _check(a, b, degree) -> tuple[float, float]:
+    if isinstance(degree, bool) or not isinstance(degree, int | np.integer) or degree < 0:
+        raise ValueError(f"`degree` must be a non-negative integer; got {degree!r}.")
+    a = float(a)
+    b = float(b)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ValueError(f"The domain [{a}, {b}] must be finite.")
+    if not a < b:
+        raise ValueError(f"The domain needs a < b; got a = {a}, b = {b} (swap them).")
+    return a, b
+
+
+def _values(fn: Callable, x: Array, what: str, a: float, b: float) -> Array:
+    values = jnp.asarray(fn(x))
+    if values.shape != x.shape:
+        raise ValueError(
+            f"`fn` must be scalar and elementwise: fn(x) for x of shape {x.shape} gave shape "
+            f"{values.shape}."
+        )
+    bad = ~jnp.isfinite(values)
+    if bool(jnp.any(bad)):
+        where = float(x[jnp.argmax(bad)])
+        raise ValueError(
+            f"f is not finite at z = {where!r} in [{a}, {b}] ({what}); choose a domain on "
+            "which f is finite (for 1/sqrt(2+z): z > -2)."
+        )
+    return values
+
+
+def chebyshev_interpolant(fn: Callable, a, b, degree: int) -> ChebyshevFit:
+    """The polynomial of degree `degree` interpolating `fn` at the `degree + 1` Chebyshev points
+    of the first kind on `[a, b]`.
+
+    **Arguments:**
+
+    - `fn`: scalar JAX function, elementwise on arrays.
+    - `a`, `b`: the interval, `a < b`, floats.
+    - `degree`: `n >= 0`.
+
+    **Returns:**
+
+    A `ChebyshevFit` with `kind="interpolant"`.
+
+    **Example:**
+
+    ```python
+    fit = fitting.chebyshev_interpolant(jnp.exp, -1.0, 1.0, 3)
+    ```
+    """
+    a, b = _check(a, b, degree)
+    n = degree + 1
+    dtype = jnp.result_type(float)
+    t = jnp.asarray(first_kind_points(n), dtype=dtype)
+    values = _values(fn, from_unit(t, a, b), "at a Chebyshev point", a, b)
+    # Discrete orthogonality of T_k at the roots of T_n: q_k = (2 - [k=0]) / n sum f T_k.
+    q = (2.0 / n) * (vandermonde(t, n).T @ values)
+    q = q.at[0].multiply(0.5)
+    return ChebyshevFit(to_monomial(q, a, b), q, jnp.asarray([a, b], dtype=dtype), "interpolant")
+
+
+def chebyshev_series(fn: Callable, a, b, degree: int, *, num_points: int = 512) -> ChebyshevFit:
+    """The truncated Chebyshev series `sum_{k <= n} c_k T_k(t)` of `fn` on `[a, b]`,
+    `c_k = (2 - [k=0]) / pi  int_0^pi f(cos theta) cos(k theta) d theta`.
+
+    The integrals are computed by Gauss-Chebyshev quadrature with `num_points` nodes, exact for
+    polynomials of degree `< 2 num_points - n` and so accurate to rounding for smooth `fn`
+    (the aliasing error is the sum of `|c_j|` for `j >= 2 num_points - n`).
+
+    **Arguments:**
+
+    - `fn`, `a`, `b`, `degree`: as `chebyshev_interpolant`.
+    - `num_points`: quadrature nodes, `> degree`.
+
+    **Returns:**
+
+    A `ChebyshevFit` with `kind="series"`.
+    """
+    a, b = _check(a, b, degree)
+    if num_points <= degree:
+        raise ValueError(f"`num_points` ({num_points}) must exceed the degree ({degree}).")
+    dtype = jnp.result_type(float)
+    t = jnp.asarray(first_kind_points(num_points), dtype=dtype)
+    values = _values(fn, from_unit(t, a, b), "at a quadrature node", a, b)
+    q = (2.0 / num_points) * (vandermonde(t, degree + 1).T @ values)
+    q = q.at[0].multiply(0.5)
+    return ChebyshevFit(to_monomial(q, a, b), q, jnp.asarray([a, b], dtype=dtype), "series")

@@ -1,0 +1,275 @@
+"""Outward-rounded interval arithmetic with a first derivative, in numpy float64.
+
+Used only to *certify* error bounds (`fitting.certified_error_bound`): every operation returns
+an interval that contains the exact real result for every real input in the input intervals.
+
+Rounding model (what the proof relies on):
+
+- `+ - * /` and `sqrt` are IEEE 754 correctly rounded, so the exact result lies within half an
+  ulp of the computed one; widening each computed endpoint outward by one ulp (`nextafter`)
+  therefore contains it.
+- `exp, log, sin, cos, tan, arctan` and `x**n` come from the platform libm / numpy, which is
+  not guaranteed correctly rounded. We widen their endpoints by `_LIBM_ULPS = 4` ulps, which
+  covers every mainstream libm (glibc documents <= 1-2 ulp for these functions in double); a
+  bound that involves them is rigorous under that assumption, and `Interval` says which
+  functions an expression used (`_expr.Expr.uses_libm`).
+
+An `Interval` is a pair of arrays `lo <= hi` (any shape); an empty or undefined result (sqrt of a
+negative interval, division by an interval containing 0) is represented by `lo = -inf,
+hi = +inf`, which makes any bound built on it infinite (never silently finite).
+"""
+
+import numpy as np
+
+_LIBM_ULPS = 4
+_INF = np.inf
+
+
+def _down(x: np.ndarray, ulps: int = 1) -> np.ndarray:
+    for _ in range(ulps):
+        x = np.nextafter(x, -_INF)
+    return x
+
+
+def _up(x: np.ndarray, ulps: int = 1) -> np.ndarray:
+    for _ in range(ulps):
+        x = np.nextafter(x, _INF)
+    return x
+
+
+class Interval:
+    """A set of closed real intervals `[lo, hi]` (elementwise), outward rounded."""
+
+    __slots__ = ("lo", "hi")
+
+    def __init__(self, lo, hi=None):
+        lo = np.asarray(lo, dtype=np.float64)
+        hi = lo if hi is None else np.asarray(hi, dtype=np.float64)
+        lo, hi = np.broadcast_arrays(lo, hi)
+        bad = np.isnan(lo) | np.isnan(hi) | (lo > hi)
+        self.lo = np.where(bad, -_INF, lo)
+        self.hi = np.where(bad, _INF, hi)
+
+    @classmethod
+    def point(cls, x) -> "Interval":
+        """The exact float `x` (no widening: a float is a real number)."""
+        return cls(x, x)
+
+    @classmethod
+    def real(cls, x) -> "Interval":
+        """A real constant known only as its nearest float `x`: widened by one ulp."""
+        x = np.asarray(x, dtype=np.float64)
+        exact_integer = (x == np.round(x)) & (np.abs(x) < 2.0**53)
+        return cls(np.where(exact_integer, x, _down(x)), np.where(exact_integer, x, _up(x)))
+
+    def magnitude(self) -> np.ndarray:
+        """`max |x|` over the interval."""
+        return np.maximum(np.abs(self.lo), np.abs(self.hi))
+
+    def mignitude(self) -> np.ndarray:
+        """`min |x|` over the interval (0 if it contains 0)."""
+        contains_zero = (self.lo <= 0) & (self.hi >= 0)
+        return np.where(contains_zero, 0.0, np.minimum(np.abs(self.lo), np.abs(self.hi)))
+
+    def contains_zero(self) -> np.ndarray:
+        return (self.lo <= 0) & (self.hi >= 0)
+
+    def __add__(self, other: "Interval") -> "Interval":
+        return Interval(_down(self.lo + other.lo), _up(self.hi + other.hi))
+
+    def __sub__(self, other: "Interval") -> "Interval":
+        return Interval(_down(self.lo - other.hi), _up(self.hi - other.lo))
+
+    def __neg__(self) -> "Interval":
+        return Interval(-self.hi, -self.lo)
+
+    def __mul__(self, other: "Interval") -> "Interval":
+        with np.errstate(invalid="ignore"):
+            products = np.stack(
+                [self.lo * other.lo, self.lo * other.hi, self.hi * other.lo, self.hi * other.hi]
+            )
+        # 0 * inf is nan; the true product set is still bounded by the other products.
+        products_lo = np.where(np.isnan(products), _INF, products)
+        products_hi = np.where(np.isnan(products), -_INF, products)
+        return Interval(_down(products_lo.min(0)), _up(products_hi.max(0)))
+
+    def reciprocal(self) -> "Interval":
+        zero = self.contains_zero()
+        with np.errstate(divide="ignore"):
+            lo = _down(1.0 / self.hi)
+            hi = _up(1.0 / self.lo)
+        return Interval(np.where(zero, -_INF, lo), np.where(zero, _INF, hi))
+
+    def __truediv__(self, other: "Interval") -> "Interval":
+        zero = other.contains_zero()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            quotients = np.stack(
+                [self.lo / other.lo, self.lo / other.hi, self.hi / other.lo, self.hi / other.hi]
+            )
+        quotients_lo = np.where(np.isnan(quotients), -_INF, quotients)
+        quotients_hi = np.where(np.isnan(quotients), _INF, quotients)
+        lo = _down(quotients_lo.min(0))
+        hi = _up(quotients_hi.max(0))
+        return Interval(np.where(zero, -_INF, lo), np.where(zero, _INF, hi))
+
+    def sqrt(self) -> "Interval":
+        undefined = self.lo < 0
+        with np.errstate(invalid="ignore"):
+            lo = _down(np.sqrt(np.maximum(self.lo, 0.0)))
+            hi = _up(np.sqrt(self.hi))
+        lo = np.maximum(lo, 0.0)
+        return Interval(np.where(undefined, -_INF, lo), np.where(undefined, _INF, hi))
+
+    def exp(self) -> "Interval":
+        with np.errstate(over="ignore"):
+            lo = np.maximum(_down(np.exp(self.lo), _LIBM_ULPS), 0.0)
+            hi = _up(np.exp(self.hi), _LIBM_ULPS)
+        return Interval(lo, hi)
+
+    def log(self) -> "Interval":
+        undefined = self.lo <= 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lo = _down(np.log(self.lo), _LIBM_ULPS)
+            hi = _up(np.log(self.hi), _LIBM_ULPS)
+        return Interval(np.where(undefined, -_INF, lo), np.where(undefined, _INF, hi))
+
+    def arctan(self) -> "Interval":
+        return Interval(
+            _down(np.arctan(self.lo), _LIBM_ULPS), _up(np.arctan(self.hi), _LIBM_ULPS)
+        )
+
+    def _periodic_extreme(self, phase: float) -> np.ndarray:
+        """True where the interval (conservatively) contains `phase + 2 pi k` for some k."""
+        slack = 1e-9 * (1.0 + np.abs(self.lo) + np.abs(self.hi))
+        k = np.ceil((self.lo - slack - phase) / (2 * np.pi))
+        return (phase + 2 * np.pi * k <= self.hi + slack) | ~np.isfinite(self.hi - self.lo)
+
+    def cos(self) -> "Interval":
+        with np.errstate(invalid="ignore"):
+            a = np.cos(self.lo)
+            b = np.cos(self.hi)
+        lo = np.where(self._periodic_extreme(np.pi), -1.0, _down(np.minimum(a, b), _LIBM_ULPS))
+        hi = np.where(self._periodic_extreme(0.0), 1.0, _up(np.maximum(a, b), _LIBM_ULPS))
+        return Interval(np.maximum(lo, -1.0), np.minimum(hi, 1.0))
+
+    def sin(self) -> "Interval":
+        with np.errstate(invalid="ignore"):
+            a = np.sin(self.lo)
+            b = np.sin(self.hi)
+        lo = np.where(
+            self._periodic_extreme(-np.pi / 2), -1.0, _down(np.minimum(a, b), _LIBM_ULPS)
+        )
+        hi = np.where(self._periodic_extreme(np.pi / 2), 1.0, _up(np.maximum(a, b), _LIBM_ULPS))
+        return Interval(np.maximum(lo, -1.0), np.minimum(hi, 1.0))
+
+    def tan(self) -> "Interval":
+        # Poles at pi/2 + pi k, i.e. at pi/2 + 2 pi k and -pi/2 + 2 pi k.
+        pole = self._periodic_extreme(np.pi / 2) | self._periodic_extreme(-np.pi / 2)
+        with np.errstate(invalid="ignore"):
+            lo = _down(np.tan(self.lo), _LIBM_ULPS)
+            hi = _up(np.tan(self.hi), _LIBM_ULPS)
+        return Interval(np.where(pole, -_INF, lo), np.where(pole, _INF, hi))
+
+    def abs(self) -> "Interval":
+        lo = self.mignitude()
+        return Interval(lo, self.magnitude())
+
+    def sign(self) -> "Interval":
+        """An enclosure of the derivative of `|x|` (any value in [-1, 1] at 0)."""
+        lo = np.where(self.lo > 0, 1.0, -1.0)
+        hi = np.where(self.hi < 0, -1.0, 1.0)
+        return Interval(lo, hi)
+
+    def integer_power(self, n: int) -> "Interval":
+        if n == 0:
+            return Interval(np.ones_like(self.lo))
+        if n < 0:
+            return self.integer_power(-n).reciprocal()
+        with np.errstate(over="ignore", invalid="ignore"):
+            a = self.lo**n
+            b = self.hi**n
+        if n % 2 == 1:
+            return Interval(_down(a, _LIBM_ULPS), _up(b, _LIBM_ULPS))
+        lo = np.where(self.contains_zero(), 0.0, _down(np.minimum(a, b), _LIBM_ULPS))
+        hi = _up(np.maximum(a, b), _LIBM_ULPS)
+        return Interval(np.maximum(lo, 0.0), hi)
+
+
+class Taylor1:
+    """A value enclosure and a derivative enclosure (forward mode over intervals)."""
+
+    __slots__ = ("value", "derivative")
+
+    def __init__(self, value: Interval, derivative: Interval):
+        self.value = value
+        self.derivative = derivative
+
+    @classmethod
+    def variable(cls, x: Interval) -> "Taylor1":
+        return cls(x, Interval(np.ones_like(x.lo)))
+
+    @classmethod
+    def constant(cls, c: Interval) -> "Taylor1":
+        return cls(c, Interval(np.zeros_like(c.lo)))
+
+    def __add__(self, other):
+        return Taylor1(self.value + other.value, self.derivative + other.derivative)
+
+    def __sub__(self, other):
+        return Taylor1(self.value - other.value, self.derivative - other.derivative)
+
+    def __neg__(self):
+        return Taylor1(-self.value, -self.derivative)
+
+    def __mul__(self, other):
+        return Taylor1(
+            self.value * other.value,
+            self.derivative * other.value + self.value * other.derivative,
+        )
+
+    def __truediv__(self, other):
+        quotient = self.value / other.value
+        return Taylor1(quotient, (self.derivative - quotient * other.derivative) / other.value)
+
+    def sqrt(self):
+        root = self.value.sqrt()
+        two = Interval(2.0)
+        return Taylor1(root, self.derivative / (two * root))
+
+    def exp(self):
+        e = self.value.exp()
+        return Taylor1(e, e * self.derivative)
+
+    def log(self):
+        return Taylor1(self.value.log(), self.derivative / self.value)
+
+    def sin(self):
+        return Taylor1(self.value.sin(), self.value.cos() * self.derivative)
+
+    def cos(self):
+        return Taylor1(self.value.cos(), -(self.value.sin() * self.derivative))
+
+    def tan(self):
+        t = self.value.tan()
+        one = Interval(1.0)
+        return Taylor1(t, (one + t.integer_power(2)) * self.derivative)
+
+    def arctan(self):
+        one = Interval(1.0)
+        return Taylor1(self.value.arctan(), self.derivative / (one + self.value.integer_power(2)))
+
+    def abs(self):
+        return Taylor1(self.value.abs(), self.value.sign() * self.derivative)
+
+    def integer_power(self, n: int):
+        if n == 0:
+            return Taylor1.constant(Interval(np.ones_like(self.value.lo)))
+        coefficient = Interval(float(n))
+        return Taylor1(
+            self.value.integer_power(n),
+            coefficient * self.value.integer_power(n - 1) * self.derivative,
+        )
+
+    def power(self, other):
+        """`self ** other` for a base that must be positive: `exp(other log self)`."""
+        return (other * self.log()).exp()
