@@ -30,6 +30,12 @@ def slerp_along_plane(na, tangent, angle):
     return na * np.cos(angle) + tangent * np.sin(angle)
 
 
+def lerp_normalized(na, nb, t):
+    """Classic Phong in float64: `normalize((1 - t) na + t nb)`, the image-space reference."""
+    v = na + t * (nb - na)
+    return v / np.linalg.norm(v, axis=0)
+
+
 def angle_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle between the directions of a and b (any lengths), component-first, in degrees;
     atan2 of |a x b| and a.b, accurate at tiny angles."""

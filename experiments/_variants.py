@@ -13,7 +13,16 @@ import jaxnorm
 
 # Extra variants per registered name: (label, constructor options). Tried in this order; an
 # option set the class rejects is reported under `skipped`.
-_EXTRA: dict[str, tuple[tuple[str, dict], ...]] = {}
+_EXTRA: dict[str, tuple[tuple[str, dict], ...]] = {
+    "dichotomy": (
+        ("dichotomy[eq8]", {"denominator": "eq8"}),
+        ("dichotomy[eq9]", {"denominator": "eq9"}),
+    ),
+    "quadratic": (
+        ("quadratic[eq8]", {"denominator": "eq8"}),
+        ("quadratic[eq9]", {"denominator": "eq9"}),
+    ),
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,3 +51,12 @@ def interpolator_variants() -> tuple[list[Variant], list[dict]]:
                 Variant(label, info.name, options, interp, bool(interp.recurrent), info.equation)
             )
     return out, skipped
+
+
+def normalizers() -> list[tuple[str, jaxnorm.AbstractNormalizer, str]]:
+    """(name, normalizer, equation) for every registered normalizer."""
+    return [
+        (info.name, jaxnorm.get_normalizer(info.name), info.equation)
+        for info in jaxnorm.methods()
+        if info.kind == "normalizer"
+    ]

@@ -37,8 +37,15 @@ from _common import (
     write_json,
     write_markdown,
 )
-from _reference import angle_degrees, length_error, phong, slerp_along_plane, span_geometry
-from _variants import interpolator_variants
+from _reference import (
+    angle_degrees,
+    length_error,
+    lerp_normalized,
+    phong,
+    slerp_along_plane,
+    span_geometry,
+)
+from _variants import interpolator_variants, normalizers
 from tqdm import tqdm
 
 ANGLE_LIMIT_DEG = 0.1
@@ -69,6 +76,32 @@ def as_inf(x):
     return np.where(np.isnan(x), np.inf, x)
 
 
+def normalizer_accuracy(na, nb, psis_deg, pixels: int = 65):
+    """Length error of each registered normalizer on lerped span normals, per psi and dtype.
+
+    The lerp's length at t is `|(1 - t) na + t nb|`, as small as `cos(psi / 2)` mid-span: the
+    input the paper's cheap normalizers (eqs. 4-5) get in a scanline."""
+    t = np.linspace(0.0, 1.0, pixels)[:, None, None]
+    lerp = na[:, None] + t * (nb - na)[:, None]  # (3, pixels, P, K)
+    rows = []
+    for name, normalizer, equation in normalizers():
+        for dtype in ("float32", "float64"):
+            got = np.asarray(jax.jit(normalizer)(jax.numpy.asarray(lerp, dtype)), np.float64)
+            err = as_inf(length_error(got)).max(axis=(0, 2))
+            for psi, e in zip(psis_deg, err):
+                rows.append(
+                    {
+                        "normalizer": name,
+                        "equation": equation,
+                        "dtype": dtype,
+                        "psi_deg": float(psi),
+                        "min_input_length": float(np.cos(np.radians(psi) / 2)),
+                        "max_length_error": float(e),
+                    }
+                )
+    return rows
+
+
 def main(argv=None) -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--orientations", type=int, default=6)
@@ -95,6 +128,7 @@ def main(argv=None) -> int:
     dtypes = ["float32", "float64"]
     shape = (len(variants), len(dtypes), len(psis), len(ms))
     angle = np.full(shape, np.nan)
+    angle_vs_lerp = np.full(shape, np.nan)
     length = np.full(shape, np.nan)
     intensity = np.full(shape + (len(shininess),), np.nan)
     nan_fraction = np.zeros(shape)
@@ -116,6 +150,8 @@ def main(argv=None) -> int:
         exact = slerp_along_plane(na[:, None], tangent[:, None], tk * psis[None, :, None])
         nan_fraction[i, j, :, k] = np.mean(np.isnan(got).any(axis=0), axis=(0, 2))
         angle[i, j, :, k] = as_inf(angle_degrees(got, exact)).max(axis=(0, 2))
+        classic = lerp_normalized(na[:, None], nb[:, None], tk)
+        angle_vs_lerp[i, j, :, k] = as_inf(angle_degrees(got, classic)).max(axis=(0, 2))
         length[i, j, :, k] = as_inf(length_error(got)).max(axis=(0, 2))
         if m in intensity_ms:
             for s_index, s in enumerate(shininess):
@@ -136,6 +172,7 @@ def main(argv=None) -> int:
                         "psi_deg": float(psi),
                         "m": m,
                         "max_angle_error_deg": angle[i, j, pi, k],
+                        "max_angle_vs_linear_deg": angle_vs_lerp[i, j, pi, k],
                         "max_length_error": length[i, j, pi, k],
                         "nan_fraction": nan_fraction[i, j, pi, k],
                     }
@@ -152,12 +189,17 @@ def main(argv=None) -> int:
                     psis_deg, worst_angle, ANGLE_LIMIT_DEG
                 ),
                 "max_angle_error_deg_0_90": float(np.max(worst_angle[psis_deg <= 90])),
+                f"usable_psi_deg_angle_vs_linear<{ANGLE_LIMIT_DEG}deg": usable_limit(
+                    psis_deg, np.max(angle_vs_lerp[i, j], axis=1), ANGLE_LIMIT_DEG
+                ),
             }
             for s_index, s in enumerate(shininess):
                 entry[f"usable_psi_deg_intensity_s{s}"] = usable_limit(
                     psis_deg, worst_intensity[:, s_index], INTENSITY_LIMIT
                 )
             usable.append(entry)
+
+    normalizer_rows = normalizer_accuracy(na, nb, psis_deg)
 
     payload = {
         "experiment": "accuracy",
@@ -189,6 +231,7 @@ def main(argv=None) -> int:
         ],
         "skipped_variants": skipped,
         "usable": usable,
+        "normalizers": normalizer_rows,
         "max_angle_error_deg": {
             v.label: {d: angle[i, j].tolist() for j, d in enumerate(dtypes)}
             for i, v in enumerate(variants)
@@ -196,6 +239,9 @@ def main(argv=None) -> int:
     }
     write_json(os.path.join(out, "accuracy.json"), payload)
     write_csv(os.path.join(out, "accuracy.csv"), rows)
+    usable_columns = [c for c in usable[0] if "intensity" not in c] + [
+        f"usable_psi_deg_intensity_s{s}" for s in shininess if s in (1, 16, 128)
+    ]
     summary_psis = [x for x in (1.0, 10.0, 30.0, 45.0, 60.0, 90.0, 120.0, 150.0) if x in psis_deg]
     m_max = ms[-1]
     table = [
@@ -211,8 +257,10 @@ def main(argv=None) -> int:
                 "Where each method stops being usable",
                 f"Largest psi (degrees) up to which the error stays below the limit for every "
                 f"span length m in {ms[0]}..{ms[-1]}: angle < {ANGLE_LIMIT_DEG} deg; intensity "
-                f"< 0.5/255 (half an 8-bit grey level) per shininess s.\n\n"
-                + markdown_table(usable),
+                f"< 0.5/255 (half an 8-bit grey level) per shininess s. The angle is measured "
+                f"against exact SLERP and, in the second column, against classic Phong "
+                f"(normalized lerp), which is not SLERP: it moves at non-uniform angular speed."
+                f"\n\n" + markdown_table(usable, usable_columns),
             ),
             (
                 f"Errors at m = {m_max}, float32",
@@ -225,7 +273,8 @@ def main(argv=None) -> int:
         ],
     )
     plot(out, variants, dtypes, psis_deg, ms, shininess, intensity_ms, angle, length, intensity)
-    print(markdown_table(usable))
+    plot_normalizers(out, normalizer_rows)
+    print(markdown_table(usable, usable_columns))
     return 0
 
 
@@ -309,6 +358,27 @@ def plot(out, variants, dtypes, psis_deg, ms, shininess, intensity_ms, angle, le
     ax.legend(fontsize=7)
     save_figure(fig, os.path.join(out, "accuracy_length.png"))
     del m_plot
+
+
+def plot_normalizers(out, rows):
+    if not rows:
+        return
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for i, name in enumerate(dict.fromkeys(r["normalizer"] for r in rows)):
+        sel = [r for r in rows if r["normalizer"] == name and r["dtype"] == "float32"]
+        ax.semilogy(
+            [r["psi_deg"] for r in sel],
+            [max(r["max_length_error"], 1e-9) for r in sel],
+            color=f"C{i}",
+            label=f"{name} (eq. {sel[0]['equation']})",
+        )
+    ax.axvline(90, color="k", lw=0.6, ls=":")
+    ax.set_xlabel("psi between end normals (deg); input = lerp, length >= cos(psi/2)")
+    ax.set_ylabel("max | |N| - 1 |, float32")
+    ax.set_title("normalizers on the lerped normal")
+    ax.legend(fontsize=8)
+    save_figure(fig, os.path.join(out, "accuracy_normalizers.png"))
 
 
 if __name__ == "__main__":

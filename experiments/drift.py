@@ -136,13 +136,13 @@ def main(argv=None) -> int:
             entry[f"longest_span_within_{tol}deg"] = (
                 ms[-1] if bad.size == 0 else (ms[bad[0] - 1] if bad[0] > 0 else 0)
             )
-            entry[f"restart_needed_within_1024_{tol}deg"] = bool(bad.size)
-        entry["float32_error_at_m1024_deg"] = float(rec32["max_angle_deg"][-1, pi])
-        entry["float64_error_at_m1024_deg"] = float(
+            entry[f"restart_needed_{tol}deg"] = bool(bad.size)
+        entry["float32_error_at_longest_m_deg"] = float(rec32["max_angle_deg"][-1, pi])
+        entry["float64_error_at_longest_m_deg"] = float(
             results[("spherical_recurrence", "float64")]["max_angle_deg"][-1, pi]
         )
-        entry["direct_eq12_float32_error_at_m1024_deg"] = float(dir32["max_angle_deg"][-1, pi])
-        entry["float32_length_error_at_m1024"] = float(rec32["max_length_error"][-1, pi])
+        entry["direct_eq12_float32_error_at_longest_m_deg"] = float(dir32["max_angle_deg"][-1, pi])
+        entry["float32_length_error_at_longest_m"] = float(rec32["max_length_error"][-1, pi])
         restart.append(entry)
 
     # power law err ~ C m^p in float32, fitted where the error is above the rounding floor
@@ -172,6 +172,7 @@ def main(argv=None) -> int:
             "smoke": args.smoke,
             "tolerances_deg": TOLERANCES_DEG,
         },
+        "longest_m": ms[-1],
         "restart": restart,
         "power_law_float32": fits,
         "max_angle_error_deg": {

@@ -32,7 +32,7 @@ from _common import (
     write_json,
     write_markdown,
 )
-from _variants import interpolator_variants
+from _variants import interpolator_variants, normalizers
 
 import jaxnorm
 
@@ -75,6 +75,58 @@ def pointwise_section(variants, na, nb, t, repeats):
         for name, tm in timings.items()
     ]
     return rows
+
+
+def normalizer_section(na, nb, t, repeats):
+    """Each registered normalizer applied to lerped normals `na + t (nb - na)` (the classic
+    Phong pipeline with its normalization swapped), side by side."""
+    fns = {name: (lambda a, b, s, f=f: f(a + s[None] * (b - a))) for name, f, _ in normalizers()}
+    if not fns:
+        return []
+    timings = jaxnorm.time_side_by_side(fns, na, nb, t, repeats=repeats)
+    base = timings["exact"].median_s if "exact" in timings else None
+    n = t.size
+    return [
+        {
+            "section": "normalizers (lerp + ...)",
+            "method": name,
+            "m": "",
+            "normals": n,
+            "median_ms": 1e3 * tm.median_s,
+            "min_ms": 1e3 * tm.min_s,
+            "compile_s": tm.compile_s,
+            "mnormals_per_s": n / tm.median_s / 1e6,
+            "speedup_vs_linear": (base / tm.median_s) if base else float("nan"),
+        }
+        for name, tm in timings.items()
+    ]
+
+
+def midpoint_section(variants, na, nb, repeats):
+    """The midpoint normal alone (claim C8's first figure): every non-recurrent method at
+    t = 1/2, where linear is `normalize(Nl + Nr)` and quadratic evaluates eq. 11's bisector
+    (exact or by the eq. 8/9 polynomial) then its eq. 10 curve at 1/2."""
+    half = jnp.full(na.shape[1:], 0.5, na.dtype)
+    fns = {
+        v.label: (lambda a, b, s, f=v.interpolator: f(a, b, s)) for v in variants if not v.recurrent
+    }
+    timings = jaxnorm.time_side_by_side(fns, na, nb, half, repeats=repeats)
+    speedup = ratios(timings, "linear")
+    n = half.size
+    return [
+        {
+            "section": "midpoint (t = 1/2)",
+            "method": name,
+            "m": "",
+            "normals": n,
+            "median_ms": 1e3 * tm.median_s,
+            "min_ms": 1e3 * tm.min_s,
+            "compile_s": tm.compile_s,
+            "mnormals_per_s": n / tm.median_s / 1e6,
+            "speedup_vs_linear": speedup[name],
+        }
+        for name, tm in timings.items()
+    ]
 
 
 def span_section(variants, na_spans, nb_spans, m, repeats):
@@ -163,7 +215,7 @@ def main(argv=None) -> int:
     p.add_argument("--span-lengths", default="4,16,64,256")
     args = p.parse_args(argv)
     if args.smoke:
-        args.normals, args.repeats, args.span_lengths = 4096, 3, "4,16"
+        args.normals, args.repeats, args.span_lengths = 4096, 3, "8"
     out = prepare_out(args.out)
     rng = np.random.default_rng(args.seed)
     variants, skipped = interpolator_variants()
@@ -173,8 +225,12 @@ def main(argv=None) -> int:
     t = rng.uniform(0, 1, size=args.normals).astype(np.float32)
     na, nb, t = jnp.asarray(na), jnp.asarray(nb), jnp.asarray(t)
 
-    rows = pointwise_section(variants, na, nb, t, args.repeats)
-    layout_rows = layout_section(variants, na, nb, t, args.repeats)
+    # Recurrent methods (eq. 13) only make sense stepping along a span: spans section only.
+    pointwise = [v for v in variants if not v.recurrent]
+    rows = pointwise_section(pointwise, na, nb, t, args.repeats)
+    rows += normalizer_section(na, nb, t, args.repeats)
+    rows += midpoint_section(variants, na, nb, args.repeats)
+    layout_rows = layout_section(pointwise, na, nb, t, args.repeats)
     for m in span_lengths:
         s = max(1, args.normals // m)
         a, b, _ = random_pairs(rng, s, args.psi_max)

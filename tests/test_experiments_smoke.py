@@ -93,7 +93,7 @@ def test_drift(tmp_path):
     data = load(tmp_path, "drift.json")
     assert data["restart"] and data["power_law_float32"] is not None
     for row in data["restart"]:
-        assert math.isfinite(row["float64_error_at_m1024_deg"])
+        assert math.isfinite(row["float64_error_at_longest_m_deg"])
         # float64 runs the same loop with ~1e-16 rounding: it must not drift visibly
-        assert row["float64_error_at_m1024_deg"] < 1e-6
+        assert row["float64_error_at_longest_m_deg"] < 1e-6
     assert_png(tmp_path / "drift.png")
