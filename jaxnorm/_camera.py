@@ -1,0 +1,248 @@
+"""Cameras with OpenGL conventions: gluLookAt, gluPerspective, glOrtho and the viewport map.
+
+Window pixel `(row i, column j)` has its centre at `x = j + 0.5`, `y = i + 0.5`, with row 0 at
+the **top** of the image (so window `y` grows downwards, unlike OpenGL's bottom-left origin).
+Window depth is OpenGL's default `glDepthRange(0, 1)`: `z_window = (z_ndc + 1) / 2`.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, ArrayLike, Float
+
+from ._vectors import cross, dot, normalize_exact
+
+
+def look_at(
+    eye: Float[ArrayLike, "3"], target: Float[ArrayLike, "3"], up: Float[ArrayLike, "3"]
+) -> Float[Array, "4 4"]:
+    """The view matrix of `gluLookAt(eye, target, up)`.
+
+    **Arguments:**
+
+    - `eye`: camera position, shape `(3,)`, world units.
+    - `target`: the point looked at, shape `(3,)`; must differ from `eye`.
+    - `up`: up direction, shape `(3,)`; must not be parallel to `target - eye`.
+
+    **Returns:**
+
+    `(4, 4)` matrix mapping homogeneous world coordinates (column vectors) to eye coordinates,
+    in which the camera sits at the origin looking down `-z` with `+y` up. A degenerate input
+    (`eye == target`, or `up` parallel to the view direction) gives zero rows (finite, and every
+    triangle is then culled as zero-area); `Camera` rejects such input when it is concrete.
+    """
+    eye, target, up = (jnp.asarray(v) for v in (eye, target, up))
+    dtype = jnp.result_type(eye, target, up, float)
+    eye, target, up = (v.astype(dtype) for v in (eye, target, up))
+    f = normalize_exact(target - eye)
+    s = normalize_exact(cross(f, up))
+    u = cross(s, f)
+    zero = jnp.zeros((), dtype)
+    one = jnp.ones((), dtype)
+    return jnp.stack(
+        [
+            jnp.stack([s[0], s[1], s[2], -dot(s, eye)]),
+            jnp.stack([u[0], u[1], u[2], -dot(u, eye)]),
+            jnp.stack([-f[0], -f[1], -f[2], dot(f, eye)]),
+            jnp.stack([zero, zero, zero, one]),
+        ]
+    )
+
+
+def perspective(
+    fov_y_degrees: Float[ArrayLike, ""],
+    aspect: Float[ArrayLike, ""],
+    near: Float[ArrayLike, ""],
+    far: Float[ArrayLike, ""],
+) -> Float[Array, "4 4"]:
+    """The projection matrix of `gluPerspective(fov_y_degrees, aspect, near, far)`.
+
+    **Arguments:**
+
+    - `fov_y_degrees`: full vertical field of view in degrees, in `(0, 180)`.
+    - `aspect`: width / height.
+    - `near`, `far`: distances to the clip planes, `0 < near < far`.
+
+    **Returns:**
+
+    `(4, 4)` matrix from eye coordinates to clip coordinates; `w_clip = -z_eye`.
+    """
+    fov_y_degrees, aspect, near, far = (
+        jnp.asarray(v) for v in (fov_y_degrees, aspect, near, far)
+    )
+    dtype = jnp.result_type(fov_y_degrees, aspect, near, far, float)
+    f = 1 / jnp.tan(jnp.deg2rad(fov_y_degrees.astype(dtype)) / 2)
+    zero = jnp.zeros((), dtype)
+    return jnp.stack(
+        [
+            jnp.stack([f / aspect, zero, zero, zero]),
+            jnp.stack([zero, f, zero, zero]),
+            jnp.stack([zero, zero, (far + near) / (near - far), 2 * far * near / (near - far)]),
+            jnp.stack([zero, zero, -jnp.ones((), dtype), zero]),
+        ]
+    ).astype(dtype)
+
+
+def orthographic(
+    left: Float[ArrayLike, ""],
+    right: Float[ArrayLike, ""],
+    bottom: Float[ArrayLike, ""],
+    top: Float[ArrayLike, ""],
+    near: Float[ArrayLike, ""],
+    far: Float[ArrayLike, ""],
+) -> Float[Array, "4 4"]:
+    """The projection matrix of `glOrtho(left, right, bottom, top, near, far)` (eye units;
+    `near`/`far` are distances along `-z`, and may be negative as in glOrtho)."""
+    left, right, bottom, top, near, far = (
+        jnp.asarray(v) for v in (left, right, bottom, top, near, far)
+    )
+    dtype = jnp.result_type(left, right, bottom, top, near, far, float)
+    zero = jnp.zeros((), dtype)
+    return jnp.stack(
+        [
+            jnp.stack([2 / (right - left), zero, zero, -(right + left) / (right - left)]),
+            jnp.stack([zero, 2 / (top - bottom), zero, -(top + bottom) / (top - bottom)]),
+            jnp.stack([zero, zero, -2 / (far - near), -(far + near) / (far - near)]),
+            jnp.stack([zero, zero, zero, jnp.ones((), dtype)]),
+        ]
+    ).astype(dtype)
+
+
+def viewport(
+    ndc: Float[Array, "3 ..."], width: int, height: int
+) -> tuple[Float[Array, "..."], Float[Array, "..."], Float[Array, "..."]]:
+    """Map normalized device coordinates to window coordinates.
+
+    **Arguments:**
+
+    - `ndc`: component-first `(3, *batch)` points, `x, y, z` in `[-1, 1]` inside the view volume.
+    - `width`, `height`: image size in pixels.
+
+    **Returns:**
+
+    `(x, y, z)`: `x = (x_ndc + 1) width / 2` in `[0, width]`, `y = (1 - y_ndc) height / 2` in
+    `[0, height]` (row 0 at the top), `z = (z_ndc + 1) / 2` in `[0, 1]`. Pixel `(i, j)` has its
+    centre at `(j + 0.5, i + 0.5)`.
+    """
+    x = (ndc[0] + 1) * (width / 2)
+    y = (1 - ndc[1]) * (height / 2)
+    z = (ndc[2] + 1) / 2
+    return x, y, z
+
+
+class Camera(eqx.Module):
+    """A pinhole (gluPerspective) or orthographic (glOrtho) camera placed by gluLookAt.
+
+    Every numeric field is an array leaf, so `jax.grad` differentiates the image with respect
+    to the camera and `jax.vmap` batches cameras (give leading batch axes to the leaves).
+
+    **Arguments:**
+
+    - `eye`, `target`, `up`: shape `(3,)`, world units (see `look_at`).
+    - `width`, `height`: image size in pixels (static).
+    - `fov_y`: full vertical field of view in degrees (perspective; default 45).
+    - `near`, `far`: clip distances, `0 < near < far` for perspective (defaults 0.1, 100).
+    - `ortho_scale`: if given, the camera is orthographic with
+      `glOrtho(-ortho_scale * aspect, ortho_scale * aspect, -ortho_scale, ortho_scale, near,
+      far)`: `ortho_scale` is half the visible height in world units.
+
+    **Example:**
+
+    ```python
+    camera = jaxnorm.Camera(eye=[0, 0, 3], target=[0, 0, 0], up=[0, 1, 0],
+                            width=256, height=256, fov_y=40.0)
+    ```
+    """
+
+    eye: Float[Array, "3"]
+    target: Float[Array, "3"]
+    up: Float[Array, "3"]
+    fov_y: Float[Array, ""]
+    near: Float[Array, ""]
+    far: Float[Array, ""]
+    ortho_scale: Float[Array, ""]
+    width: int = eqx.field(static=True)
+    height: int = eqx.field(static=True)
+    orthographic: bool = eqx.field(static=True)
+
+    def __init__(
+        self,
+        eye: Float[ArrayLike, "3"],
+        target: Float[ArrayLike, "3"],
+        up: Float[ArrayLike, "3"] = (0.0, 1.0, 0.0),
+        *,
+        width: int,
+        height: int,
+        fov_y: Float[ArrayLike, ""] = 45.0,
+        near: Float[ArrayLike, ""] = 0.1,
+        far: Float[ArrayLike, ""] = 100.0,
+        ortho_scale: Float[ArrayLike, ""] | None = None,
+    ):
+        width = int(width)
+        height = int(height)
+        if width < 1 or height < 1:
+            raise ValueError(f"Image size must be at least 1x1 pixels; got {width}x{height}.")
+        self.width = width
+        self.height = height
+        self.orthographic = ortho_scale is not None
+        arrays = [jnp.asarray(v) for v in (eye, target, up)]
+        dtype = jnp.result_type(*arrays, float)
+        for name, v in zip(("eye", "target", "up"), arrays):
+            if v.shape[-1:] != (3,):
+                raise ValueError(f"Camera `{name}` must have shape (3,); got {v.shape}.")
+        self.eye, self.target, self.up = (v.astype(dtype) for v in arrays)
+        self.fov_y = jnp.asarray(fov_y, dtype)
+        self.near = jnp.asarray(near, dtype)
+        self.far = jnp.asarray(far, dtype)
+        self.ortho_scale = jnp.asarray(1.0 if ortho_scale is None else ortho_scale, dtype)
+        _check_concrete(self)
+
+    @property
+    def aspect(self) -> float:
+        return self.width / self.height
+
+    def view_matrix(self) -> Float[Array, "4 4"]:
+        """gluLookAt(eye, target, up)."""
+        return look_at(self.eye, self.target, self.up)
+
+    def projection_matrix(self) -> Float[Array, "4 4"]:
+        """gluPerspective(fov_y, aspect, near, far) or the glOrtho box of `ortho_scale`."""
+        if self.orthographic:
+            s = self.ortho_scale
+            a = self.aspect
+            return orthographic(-s * a, s * a, -s, s, self.near, self.far)
+        return perspective(self.fov_y, self.aspect, self.near, self.far)
+
+    def matrix(self) -> Float[Array, "4 4"]:
+        """Projection times view: homogeneous world coordinates to clip coordinates."""
+        return self.projection_matrix() @ self.view_matrix()
+
+
+def _check_concrete(camera: Camera) -> None:
+    """Reject degenerate cameras when the values are known (not under a JAX transform)."""
+    leaves = (camera.eye, camera.target, camera.up, camera.near, camera.far)
+    leaves += (camera.fov_y, camera.ortho_scale)
+    if any(isinstance(v, jax.core.Tracer) for v in leaves):
+        return  # inside jit/vmap/grad: values unknown (documented in `look_at`)
+    eye, target, up, near, far, fov, scale = (np.asarray(v) for v in leaves)
+    if eye.ndim != 1:  # batched cameras: checked per view by the renderer's finite outputs
+        return
+    values = np.concatenate([eye, target, up, np.ravel([near, far, fov, scale])])
+    if not np.all(np.isfinite(values)):
+        raise ValueError("Camera parameters must be finite; got NaN or inf.")
+    forward = target - eye
+    if not np.any(forward):
+        raise ValueError("Camera `eye` and `target` coincide; move the target.")
+    if np.linalg.norm(np.cross(forward, up)) <= 1e-12 * np.linalg.norm(forward) * max(
+        np.linalg.norm(up), 1e-300
+    ):
+        raise ValueError("Camera `up` is zero or parallel to `target - eye`; pick another up.")
+    if camera.orthographic:
+        if not near < far or not scale > 0:
+            raise ValueError("Orthographic camera needs near < far and ortho_scale > 0.")
+    elif not (0 < near < far and 0 < fov < 180):
+        raise ValueError(
+            f"Perspective camera needs 0 < near < far and 0 < fov_y < 180 degrees; got "
+            f"near={near}, far={far}, fov_y={fov}."
+        )

@@ -1,0 +1,434 @@
+"""`jaxnorm.render`: a differentiable scanline Phong renderer with a pluggable normal method.
+
+Pipeline (all static shapes, work proportional to spans and fragments):
+
+1. project the corners (`Camera.matrix()`), clip against the near plane;
+2. triangle setup: viewport, culling, corners sorted by window `y`, covered row range;
+3. spans: one per (triangle, row), enumerated into `capacities.spans` slots; the span's ends
+   lie on the triangle's edges at the row centre, with world position and normal interpolated
+   linearly in screen space along the edges (GLSL `noperspective`); end normals are
+   normalized exactly;
+4. fragments: one per covered pixel of a span, enumerated into `capacities.fragments` slots;
+   `t = (x - x_left) / (x_right - x_left)` at the pixel centre; the normal method gives the
+   pixel's unit normal from the two end normals (recurrent methods, eq. 13, step along the
+   span from its left end through `along_span`); Phong shading per fragment;
+5. z-buffer: nearest depth per pixel wins (ties: the earlier triangle), colours gathered.
+"""
+
+import math
+from collections.abc import Sequence
+from typing import Literal, NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from . import _raster
+from ._base import AbstractInterpolator
+from ._camera import Camera
+from ._io import Mesh
+from ._registry import get_interpolator
+from ._shading import Light, Material, shade
+from ._vectors import normalize_exact
+
+# Channels of the per-corner attributes after X, Y, Z: world position then normal.
+_POSITION = slice(3, 6)
+_NORMAL = slice(6, 9)
+
+
+class Capacities(NamedTuple):
+    """Static sizes of the renderer's work lists.
+
+    - `spans`: (triangle, row) pairs.
+    - `fragments`: covered pixels summed over triangles, before the depth test.
+    - `span_length`: pixels of the longest span (used only by recurrent methods, whose
+      scanline loop runs `span_length` steps for every span).
+    """
+
+    spans: int
+    fragments: int
+    span_length: int
+
+
+class RenderResult(eqx.Module):
+    """What `render` returns.
+
+    - `image`: `(H, W, 3)` linear RGB (not clipped), background 0.
+    - `coverage`: `(H, W)` bool, a fragment is visible at the pixel.
+    - `depth`: `(H, W)` window depth in `[0, 1]` of the visible fragment; 1 (the cleared
+      depth buffer) where uncovered.
+    - `triangle`: `(H, W)` int32 face index of the visible fragment, -1 where uncovered.
+    - `normal`: `(H, W, 3)` the method's normal at the visible fragment, 0 where uncovered.
+    - `num_spans`, `num_fragments`, `longest_span`: what the scene needed (int32 scalars).
+    """
+
+    image: Float[Array, "H W 3"]
+    coverage: Bool[Array, "H W"]
+    depth: Float[Array, "H W"]
+    triangle: Int[Array, "H W"]
+    normal: Float[Array, "H W 3"]
+    num_spans: Int[Array, ""]
+    num_fragments: Int[Array, ""]
+    longest_span: Int[Array, ""]
+
+
+def _project(mesh: Mesh, camera: Camera, dtype) -> tuple[Array, Array, Array, Array]:
+    """Corners to clip space, near clipping. Returns clip, attributes, valid, face index."""
+    matrix = camera.matrix().astype(dtype)
+    positions = jnp.transpose(mesh.vertices.astype(dtype)[mesh.faces], (2, 1, 0))  # (3, 3, F)
+    normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
+    clip = jnp.einsum("ij,jcf->icf", matrix[:, :3], positions) + matrix[:, 3, None, None]
+    attributes = jnp.concatenate([positions, normals], axis=0)
+    clip, attributes, valid = _raster.clip_near(clip, attributes)
+    face = jnp.arange(valid.shape[0], dtype=jnp.int32) // 2
+    return clip, attributes, valid, face
+
+
+def _setup(mesh: Mesh, camera: Camera, cull: str, dtype):
+    clip, attributes, valid, face = _project(mesh, camera, dtype)
+    prims = _raster.setup_triangles(clip, attributes, valid, camera.width, camera.height, cull)
+    return prims, face
+
+
+@eqx.filter_jit
+def _count_spans(mesh: Mesh, camera: Camera, cull: str) -> Array:
+    prims, _ = _setup(mesh, camera, cull, _dtype(mesh, camera))
+    return jnp.sum(prims.num_rows)
+
+
+@eqx.filter_jit
+def _count_fragments(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
+    prims, _ = _setup(mesh, camera, cull, _dtype(mesh, camera))
+    spans, _ = _raster.make_spans(prims, span_capacity, camera.width)
+    return jnp.sum(spans.num_columns), jnp.max(spans.num_columns)
+
+
+def _round_up(n: int, minimum: int) -> int:
+    """Round up on a ladder of ratio 2^(1/8) so nearby scenes share one compilation."""
+    n = max(int(n), minimum)
+    step = 2 ** math.floor(math.log2(n) - 3)
+    return int(math.ceil(n / step) * step)
+
+
+def _is_traced(tree) -> bool:
+    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
+
+
+def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
+    """Capacities large enough for `mesh` seen by `camera` (a cheap eager pre-pass).
+
+    **Arguments:**
+
+    - `mesh`, `camera`: concrete (not traced). A batched camera (leaves with a leading batch
+      axis, as for `jax.vmap`) gives capacities covering every view.
+    - `cull`: as in `render`.
+
+    **Returns:**
+
+    `Capacities`, rounded up (by at most 9 %) so that similar scenes reuse the compilation.
+    """
+    if _is_traced((mesh, camera)):
+        raise ValueError(
+            "capacities() needs concrete mesh and camera values; call it outside jit/vmap/grad "
+            "and pass the result to render(..., capacities=...)."
+        )
+    if mesh.num_faces == 0:
+        return Capacities(1, 1, 1)
+    if camera.eye.ndim > 1:
+        batch = camera.eye.shape[:-1]
+        flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch) :]), camera)
+        count = jax.vmap(lambda c: _count_spans(mesh, c, cull))
+        spans = int(jnp.max(count(flat)))
+        span_capacity = _round_up(spans, 256)
+        totals, longest = jax.vmap(lambda c: _count_fragments(mesh, c, cull, span_capacity))(flat)
+        fragments, longest = int(jnp.max(totals)), int(jnp.max(longest))
+    else:
+        spans = int(_count_spans(mesh, camera, cull))
+        span_capacity = _round_up(spans, 256)
+        fragments, longest = (int(v) for v in _count_fragments(mesh, camera, cull, span_capacity))
+    return Capacities(span_capacity, _round_up(fragments, 1024), _round_up(longest, 8))
+
+
+_automatic_capacities = capacities
+
+
+def _dtype(*trees):
+    leaves = [
+        leaf
+        for leaf in jax.tree_util.tree_leaves(trees)
+        if hasattr(leaf, "dtype") and jnp.issubdtype(leaf.dtype, jnp.floating)
+    ]
+    return jnp.result_type(*leaves) if leaves else jnp.result_type(float)
+
+
+def _resolve_methods(method, triangle_method, fallback, num_faces):
+    if isinstance(method, str | AbstractInterpolator):
+        candidates = (get_interpolator(method),)
+    elif isinstance(method, Sequence) and len(method) > 0:
+        candidates = tuple(get_interpolator(m) for m in method)
+    else:
+        raise ValueError(
+            "`method` must be a method name, an AbstractInterpolator, or a non-empty tuple of "
+            "them (with `triangle_method` choosing one per triangle)."
+        )
+    if len(candidates) > 1 and triangle_method is None:
+        raise ValueError(
+            "Several methods were given; pass `triangle_method`, an (F,) integer array of "
+            "indices into `method`, to say which triangle uses which."
+        )
+    if triangle_method is not None:
+        if len(candidates) == 1 and fallback is None:
+            raise ValueError("`triangle_method` needs a tuple of methods in `method`.")
+        triangle_method = jnp.asarray(triangle_method)
+        if triangle_method.shape != (num_faces,) or not jnp.issubdtype(
+            triangle_method.dtype, jnp.integer
+        ):
+            raise ValueError(
+                f"`triangle_method` must be an integer array of shape ({num_faces},); got "
+                f"{triangle_method.shape} {triangle_method.dtype}."
+            )
+        if not _is_traced(triangle_method):
+            values = np.asarray(triangle_method)
+            if values.size and (values.min() < 0 or values.max() >= len(candidates)):
+                raise ValueError(
+                    f"`triangle_method` values must lie in [0, {len(candidates)}); got "
+                    f"[{values.min()}, {values.max()}]."
+                )
+        triangle_method = triangle_method.astype(jnp.int32)
+    if fallback is not None:
+        if len(candidates) != 1:
+            raise ValueError("`fallback` works with a single `method`, not a tuple of methods.")
+        candidates = candidates + (get_interpolator(fallback),)
+    return candidates, triangle_method
+
+
+def _empty_result(camera: Camera, dtype) -> RenderResult:
+    h, w = camera.height, camera.width
+    zero = jnp.zeros((), jnp.int32)
+    return RenderResult(
+        jnp.zeros((h, w, 3), dtype),
+        jnp.zeros((h, w), bool),
+        jnp.ones((h, w), dtype),
+        jnp.full((h, w), -1, jnp.int32),
+        jnp.zeros((h, w, 3), dtype),
+        zero,
+        zero,
+        zero,
+    )
+
+
+@eqx.filter_jit
+def _render(
+    mesh: Mesh,
+    camera: Camera,
+    lights: tuple[Light, ...],
+    material: Material,
+    methods: tuple[AbstractInterpolator, ...],
+    triangle_method: Int[Array, " F"] | None,
+    shading: str,
+    cull: str,
+    caps: Capacities,
+    check: bool,
+) -> RenderResult:
+    dtype = _dtype(mesh, camera, lights, material)
+    width, height = camera.width, camera.height
+    if check:
+        # Inside a transformation the wrapper cannot look at the values: guard them here.
+        out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
+        mesh = eqx.error_if(
+            mesh, out_of_range, "Mesh faces index vertices out of range [0, V)."
+        )
+    prims, face = _setup(mesh, camera, cull, dtype)
+    spans, num_spans = _raster.make_spans(prims, caps.spans, width)
+    fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
+    longest = jnp.max(spans.num_columns)
+
+    left, right = spans.left, spans.right
+    normal_left = normalize_exact(left[_NORMAL])
+    normal_right = normalize_exact(right[_NORMAL])
+
+    # Which method each span uses.
+    span_face = face[spans.primitive]
+    if len(methods) == 1:
+        choice = None
+    elif triangle_method is not None:
+        choice = triangle_method[span_face]
+    else:  # single method plus a fallback outside its domain
+        choice = methods[0].out_of_domain(normal_left, normal_right).astype(jnp.int32)
+
+    owner = fragments.span
+    t = fragments.t
+    t_row = t[None]
+    ends = jnp.concatenate(
+        [left[_POSITION], left[2:3], right[_POSITION], right[2:3], normal_left, normal_right]
+    )[:, owner]  # (14, K)
+    position = ends[0:3] + t_row * (ends[4:7] - ends[0:3])
+    depth = ends[3] + t * (ends[7] - ends[3])
+    na, nb = ends[8:11], ends[11:14]
+
+    normal = None
+    for index, method in enumerate(methods):
+        if method.recurrent:
+            span_width = right[_raster.X] - left[_raster.X]
+            first_x = spans.column_start.astype(dtype) + 0.5
+            t0 = _raster._safe_divide(first_x - left[_raster.X], span_width)
+            dt = _raster._safe_divide(jnp.ones_like(span_width), span_width)
+            along = method.along_span(normal_left, normal_right, t0, dt, caps.span_length)
+            local = jnp.clip(fragments.local, 0, caps.span_length - 1)
+            flat = along.reshape(3, -1)
+            candidate = flat[:, local * caps.spans + owner]
+        else:
+            candidate = method(na, nb, t)
+        if normal is None:
+            normal = candidate
+        else:
+            normal = jnp.where((choice[owner] == index)[None], candidate, normal)
+    normal = normal.astype(dtype)
+
+    colour = shade(normal, position, camera.eye.astype(dtype), lights, material, shading)
+    visible = fragments.valid & (depth >= 0) & (depth <= 1)
+    winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
+    covered = winner < caps.fragments
+    index = jnp.minimum(winner, caps.fragments - 1)
+    image = jnp.where(covered[None], colour[:, index], 0).astype(dtype)
+    normal_image = jnp.where(covered[None], normal[:, index], 0)
+    depth_image = jnp.where(covered, depth[index], 1)
+    triangle = jnp.where(covered, span_face[owner[index]], -1)
+
+    if check:
+        recurrent = any(m.recurrent for m in methods)
+        overflow = (num_spans > caps.spans) | (num_fragments > caps.fragments)
+        if recurrent:
+            overflow = overflow | (longest > caps.span_length)
+        image = eqx.error_if(
+            image,
+            overflow,
+            "The scene needs more spans, fragments or span length than `capacities` gives; "
+            "compute enough with jaxnorm.capacities(mesh, camera) outside the transformation "
+            "(it returns the exact counts, rounded up), or render without transforms to get "
+            "the counts in the error message.",
+        )
+    return RenderResult(
+        image=image.T.reshape(height, width, 3),
+        coverage=covered.reshape(height, width),
+        depth=depth_image.reshape(height, width),
+        triangle=triangle.reshape(height, width),
+        normal=normal_image.T.reshape(height, width, 3),
+        num_spans=num_spans,
+        num_fragments=num_fragments,
+        longest_span=longest,
+    )
+
+
+def render(
+    mesh: Mesh,
+    camera: Camera,
+    lights: Light | Sequence[Light],
+    material: Material | None = None,
+    method: str | AbstractInterpolator | Sequence[str | AbstractInterpolator] = "linear",
+    *,
+    shading: Literal["phong", "blinn-phong"] = "phong",
+    cull: Literal["none", "back", "front"] = "none",
+    capacities: Capacities | None = None,
+    triangle_method: Int[Array, " F"] | None = None,
+    fallback: str | AbstractInterpolator | None = None,
+) -> RenderResult:
+    """Render a Phong-shaded image, the pixels' normals given by one of the paper's methods.
+
+    **Arguments:**
+
+    - `mesh`: a `Mesh` (see `jaxnorm.load_mesh` for files, trimesh meshes, built-ins).
+    - `camera`: a `Camera` (image size, OpenGL-style projection).
+    - `lights`: a `Light` or a sequence of them.
+    - `material`: a `Material` (default `Material()`).
+    - `method`: the span method: a name from `jaxnorm.methods()` (kind `"interpolator"`), an
+      `AbstractInterpolator` instance (for example with trainable coefficients), or a tuple of
+      them with `triangle_method` choosing one per triangle (the method is a per-span choice;
+      every candidate is evaluated on every fragment and the chosen one kept).
+    - `shading`: `"phong"` (`R.V`) or `"blinn-phong"` (`N.H`).
+    - `cull`: `"none"` (OpenGL's default), `"back"` or `"front"` (counter-clockwise front).
+    - `capacities`: static work-list sizes; default: computed by `jaxnorm.capacities` (an
+      eager pre-pass, possible when `mesh` and `camera` are not traced).
+    - `triangle_method`: `(F,)` integer index into the `method` tuple for each triangle.
+    - `fallback`: a method used on the spans whose end normals lie outside the domain of a
+      single `method` (`method.out_of_domain`), e.g. `fallback="linear"` for a polynomial
+      method used on wide spans.
+
+    **Returns:**
+
+    A `RenderResult` (image, coverage, depth, triangle id, normals, work counts).
+
+    **Errors and finite results:** wrong shapes, unknown options and bad concrete values
+    (NaN/inf vertices, face indices out of range) raise `ValueError` (from `Mesh`). If the scene
+    needs more than `capacities`, a `ValueError` says how much it needs (under `jit`/`vmap`/
+    `grad` of the mesh or camera, an equinox runtime error says so instead). An empty mesh
+    gives the background. Zero-area triangles cover no pixel. Triangles crossing the near
+    plane are clipped; fragments beyond the far plane are discarded.
+
+    **Gradients:** `jax.grad` flows to lights, material, vertex normals, method coefficients,
+    and to the camera and vertex positions through the shading of covered pixels (positions,
+    span parameters, view vectors). The hard z-buffer and pixel coverage are not
+    differentiated: silhouette (visibility) gradients are **not** produced.
+
+    **Example:**
+
+    ```python
+    mesh = jaxnorm.load_mesh("icosphere:4")
+    camera = jaxnorm.Camera([0, 0, 3], [0, 0, 0], [0, 1, 0], width=256, height=256)
+    result = jaxnorm.render(mesh, camera, jaxnorm.Light([2, 2, 3]), method="dichotomy")
+    ```
+    """
+    if not isinstance(mesh, Mesh):
+        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
+    if not isinstance(camera, Camera):
+        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    if isinstance(lights, Light):
+        lights = (lights,)
+    lights = tuple(lights)
+    if not lights or not all(isinstance(light, Light) for light in lights):
+        raise ValueError("`lights` must be a jaxnorm.Light or a non-empty sequence of them.")
+    material = Material() if material is None else material
+    if not isinstance(material, Material):
+        raise ValueError(f"`material` must be a jaxnorm.Material; got {type(material).__name__}.")
+    if shading not in ("phong", "blinn-phong"):
+        raise ValueError(f"Unknown shading {shading!r}; use 'phong' or 'blinn-phong'.")
+    if cull not in ("none", "back", "front"):
+        raise ValueError(f"Unknown cull mode {cull!r}; use 'none', 'back' or 'front'.")
+    methods, triangle_method = _resolve_methods(method, triangle_method, fallback, mesh.num_faces)
+    if mesh.num_faces == 0:
+        return _empty_result(camera, _dtype(mesh, camera, lights, material))
+    if capacities is None:
+        if _is_traced((mesh, camera)):
+            raise ValueError(
+                "The mesh or camera is traced (inside jit/vmap/grad), so the capacities cannot "
+                "be computed here: compute them outside with jaxnorm.capacities(mesh, camera) "
+                "and pass render(..., capacities=...)."
+            )
+        capacities = _automatic_capacities(mesh, camera, cull=cull)
+    else:
+        capacities = Capacities(*(int(c) for c in capacities))
+        if min(capacities) < 1:
+            raise ValueError(f"Capacities must be positive; got {capacities}.")
+    traced = _is_traced((mesh, camera, lights, material, methods, triangle_method))
+    result = _render(
+        mesh, camera, lights, material, methods, triangle_method, shading, cull, capacities,
+        traced,
+    )
+    if not traced:
+        needed = (int(result.num_spans), int(result.num_fragments), int(result.longest_span))
+        recurrent = any(m.recurrent for m in methods)
+        if (
+            needed[0] > capacities.spans
+            or needed[1] > capacities.fragments
+            or (recurrent and needed[2] > capacities.span_length)
+        ):
+            more = "at least " if needed[0] > capacities.spans else ""
+            raise ValueError(
+                f"The scene needs {needed[0]} spans, {more}{needed[1]} fragments and spans up to "
+                f"{needed[2]} pixels long, more than the capacities {tuple(capacities)} "
+                "(spans, fragments, span_length); pass larger capacities or leave them None "
+                "(computed automatically)."
+            )
+    return result

@@ -1,0 +1,158 @@
+"""The Phong and Blinn-Phong reflection models with point and directional lights.
+
+All vectors are component-first `(3, *batch)`; see `jaxnorm._vectors`.
+"""
+
+from typing import Literal
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, ArrayLike, Float
+
+from ._vectors import dot, normalize_exact
+
+
+class Light(eqx.Module):
+    """A point light or a directional light (OpenGL's `w = 1` / `w = 0` light positions).
+
+    **Arguments:**
+
+    - `position`: shape `(3,)`, or `(n, 3)` for `n` lights of the same kind. For a point light,
+      the light's world position; for a directional light, the direction **towards** the light
+      (OpenGL's `GL_POSITION` with `w = 0`; it is normalized).
+    - `colour`: RGB intensity, shape `(3,)` or `(n, 3)`; default white `(1, 1, 1)`.
+    - `directional`: static; `False` (point light) or `True`.
+
+    Array fields are leaves: `jax.grad` differentiates light position and colour, and
+    `jax.vmap` batches lights (map over a leading axis added to both fields).
+    """
+
+    position: Float[Array, "*n 3"]
+    colour: Float[Array, "*n 3"]
+    directional: bool = eqx.field(static=True)
+
+    def __init__(
+        self,
+        position: Float[ArrayLike, "*n 3"],
+        colour: Float[ArrayLike, "*n 3"] = (1.0, 1.0, 1.0),
+        *,
+        directional: bool = False,
+    ):
+        position = jnp.asarray(position)
+        colour = jnp.asarray(colour)
+        dtype = jnp.result_type(position, colour, float)
+        if position.shape[-1:] != (3,) or colour.shape[-1:] != (3,):
+            raise ValueError(
+                f"Light position and colour must have shape (3,) or (n, 3); got "
+                f"{position.shape} and {colour.shape}."
+            )
+        self.position = position.astype(dtype)
+        self.colour = colour.astype(dtype)
+        self.directional = bool(directional)
+
+
+class Material(eqx.Module):
+    """Phong material: `colour = ka albedo + sum_lights c (kd max(N.L, 0) albedo + ks spec)`.
+
+    **Arguments:**
+
+    - `ka`, `kd`, `ks`: ambient, diffuse and specular coefficients (scalars, >= 0).
+    - `shininess`: the specular exponent (> 0).
+    - `albedo`: RGB surface colour, shape `(3,)`.
+
+    All fields are array leaves (differentiable, vmap-able).
+    """
+
+    ka: Float[Array, ""]
+    kd: Float[Array, ""]
+    ks: Float[Array, ""]
+    shininess: Float[Array, ""]
+    albedo: Float[Array, "3"]
+
+    def __init__(
+        self,
+        ka: Float[ArrayLike, ""] = 0.1,
+        kd: Float[ArrayLike, ""] = 0.7,
+        ks: Float[ArrayLike, ""] = 0.4,
+        shininess: Float[ArrayLike, ""] = 32.0,
+        albedo: Float[ArrayLike, "3"] = (0.8, 0.8, 0.8),
+    ):
+        arrays = [jnp.asarray(v) for v in (ka, kd, ks, shininess, albedo)]
+        dtype = jnp.result_type(*arrays, float)
+        self.ka, self.kd, self.ks, self.shininess, self.albedo = (
+            v.astype(dtype) for v in arrays
+        )
+        if self.albedo.shape[-1:] != (3,):
+            raise ValueError(f"Material `albedo` must have shape (3,); got {self.albedo.shape}.")
+
+
+def _safe_power(base: Array, exponent: Array) -> Array:
+    """`base ** exponent` for `base >= 0`, with value and both derivatives finite at 0.
+
+    At `base = 0` the value is 0 and the derivatives are 0 (the double-where trick: plain
+    `0 ** s` has the NaN derivative `0 * log 0` with respect to `s`)."""
+    positive = base > 0
+    safe = jnp.where(positive, base, 1)
+    return jnp.where(positive, jnp.exp(exponent * jnp.log(safe)), 0)
+
+
+def shade(
+    normal: Float[Array, "3 ..."],
+    position: Float[Array, "3 ..."],
+    eye: Float[Array, "3"],
+    lights: tuple[Light, ...],
+    material: Material,
+    model: Literal["phong", "blinn-phong"] = "phong",
+) -> Float[Array, "3 ..."]:
+    """Phong (or Blinn-Phong) colour of surface points.
+
+    With `L = normalize(light - P)` (point) or `normalize(direction)` (directional),
+    `V = normalize(eye - P)` and `R = 2 (N.L) N - L`:
+
+    `colour = ka albedo + sum_lights c (kd max(N.L, 0) albedo + ks max(R.V, 0)^shininess)`,
+
+    the specular term counted only where `N.L > 0`. Blinn-Phong replaces `R.V` by `N.H`,
+    `H = normalize(L + V)`. Specular light is white times the light colour.
+
+    **Arguments:**
+
+    - `normal`: unit normals `(3, *batch)` (the method's output; not renormalized here).
+    - `position`: world positions `(3, *batch)`.
+    - `eye`: camera position `(3,)`.
+    - `lights`: tuple of `Light` (each may hold several lights of one kind).
+    - `material`: a `Material`.
+    - `model`: `"phong"` or `"blinn-phong"`.
+
+    **Returns:**
+
+    Linear RGB `(3, *batch)`. Finite with finite gradients for zero normals, points at the
+    light or the eye, and `N.L`, `R.V` exactly 0.
+    """
+    if model not in ("phong", "blinn-phong"):
+        raise ValueError(f"Unknown shading model {model!r}; use 'phong' or 'blinn-phong'.")
+    extra = (1,) * (normal.ndim - 1)
+    view = normalize_exact(eye.reshape((3,) + extra) - position)
+    albedo = material.albedo.reshape((3,) + extra)
+    colour = material.ka * albedo
+    for light in lights:
+        positions = light.position.reshape(-1, 3)
+        colours = light.colour.reshape(-1, 3)
+        positions, colours = jnp.broadcast_arrays(positions, colours)
+        for k in range(positions.shape[0]):
+            p = positions[k].reshape((3,) + extra)
+            if light.directional:
+                to_light = jnp.broadcast_to(normalize_exact(p), normal.shape)
+            else:
+                to_light = normalize_exact(p - position)
+            n_dot_l = dot(normal, to_light)
+            lit = n_dot_l > 0
+            if model == "phong":
+                reflected = 2 * n_dot_l * normal - to_light
+                cosine = dot(reflected, view)
+            else:
+                cosine = dot(normal, normalize_exact(to_light + view))
+            specular = jnp.where(lit, _safe_power(jnp.maximum(cosine, 0), material.shininess), 0)
+            diffuse = jnp.maximum(n_dot_l, 0)
+            c = colours[k].reshape((3,) + extra)
+            colour = colour + c * (material.kd * diffuse * albedo + material.ks * specular)
+    return colour
