@@ -32,6 +32,10 @@ from ._normals import face_normals as face_normals
 from ._normals import split_normals as split_normals
 from ._normals import surface_normal as surface_normal
 from ._normals import vertex_normals as vertex_normals
+from ._opcount import PAPER_OP_COUNTS as PAPER_OP_COUNTS
+from ._opcount import OpCounts as OpCounts
+from ._opcount import count_ops as count_ops
+from ._opcount import method_op_counts as method_op_counts
 from ._quadratic import Quadratic as Quadratic
 from ._registry import MethodInfo as MethodInfo
 from ._registry import domain_violation as domain_violation
