@@ -41,6 +41,9 @@ from tqdm import tqdm
 import jaxnorm
 
 TOLERANCES_DEG = (0.01, 0.1, 1.0)
+# Length tolerance: the recurrence never renormalizes, and a length error e changes diffuse
+# intensity by e and specular by about 2 s e; 0.5/255 is half an 8-bit grey level of diffuse.
+LENGTH_TOLERANCE = 0.5 / 255
 
 
 def run(method, dtype, na, nb, ms, psis, num_pixels):
@@ -137,6 +140,10 @@ def main(argv=None) -> int:
                 ms[-1] if bad.size == 0 else (ms[bad[0] - 1] if bad[0] > 0 else 0)
             )
             entry[f"restart_needed_{tol}deg"] = bool(bad.size)
+        bad = np.flatnonzero(rec32["max_length_error"][:, pi] > LENGTH_TOLERANCE)
+        entry["longest_span_length_error_within_0.5/255"] = (
+            ms[-1] if bad.size == 0 else (ms[bad[0] - 1] if bad[0] > 0 else 0)
+        )
         entry["float32_error_at_longest_m_deg"] = float(rec32["max_angle_deg"][-1, pi])
         entry["float64_error_at_longest_m_deg"] = float(
             results[("spherical_recurrence", "float64")]["max_angle_deg"][-1, pi]
@@ -171,6 +178,7 @@ def main(argv=None) -> int:
             "seed": args.seed,
             "smoke": args.smoke,
             "tolerances_deg": TOLERANCES_DEG,
+            "length_tolerance": LENGTH_TOLERANCE,
         },
         "longest_m": ms[-1],
         "restart": restart,
@@ -202,7 +210,7 @@ def main(argv=None) -> int:
 
 def plot(out, results, ms, psis_deg, num_pixels):
     plt = pyplot()
-    floor = 1e-10
+    floor = 1e-13
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.3))
     for pi, psi in enumerate(psis_deg):
         c = f"C{pi % 10}"
