@@ -53,6 +53,8 @@ from ._shading import Light as Light
 from ._shading import Material as Material
 from ._shading import shade as shade
 from ._slerp import Slerp as Slerp
+from ._span_stats import SpanStatistics as SpanStatistics
+from ._span_stats import span_statistics as span_statistics
 from ._spherical import Spherical as Spherical
 from ._spherical import SphericalRecurrence as SphericalRecurrence
 
