@@ -129,8 +129,12 @@ def error_bounds(
     if not bool(jnp.all(jnp.isfinite(f))):
         raise ValueError(f"f is not finite somewhere on [{a}, {b}]; choose a domain where it is.")
     out = _error_bounds_jit(
-        fn, jnp.asarray(c, dtype), jnp.asarray(a, dtype), jnp.asarray(b, dtype),
-        int(num_samples), int(num_peaks),
+        fn,
+        jnp.asarray(c, dtype),
+        jnp.asarray(a, dtype),
+        jnp.asarray(b, dtype),
+        int(num_samples),
+        int(num_peaks),
     )
     if not bool(jnp.isfinite(out.max_rel_error)):
         out = eqx.tree_at(lambda o: o.max_rel_error, out, jnp.asarray(jnp.inf, dtype))

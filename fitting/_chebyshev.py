@@ -82,9 +82,7 @@ def to_monomial(q: Float[ArrayLike, " n"], a, b) -> Float[Array, " n"]:
     beta = -(a + b) / (b - a)
     rows = []
     for j in range(n):
-        terms = [
-            power_t[k] * math.comb(k, j) * alpha**j * beta ** (k - j) for k in range(j, n)
-        ]
+        terms = [power_t[k] * math.comb(k, j) * alpha**j * beta ** (k - j) for k in range(j, n)]
         rows.append(sum(terms[1:], terms[0]))
     return jnp.stack(rows)
 

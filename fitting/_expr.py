@@ -267,4 +267,3 @@ class _NumpyOps:
         numpy_name = {"atan": "arctan"}.get(name, name)
         with np.errstate(all="ignore"):
             return getattr(np, numpy_name)(np.float64(u))
-

@@ -134,9 +134,7 @@ class Interval:
         return Interval(np.where(undefined, -_INF, lo), np.where(undefined, _INF, hi))
 
     def arctan(self) -> "Interval":
-        return Interval(
-            _down(np.arctan(self.lo), _LIBM_ULPS), _up(np.arctan(self.hi), _LIBM_ULPS)
-        )
+        return Interval(_down(np.arctan(self.lo), _LIBM_ULPS), _up(np.arctan(self.hi), _LIBM_ULPS))
 
     def _periodic_extreme(self, phase: float) -> np.ndarray:
         """True where the interval (conservatively) contains `phase + 2 pi k` for some k."""
@@ -156,9 +154,7 @@ class Interval:
         with np.errstate(invalid="ignore"):
             a = np.sin(self.lo)
             b = np.sin(self.hi)
-        lo = np.where(
-            self._periodic_extreme(-np.pi / 2), -1.0, _down(np.minimum(a, b), _LIBM_ULPS)
-        )
+        lo = np.where(self._periodic_extreme(-np.pi / 2), -1.0, _down(np.minimum(a, b), _LIBM_ULPS))
         hi = np.where(self._periodic_extreme(np.pi / 2), 1.0, _up(np.maximum(a, b), _LIBM_ULPS))
         return Interval(np.maximum(lo, -1.0), np.minimum(hi, 1.0))
 

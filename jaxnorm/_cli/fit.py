@@ -1,0 +1,87 @@
+"""`jaxnorm fit`: minimax polynomial of a formula on an interval (Remez exchange)."""
+
+import argparse
+import json
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "fit",
+        help="minimax (Remez) polynomial fit of a formula in z on [A, B]",
+        description=(
+            "Minimax polynomial of degree N for a formula in z on [A, B] (Remez exchange, "
+            "float64). Prints ascending coefficients, the maximum absolute and relative error "
+            "and the equioscillation points."
+        ),
+    )
+    parser.add_argument("--function", required=True, metavar="EXPR", help="e.g. '1/sqrt(2+z)'")
+    parser.add_argument(
+        "--domain",
+        required=True,
+        metavar="A,B",
+        help="interval, formulas allowed: 'sqrt(2),2' (negative A: --domain=-1,1)",
+    )
+    parser.add_argument("--degree", required=True, type=int, metavar="N")
+    parser.add_argument(
+        "--relative",
+        action="store_true",
+        help="minimise the relative instead of the absolute error",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.set_defaults(func=run)
+
+
+def parse_domain(text: str) -> tuple[float, float]:
+    """`"A,B"` with constant formulas `A`, `B` -> floats."""
+    import fitting
+
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise ValueError(
+            f"--domain must be 'A,B' (two formulas separated by a comma); got {text!r}."
+        )
+    return fitting.parse_constant(parts[0]), fitting.parse_constant(parts[1])
+
+
+def run(args: argparse.Namespace) -> int:
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    import numpy as np
+
+    import fitting
+
+    expr = fitting.Expr(args.function)
+    a, b = parse_domain(args.domain)
+    weight = "relative" if args.relative else "absolute"
+    fit = fitting.remez(expr, a, b, args.degree, weight=weight)
+    found = fitting.error_bounds(expr, fit.coefficients, a, b)
+    out = {
+        "function": args.function,
+        "domain": [a, b],
+        "degree": args.degree,
+        "weight": weight,
+        "coefficients": np.asarray(fit.coefficients).tolist(),
+        "chebyshev_coefficients": np.asarray(fit.chebyshev_coefficients).tolist(),
+        "max_abs_error": float(found.max_abs_error),
+        "max_rel_error": float(found.max_rel_error),
+        "levelled_error": float(fit.levelled_error),
+        "extrema": np.asarray(fit.extrema).tolist(),
+        "extrema_errors": np.asarray(fit.extrema_errors).tolist(),
+        "iterations": int(fit.iterations),
+    }
+    if args.json:
+        print(json.dumps(out, indent=2))
+        return 0
+    print(
+        f"minimax ({weight} error) of {args.function} on [{a:.17g}, {b:.17g}], degree {args.degree}"
+    )
+    print(f"  iterations       {out['iterations']}")
+    for k, c in enumerate(out["coefficients"]):
+        print(f"  c{k:<15} {c: .17g}")
+    print(f"  max abs error    {out['max_abs_error']:.6g}")
+    print(f"  max rel error    {out['max_rel_error']:.6g}")
+    print("  equioscillation points and weighted errors:")
+    for x, e in zip(out["extrema"], out["extrema_errors"]):
+        print(f"    z = {x: .12f}   {e: .6e}")
+    return 0
