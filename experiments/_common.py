@@ -50,8 +50,10 @@ def _clean(value: Any) -> Any:
         return [_clean(v) for v in value]
     if hasattr(value, "tolist"):
         return _clean(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return float(f"{value:.6g}")  # 6 significant digits: ample for every result here
     return value
 
 

@@ -238,7 +238,8 @@ def main(argv=None) -> int:
         },
     }
     write_json(os.path.join(out, "accuracy.json"), payload)
-    write_csv(os.path.join(out, "accuracy.csv"), rows)
+    # The CSV keeps the span lengths where intensity was measured (the JSON has every m).
+    write_csv(os.path.join(out, "accuracy.csv"), [r for r in rows if r["m"] in intensity_ms])
     usable_columns = [c for c in usable[0] if "intensity" not in c] + [
         f"usable_psi_deg_intensity_s{s}" for s in shininess if s in (1, 16, 128)
     ]
@@ -267,7 +268,11 @@ def main(argv=None) -> int:
                 markdown_table(
                     table,
                     ["method", "psi_deg", "max_angle_error_deg", "max_length_error"]
-                    + [f"intensity_error_s{s}" for s in shininess if m_max in intensity_ms][:3],
+                    + [
+                        f"intensity_error_s{s}"
+                        for s in shininess
+                        if m_max in intensity_ms and s in (1, 16, 128)
+                    ],
                 ),
             ),
         ],
@@ -321,26 +326,34 @@ def plot(out, variants, dtypes, psis_deg, ms, shininess, intensity_ms, angle, le
     axes[-1].legend(fontsize=7)
     save_figure(fig, os.path.join(out, "accuracy_span.png"))
 
-    k_int = ms.index(intensity_ms[-1])
     picks = [s for s in (1, 16, 128) if s in shininess] or shininess[:1]
+    rows_m = [m for m in intensity_ms if m in (64, 1024)] or intensity_ms[-1:]
     fig, axes = plt.subplots(
-        1, len(picks), figsize=(4.3 * len(picks), 4), sharey=True, squeeze=False
+        len(rows_m),
+        len(picks),
+        figsize=(4.3 * len(picks), 3.6 * len(rows_m)),
+        sharey=True,
+        squeeze=False,
     )
-    for ax, s in zip(axes[0], picks):
-        si = shininess.index(s)
-        for i, v in enumerate(variants):
-            ax.semilogy(
-                psis_deg,
-                np.maximum(intensity[i, j32, :, k_int, si], floor),
-                label=v.label,
-                **styles[v.label],
-            )
-        ax.axhline(INTENSITY_LIMIT, color="r", lw=0.6, ls=":")
-        ax.axvline(90, color="k", lw=0.6, ls=":")
-        ax.set_title(f"Phong intensity error, shininess {s}, m = {ms[k_int]}")
-        ax.set_xlabel("psi (deg)")
-    axes[0][0].set_ylabel("max |I - I_exact| (intensity in [0, 1])")
+    for r, m in enumerate(rows_m):
+        k_int = ms.index(m)
+        for ax, s in zip(axes[r], picks):
+            si = shininess.index(s)
+            for i, v in enumerate(variants):
+                ax.semilogy(
+                    psis_deg,
+                    np.maximum(intensity[i, j32, :, k_int, si], floor),
+                    label=v.label,
+                    **styles[v.label],
+                )
+            ax.axhline(INTENSITY_LIMIT, color="r", lw=0.6, ls=":")
+            ax.axvline(90, color="k", lw=0.6, ls=":")
+            ax.set_title(f"shininess {s}, m = {m}", fontsize=10)
+            ax.set_xlabel("psi (deg)")
+        axes[r][0].set_ylabel("max |I - I_exact|, float32")
     axes[0][-1].legend(fontsize=7)
+    fig.suptitle("Phong intensity error (intensity in [0, 1]; red: half an 8-bit level)")
+    fig.subplots_adjust(hspace=0.4)
     save_figure(fig, os.path.join(out, "accuracy_intensity.png"))
 
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
