@@ -14,7 +14,7 @@ points. The Remez exchange algorithm finds it:
    the sign of the error, then on the sign of its derivative, vmapped over pieces); those
    extrema are the new references;
 4. stop when the extrema are level: `max |e| - min |e_i| <= rtol max |e| + floor`, where
-   `floor = 64 eps max |w f|` is the rounding noise of evaluating `w (f - p)`.
+   `floor = 8 eps max |w f|` is the rounding noise of evaluating `w (f - p)`.
 
 By de la Vallee Poussin's theorem `|E| <= E* <= max |e|` at every step, so the gap
 `max |e| - |E|` bounds the distance to the optimal error `E*`. The whole iteration is one
@@ -41,6 +41,7 @@ from ._chebyshev import (
     clenshaw,
     from_unit,
     to_monomial,
+    to_unit,
     vandermonde,
 )
 from ._extrema import maximise_on_bracket, sign_change
@@ -53,7 +54,9 @@ class MinimaxResult(eqx.Module):
     """The result of `fitting.remez`.
 
     - `coefficients`: ascending monomial coefficients in `x` (`c0` first), shape `(n + 1,)`;
-      evaluate with `fitting.horner` (or call the result).
+      evaluate with `fitting.horner` (or call the result). The monomial form is what shading
+      code uses; it is ill-conditioned for high degrees on intervals far from 0, where the
+      Chebyshev form below is the accurate one.
     - `chebyshev_coefficients`: coefficients of `T_k(t)`, `t = (2x - a - b) / (b - a)`.
     - `domain`: `(a, b)`, shape `(2,)`.
     - `levelled_error`: `|E|` of the last levelled system (a lower bound on the optimal error).
@@ -179,7 +182,7 @@ def _remez_loop(
         signed = signs * values
         dense_max = jnp.max(jnp.abs(jax.vmap(lambda u: error(q, u))(dense)))
         max_error = jnp.maximum(jnp.max(values), dense_max)
-        floor = 64 * eps * jnp.max(jnp.abs(w * f))
+        floor = 8 * eps * jnp.max(jnp.abs(w * f))
         spread = max_error - jnp.min(values)
         converged = spread <= rtol * max_error + floor
         finite = (
@@ -267,20 +270,25 @@ def _check_degree_for_precision(fn, weight_fn, a, b, degree, dtype) -> None:
     w = weight_fn(x)
     scale = float(jnp.max(jnp.abs(w * f)))
     floor = 1000 * eps * max(scale, float(jnp.finfo(dtype).tiny))
-    interpolant = chebyshev_interpolant(fn, a, b, degree)
-    interpolation_error = float(jnp.max(jnp.abs(w * (f - interpolant(x)))))
+    t = to_unit(x, a, b)
+
+    def interpolation_error_at(d):
+        q = chebyshev_interpolant(fn, a, b, d).chebyshev_coefficients
+        return float(jnp.max(jnp.abs(w * (f - clenshaw(q, t)))))
+
+    interpolation_error = interpolation_error_at(degree)
     if interpolation_error <= floor:
         lowest = degree
         while lowest > 0:
-            lower = chebyshev_interpolant(fn, a, b, lowest - 1)
-            if float(jnp.max(jnp.abs(w * (f - lower(x))))) > floor:
+            if interpolation_error_at(lowest - 1) > floor:
                 break
             lowest -= 1
+        advice = f"use degree <= {lowest - 1}" if lowest > 0 else "f is constant to rounding"
         raise ValueError(
-            f"Degree {degree} is too high for {jnp.dtype(dtype).name}: degree {lowest} already "
-            f"approximates f on [{a}, {b}] to within rounding ({interpolation_error:.3g} <= "
-            f"{floor:.3g}), so the minimax error cannot be levelled. Use degree <= {lowest}, "
-            "or a wider domain."
+            f"Degree {degree} is too high for {jnp.dtype(dtype).name}: already at degree {lowest} "
+            f"the Chebyshev interpolant matches f on [{a}, {b}] to within rounding "
+            f"({interpolation_error:.3g} <= {floor:.3g}), so the minimax error cannot be "
+            f"levelled; {advice}."
         )
 
 
