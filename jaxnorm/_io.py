@@ -87,11 +87,15 @@ class Mesh(eqx.Module):
 
         - `mesh`: a `trimesh.Trimesh` (a `trimesh.Scene` is concatenated into one mesh).
         - `normals`: `"vertex"` (the mesh's `vertex_normals`: those stored in the file when it
-          had some, else trimesh's angle-weighted average), `"face"` (flat shading), or a
-          crease angle in degrees: corners whose face normal differs from a neighbour's by more
-          than the angle are split (each side of the crease keeps its own smooth normal).
+          had some, else trimesh's average), `"uniform"`, `"area"` or `"angle"` (computed by
+          `jaxnorm.vertex_normals` with that weighting; `"uniform"` is the paper's equal-weight
+          average), `"face"` (flat shading), or a crease angle in degrees
+          (`jaxnorm.corner_normals`: each side of an edge sharper than the angle keeps its own
+          normal, the paper's point R).
         """
         import trimesh
+
+        from ._normals import corner_normals, vertex_normals
 
         if isinstance(mesh, trimesh.Scene):
             mesh = mesh.to_geometry()
@@ -102,56 +106,18 @@ class Mesh(eqx.Module):
         if isinstance(normals, str):
             if normals == "vertex":
                 corner = np.asarray(mesh.vertex_normals, dtype=np.float32)[faces]
+            elif normals in ("uniform", "area", "angle"):
+                corner = np.asarray(vertex_normals(vertices, faces, normals))[faces]
             elif normals == "face":
                 corner = None
             else:
                 raise ValueError(
-                    f"Unknown normals option {normals!r}; use 'vertex', 'face' or a crease "
-                    "angle in degrees."
+                    f"Unknown normals option {normals!r}; use 'vertex', 'uniform', 'area', "
+                    "'angle', 'face' or a crease angle in degrees."
                 )
         else:
-            corner = _crease_normals(mesh, float(normals)).astype(np.float32)
+            corner = np.asarray(corner_normals(vertices, faces, float(normals)))
         return cls(vertices, faces, corner)
-
-
-def _crease_normals(mesh, angle_degrees: float) -> np.ndarray:
-    """Per-corner normals smoothed only across edges flatter than `angle_degrees`.
-
-    Each corner's normal is the sum of the unit face normals of the faces around its vertex that
-    are reachable without crossing a crease (the paper's equal-weight average, eq. 3)."""
-    try:
-        from ._normals import corner_normals
-    except ImportError:
-        corner_normals = None
-    if corner_normals is not None:
-        return np.asarray(corner_normals(mesh.vertices, mesh.faces, angle_degrees))
-    import trimesh
-
-    faces = np.asarray(mesh.faces)
-    face_normals = np.asarray(mesh.face_normals)
-    cosine = np.cos(np.deg2rad(angle_degrees))
-    out = np.zeros((len(faces), 3, 3))
-    # Faces adjacent across an edge that is smooth enough are grouped; each corner sums the
-    # normals of its vertex's faces in the same group.
-    adjacency = mesh.face_adjacency
-    smooth = np.einsum("ij,ij->i", face_normals[adjacency[:, 0]], face_normals[adjacency[:, 1]])
-    edges = adjacency[smooth >= cosine]
-    for f in range(len(faces)):
-        for c in range(3):
-            v = faces[f, c]
-            around = set(np.nonzero((faces == v).any(axis=1))[0])
-            group = {f}
-            frontier = [f]
-            while frontier:
-                g = frontier.pop()
-                for a, b in edges[(edges[:, 0] == g) | (edges[:, 1] == g)]:
-                    h = b if a == g else a
-                    if h in around and h not in group:
-                        group.add(h)
-                        frontier.append(h)
-            out[f, c] = face_normals[sorted(group)].sum(axis=0)
-    del trimesh
-    return out
 
 
 def _check_concrete(mesh: Mesh) -> None:

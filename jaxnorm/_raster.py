@@ -53,6 +53,15 @@ def enumerate_segments(
     return owner, local, valid, total
 
 
+def gather(table: Array, index: Int[Array, " n"]) -> Array:
+    """`table[..., index]` for a component-first table `(..., N)`.
+
+    Written as one `take` along the last axis of a 2-D view: XLA's CPU gather of
+    `table[:, :, index]` on a 3-D array is an order of magnitude slower."""
+    flat = table.reshape(-1, table.shape[-1])
+    return jnp.take(flat, index, axis=1, mode="clip").reshape(table.shape[:-1] + index.shape)
+
+
 def _safe_divide(a: Array, b: Array) -> Array:
     """`a / b` where `b != 0`, else 0, with finite gradients (double where)."""
     ok = b != 0
@@ -79,14 +88,20 @@ def clip_near(
     n_inside = jnp.sum(inside, axis=0)
     # Rotate the corners so the odd one out comes first: the single inside corner (1 inside)
     # or the single outside corner (2 inside). Rotation keeps the winding.
-    odd = jnp.where(n_inside == 1, inside, ~inside)
-    first = jnp.argmax(odd, axis=0)
-    order = (first[None, :] + jnp.arange(3)[:, None]) % 3  # (3, F)
-    data = jnp.concatenate([clip, attributes], axis=0)  # (C, 3, F)
-    data = jnp.take_along_axis(data, order[None], axis=1)
-    distance = jnp.take_along_axis(distance, order, axis=0)
-    a, b, c = data[:, 0], data[:, 1], data[:, 2]
-    da, db, dc = distance[0], distance[1], distance[2]
+    odd = jnp.where((n_inside == 1)[None], inside, ~inside)
+    data = jnp.concatenate([clip, attributes, distance[None]], axis=0)  # (C + 1, 3, F)
+    corners = [data[:, 0], data[:, 1], data[:, 2]]
+    by_one = odd[1][None]
+    by_two = (odd[2] & ~odd[1] & ~odd[0])[None]
+
+    def rotated(k):
+        return jnp.where(
+            by_one, corners[(k + 1) % 3], jnp.where(by_two, corners[(k + 2) % 3], corners[k])
+        )
+
+    a, b, c = rotated(0), rotated(1), rotated(2)
+    da, db, dc = a[-1], b[-1], c[-1]
+    a, b, c = a[:-1], b[:-1], c[:-1]
     sab = _safe_divide(da, da - db)
     sac = _safe_divide(da, da - dc)
     ab = a + sab[None] * (b - a)
@@ -104,18 +119,21 @@ def clip_near(
 
 
 class Primitives(eqx.Module):
-    """Projected triangles with corners sorted top to bottom (window `y` ascending).
+    """Projected triangles, each split at its middle corner into two halves (upper: rows above
+    the middle corner, lower: the others), as a scanline rasterizer walks them.
 
-    - `data`: `(C, 3, P)`; channels `X, Y, Z` (window coordinates) then the attributes.
-    - `short_left`: the two short edges (top-middle, middle-bottom) are on the left.
-    - `row_start`, `num_rows`: first covered pixel row and the number of rows.
-    - `valid`: primitive produces pixels (not culled, clipped away, degenerate or non-finite).
+    Half `q = 2 p + h` of primitive `p` (`h = 0` upper, `1` lower):
+
+    - `edges`: `(4, C, 2P)`: the left edge's start and end corners, then the right edge's,
+      each with channels `X, Y, Z` (window coordinates) then the attributes.
+    - `row_start`, `num_rows`: `(2P,)` first covered pixel row and the number of rows.
+    - `valid`: `(P,)` the primitive produces pixels (not culled, clipped away, degenerate or
+      non-finite).
     """
 
-    data: Float[Array, "C 3 P"]
-    short_left: Bool[Array, " P"]
-    row_start: Int[Array, " P"]
-    num_rows: Int[Array, " P"]
+    edges: Float[Array, "4 C Q"]
+    row_start: Int[Array, " Q"]
+    num_rows: Int[Array, " Q"]
     valid: Bool[Array, " P"]
 
 
@@ -162,22 +180,46 @@ def setup_triangles(
         raise ValueError(f"Unknown cull mode {cull!r}; use 'none', 'back' or 'front'.")
     valid = valid & (signed_area != 0)
 
-    # Sort the corners top to bottom (stable, so equal y keep their order).
-    order = jnp.argsort(data[Y], axis=0, stable=True)  # (3, P)
-    data = jnp.take_along_axis(data, order[None], axis=1)
+    # Sort the corners top to bottom with a three-element sorting network (stable: equal y
+    # keep their order).
+    corners = [data[:, 0], data[:, 1], data[:, 2]]
+    for i, j in ((0, 1), (1, 2), (0, 1)):
+        swap = (corners[j][Y] < corners[i][Y])[None]
+        corners[i], corners[j] = (
+            jnp.where(swap, corners[j], corners[i]),
+            jnp.where(swap, corners[i], corners[j]),
+        )
+    data = jnp.stack(corners, axis=1)
     x0, x1, x2 = data[X]
     y0, y1, y2 = data[Y]
     # The middle corner is right of the long edge (top-bottom) when this cross is negative.
     short_left = (x2 - x0) * (y1 - y0) - (y2 - y0) * (x1 - x0) > 0
 
-    # Rows whose centre y = i + 0.5 satisfies y0 <= y < y2.
+    # Rows whose centre y = i + 0.5 satisfies y0 <= y < y1 (upper half), y1 <= y < y2 (lower).
     limit = height + 1.0
-    top = jnp.ceil(jnp.clip(y0, -1.0, limit) - 0.5).astype(jnp.int32)
-    bottom = jnp.ceil(jnp.clip(y2, -1.0, limit) - 0.5).astype(jnp.int32)  # exclusive
-    row_start = jnp.maximum(top, 0)
-    row_end = jnp.minimum(bottom, height)
-    num_rows = jnp.where(valid, jnp.maximum(row_end - row_start, 0), 0)
-    return Primitives(data, short_left, row_start, num_rows, valid)
+    boundary = jnp.ceil(jnp.clip(data[Y], -1.0, limit) - 0.5).astype(jnp.int32)  # (3, P)
+    boundary = jnp.clip(boundary, 0, height)
+    row_start = jnp.stack([boundary[0], boundary[1]], axis=-1).reshape(-1)
+    row_end = jnp.stack([boundary[1], boundary[2]], axis=-1).reshape(-1)
+    valid_half = jnp.repeat(valid, 2)
+    num_rows = jnp.where(valid_half, jnp.maximum(row_end - row_start, 0), 0)
+    # Edges of each half: the long edge 0 -> 2 and the short edge 0 -> 1 (upper) or 1 -> 2.
+    c0, c1, c2 = data[:, 0], data[:, 1], data[:, 2]
+    left = short_left[None]
+
+    def half(short_a, short_b):
+        return jnp.stack(
+            [
+                jnp.where(left, short_a, c0),
+                jnp.where(left, short_b, c2),
+                jnp.where(left, c0, short_a),
+                jnp.where(left, c2, short_b),
+            ]
+        )  # (4, C, P)
+
+    edges = jnp.stack([half(c0, c1), half(c1, c2)], axis=-1)
+    edges = edges.reshape(edges.shape[:2] + (-1,))
+    return Primitives(edges, row_start, num_rows, valid)
 
 
 class Spans(eqx.Module):
@@ -199,19 +241,18 @@ class Spans(eqx.Module):
     valid: Bool[Array, " S"]
 
 
-def _edge(data: Array, a: int, b: int, y: Array) -> tuple[Array, Array]:
-    """Point of edge `a -> b` (corner indices) at window row height `y`: `(x, all channels)`.
+def _edge_point(a: Array, b: Array, y: Array) -> Array:
+    """The point of edge `a -> b` (corner data `(C, S)`) at window row height `y`, all channels.
 
     `x` is computed as `xa + (y - ya) (xb - xa) / (yb - ya)` so that an exactly representable
     crossing (a centre exactly on an edge) comes out exact and the top-left rule is decided
-    without rounding; the other channels use the same screen-space-linear parameter."""
-    xa, xb = data[X, a], data[X, b]
-    ya, yb = data[Y, a], data[Y, b]
-    height = yb - ya
-    x = xa + _safe_divide((y - ya) * (xb - xa), height)
-    s = _safe_divide(y - ya, height)
-    point = data[:, a] + s[None] * (data[:, b] - data[:, a])
-    return x, point
+    without rounding; the other channels use the screen-space-linear parameter
+    `s = (y - ya) / (yb - ya)`."""
+    height = b[Y] - a[Y]
+    x = a[X] + _safe_divide((y - a[Y]) * (b[X] - a[X]), height)
+    s = _safe_divide(y - a[Y], height)
+    rest = a[Y:] + s[None] * (b[Y:] - a[Y:])
+    return jnp.concatenate([x[None], rest], axis=0)
 
 
 def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Array]:
@@ -222,22 +263,12 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     `(spans, total)` where `total` is the number of spans the scene needs.
     """
     owner, local, valid, total = enumerate_segments(prims.num_rows, capacity)
-    row = prims.row_start[owner] + local
-    data = prims.data[:, :, owner]  # (C, 3, S)
-    y = row.astype(data.dtype) + 0.5
-    upper = y < data[Y, 1]
-    x_long, long_point = _edge(data, 0, 2, y)
-    x_top, top_point = _edge(data, 0, 1, y)
-    x_bottom, bottom_point = _edge(data, 1, 2, y)
-    x_short = jnp.where(upper, x_top, x_bottom)
-    short_point = jnp.where(upper[None], top_point, bottom_point)
-    short_left = prims.short_left[owner]
-    left = jnp.where(short_left[None], short_point, long_point)
-    right = jnp.where(short_left[None], long_point, short_point)
-    x_left = jnp.where(short_left, x_short, x_long)
-    x_right = jnp.where(short_left, x_long, x_short)
-    left = left.at[X].set(x_left)
-    right = right.at[X].set(x_right)
+    row = gather(prims.row_start, owner) + local
+    left_a, left_b, right_a, right_b = gather(prims.edges, owner)  # (C, S) each
+    y = row.astype(left_a.dtype) + 0.5
+    left = _edge_point(left_a, left_b, y)
+    right = _edge_point(right_a, right_b, y)
+    x_left, x_right = left[X], right[X]
     # Columns whose centre x = j + 0.5 satisfies x_left <= x < x_right.
     limit = width + 1.0
     first = jnp.ceil(jnp.clip(x_left, -1.0, limit) - 0.5).astype(jnp.int32)
@@ -245,7 +276,7 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     column_start = jnp.maximum(first, 0)
     column_end = jnp.minimum(last, width)
     num_columns = jnp.where(valid, jnp.maximum(column_end - column_start, 0), 0)
-    spans = Spans(owner, row, left, right, column_start, num_columns, valid)
+    spans = Spans(owner // 2, row, left, right, column_start, num_columns, valid)
     return spans, total
 
 
@@ -274,12 +305,13 @@ def make_fragments(spans: Spans, capacity: int, width: int) -> tuple[Fragments, 
     `(fragments, total)` where `total` is the number of fragments the scene needs.
     """
     owner, local, valid, total = enumerate_segments(spans.num_columns, capacity)
-    column = spans.column_start[owner] + local
-    x_left = spans.left[X][owner]
-    span_width = spans.right[X][owner] - x_left
+    start_row = gather(jnp.stack([spans.column_start, spans.row]), owner)
+    column = start_row[0] + local
+    x_left, x_right = gather(jnp.stack([spans.left[X], spans.right[X]]), owner)
+    span_width = x_right - x_left
     x = column.astype(x_left.dtype) + 0.5
     t = _safe_divide(x - x_left, span_width)
-    pixel = jnp.where(valid, spans.row[owner] * width + column, -1)
+    pixel = jnp.where(valid, start_row[1] * width + column, -1)
     return Fragments(owner, local, column, pixel, t, valid), total
 
 

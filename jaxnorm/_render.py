@@ -134,8 +134,14 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "capacities() needs concrete mesh and camera values; call it outside jit/vmap/grad "
             "and pass the result to render(..., capacities=...)."
         )
+    spans, fragments, longest = _exact_counts(mesh, camera, cull)
+    return Capacities(_round_up(spans, 256), _round_up(fragments, 1024), _round_up(longest, 8))
+
+
+def _exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int]:
+    """Spans, fragments and the longest span the scene needs (max over a camera batch)."""
     if mesh.num_faces == 0:
-        return Capacities(1, 1, 1)
+        return 0, 0, 0
     if camera.eye.ndim > 1:
         batch = camera.eye.shape[:-1]
         flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch) :]), camera)
@@ -143,12 +149,10 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
         spans = int(jnp.max(count(flat)))
         span_capacity = _round_up(spans, 256)
         totals, longest = jax.vmap(lambda c: _count_fragments(mesh, c, cull, span_capacity))(flat)
-        fragments, longest = int(jnp.max(totals)), int(jnp.max(longest))
-    else:
-        spans = int(_count_spans(mesh, camera, cull))
-        span_capacity = _round_up(spans, 256)
-        fragments, longest = (int(v) for v in _count_fragments(mesh, camera, cull, span_capacity))
-    return Capacities(span_capacity, _round_up(fragments, 1024), _round_up(longest, 8))
+        return spans, int(jnp.max(totals)), int(jnp.max(longest))
+    spans = int(_count_spans(mesh, camera, cull))
+    fragments, longest = _count_fragments(mesh, camera, cull, _round_up(spans, 256))
+    return spans, int(fragments), int(longest)
 
 
 _automatic_capacities = capacities
@@ -261,9 +265,12 @@ def _render(
     owner = fragments.span
     t = fragments.t
     t_row = t[None]
-    ends = jnp.concatenate(
-        [left[_POSITION], left[2:3], right[_POSITION], right[2:3], normal_left, normal_right]
-    )[:, owner]  # (14, K)
+    ends = _raster.gather(
+        jnp.concatenate(
+            [left[_POSITION], left[2:3], right[_POSITION], right[2:3], normal_left, normal_right]
+        ),
+        owner,
+    )  # (14, K)
     position = ends[0:3] + t_row * (ends[4:7] - ends[0:3])
     depth = ends[3] + t * (ends[7] - ends[3])
     na, nb = ends[8:11], ends[11:14]
@@ -291,11 +298,11 @@ def _render(
     visible = fragments.valid & (depth >= 0) & (depth <= 1)
     winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
     covered = winner < caps.fragments
-    index = jnp.minimum(winner, caps.fragments - 1)
-    image = jnp.where(covered[None], colour[:, index], 0).astype(dtype)
-    normal_image = jnp.where(covered[None], normal[:, index], 0)
-    depth_image = jnp.where(covered, depth[index], 1)
-    triangle = jnp.where(covered, span_face[owner[index]], -1)
+    visible_index = jnp.minimum(winner, caps.fragments - 1)
+    image = jnp.where(covered[None], _raster.gather(colour, visible_index), 0).astype(dtype)
+    normal_image = jnp.where(covered[None], _raster.gather(normal, visible_index), 0)
+    depth_image = jnp.where(covered, depth[visible_index], 1)
+    triangle = jnp.where(covered, span_face[owner[visible_index]], -1)
 
     if check:
         recurrent = any(m.recurrent for m in methods)
@@ -424,11 +431,74 @@ def render(
             or needed[1] > capacities.fragments
             or (recurrent and needed[2] > capacities.span_length)
         ):
-            more = "at least " if needed[0] > capacities.spans else ""
+            if needed[0] > capacities.spans:  # the fragment count is then incomplete
+                needed = _exact_counts(mesh, camera, cull)
             raise ValueError(
-                f"The scene needs {needed[0]} spans, {more}{needed[1]} fragments and spans up to "
+                f"The scene needs {needed[0]} spans, {needed[1]} fragments and spans up to "
                 f"{needed[2]} pixels long, more than the capacities {tuple(capacities)} "
                 "(spans, fragments, span_length); pass larger capacities or leave them None "
                 "(computed automatically)."
             )
     return result
+
+
+def render_views(
+    mesh: Mesh,
+    cameras: Camera,
+    lights: Light | Sequence[Light],
+    material: Material | None = None,
+    method: str | AbstractInterpolator | Sequence[str | AbstractInterpolator] = "linear",
+    *,
+    devices: Sequence[jax.Device] | None = None,
+    capacities: Capacities | None = None,
+    **options,
+) -> RenderResult:
+    """Render many views of one scene, the views sharded over devices.
+
+    **Arguments:**
+
+    - `mesh`, `lights`, `material`, `method`: as for `render` (shared by every view).
+    - `cameras`: a `Camera` whose array leaves have a leading batch axis `(B, ...)` (stack
+      cameras of one image size with `jax.tree.map(lambda *v: jnp.stack(v), *cameras)`).
+    - `devices`: devices to shard the views over (default `jax.devices()`); the batch is padded
+      to a multiple of their number and the padding dropped.
+    - `capacities`: default: enough for every view (`jaxnorm.capacities` on the batch).
+    - `**options`: `shading`, `cull`, `triangle_method`, `fallback` as for `render`.
+
+    **Returns:**
+
+    A `RenderResult` whose arrays have a leading axis `B`, sharded over `devices`
+    (`jax.sharding.NamedSharding` on a one-axis device mesh named `"views"`).
+    """
+    if not isinstance(cameras, Camera) or cameras.eye.ndim != 2:
+        raise ValueError(
+            "`cameras` must be a Camera with a leading batch axis on its leaves (eye (B, 3))."
+        )
+    devices = list(jax.devices() if devices is None else devices)
+    if not devices:
+        raise ValueError("`devices` is empty.")
+    batch = cameras.eye.shape[0]
+    cull = options.get("cull", "none")
+    if capacities is None:
+        capacities = _automatic_capacities(mesh, cameras, cull=cull)
+    padded = -(-batch // len(devices)) * len(devices)
+
+    def pad(v):
+        extra = jnp.broadcast_to(v[-1:], (padded - batch,) + v.shape[1:])
+        return jnp.concatenate([v, extra]) if padded > batch else v
+
+    cameras = jax.tree_util.tree_map(pad, cameras)
+    grid = jax.sharding.Mesh(np.asarray(devices), ("views",))
+    sharding = jax.sharding.NamedSharding(grid, jax.sharding.PartitionSpec("views"))
+    cameras = jax.device_put(cameras, sharding)
+    result = _render_batch(mesh, cameras, lights, material, method, capacities, options)
+    return jax.tree_util.tree_map(lambda v: v[:batch], result)
+
+
+@eqx.filter_jit
+def _render_batch(mesh, cameras, lights, material, method, capacities, options):
+    return jax.vmap(
+        lambda camera: render(
+            mesh, camera, lights, material, method, capacities=capacities, **options
+        )
+    )(cameras)
