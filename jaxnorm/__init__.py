@@ -49,6 +49,7 @@ from ._render import Capacities as Capacities
 from ._render import RenderResult as RenderResult
 from ._render import capacities as capacities
 from ._render import render as render
+from ._render import render_views as render_views
 from ._shading import Light as Light
 from ._shading import Material as Material
 from ._shading import shade as shade
