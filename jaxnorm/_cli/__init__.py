@@ -9,7 +9,7 @@ import importlib
 import sys
 
 # Sub-command modules, in the order `jaxnorm --help` lists them.
-_COMMANDS = ("demo", "fit", "bounds", "claims")
+_COMMANDS = ("demo", "fit", "bounds", "claims", "render")
 
 
 def build_parser() -> argparse.ArgumentParser:
