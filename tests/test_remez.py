@@ -1,0 +1,202 @@
+"""Remez exchange against closed forms, an LP reference and the equioscillation theorem."""
+
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+import pytest
+from scipy.optimize import brentq, linprog
+
+import fitting
+
+SUCCESS = optx.RESULTS.successful
+
+
+class Trig(eqx.Module):
+    """A random smooth function sum_k amp_k cos(freq_k x + phase_k); arrays are pytree leaves,
+    so new random draws do not recompile."""
+
+    amp: jax.Array
+    freq: jax.Array
+    phase: jax.Array
+
+    def __call__(self, x):
+        x = jnp.asarray(x)
+        flat = jnp.reshape(x, (1, -1))
+        terms = self.amp[:, None] * jnp.cos(self.freq[:, None] * flat + self.phase[:, None])
+        return jnp.reshape(jnp.sum(terms, axis=0), x.shape)
+
+
+def _assert_equioscillates(fit, degree, rtol):
+    errors = np.asarray(fit.extrema_errors)
+    assert errors.shape == (degree + 2,) and np.all(np.isfinite(errors))
+    assert np.all(np.sign(errors[1:]) == -np.sign(errors[:-1])), errors
+    assert np.all(np.diff(np.asarray(fit.extrema)) > 0)
+    level = np.abs(errors)
+    assert level.max() - level.min() <= rtol * level.max()
+    assert float(fit.max_error) == pytest.approx(level.max(), rel=rtol)
+
+
+@pytest.mark.parametrize(
+    "name, f, df, a, b",
+    [
+        ("exp", np.exp, np.exp, 0.0, 1.0),
+        (
+            "1/sqrt(2+z)",
+            lambda z: 1 / np.sqrt(2 + z),
+            lambda z: -0.5 * (2 + z) ** -1.5,
+            math.sqrt(2),
+            2.0,
+        ),
+        ("-log", lambda z: -np.log(z), lambda z: -1 / z, 1.0, 3.0),
+    ],
+)
+def test_degree_one_closed_form(name, f, df, a, b):
+    # Convex f: slope = secant slope m; f'(xi) = m; intercept midway between the chord and the
+    # tangent at xi; error = half the gap.
+    m = (f(b) - f(a)) / (b - a)
+    xi = brentq(lambda x: df(x) - m, a, b, xtol=1e-15)
+    chord = f(a) - m * a
+    tangent = f(xi) - m * xi
+    intercept = 0.5 * (chord + tangent)
+    error = 0.5 * abs(chord - tangent)
+    fn = fitting.Expr({"exp": "exp(z)", "-log": "-log(z)"}.get(name, name))
+    fit = fitting.remez(fn, a, b, 1)
+    assert fit.result == SUCCESS
+    np.testing.assert_allclose(fit.coefficients, [intercept, m], rtol=1e-12)
+    assert float(fit.max_error) == pytest.approx(error, rel=1e-11)
+    np.testing.assert_allclose(fit.extrema, [a, xi, b], rtol=1e-7)  # xi: flat extremum
+    _assert_equioscillates(fit, 1, 1e-12)
+
+
+def test_abs_degree_two():
+    fit = fitting.remez(jnp.abs, -1.0, 1.0, 2)
+    np.testing.assert_allclose(fit.coefficients, [0.125, 0.0, 1.0], atol=1e-13)
+    assert float(fit.max_error) == pytest.approx(0.125, rel=1e-13)
+    _assert_equioscillates(fit, 2, 1e-12)
+
+
+def _lp_minimax(f, a, b, degree, num=4001):
+    """Discrete minimax on a dense grid by linear programming (independent of Remez)."""
+    x = np.linspace(a, b, num)
+    v = np.vander(x, degree + 1, increasing=True)
+    y = f(x)
+    ones = np.ones((num, 1))
+    a_ub = np.block([[v, -ones], [-v, -ones]])
+    b_ub = np.concatenate([y, -y])
+    cost = np.zeros(degree + 2)
+    cost[-1] = 1
+    out = linprog(
+        cost,
+        A_ub=a_ub,
+        b_ub=b_ub,
+        bounds=[(None, None)] * (degree + 2),
+        method="highs",
+        options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},
+    )
+    assert out.status == 0
+    return out.x[:-1], out.x[-1]
+
+
+@pytest.mark.parametrize("degree", [4])
+def test_exp_against_linear_programming(degree):
+    coefficients, level = _lp_minimax(np.exp, -1.0, 1.0, degree)
+    fit = fitting.remez(jnp.exp, -1.0, 1.0, degree)
+    # The LP optimum on a grid is a lower bound on the true minimax error; the true error of
+    # the LP polynomial over the reals is an upper bound. Grid spacing 5e-4 makes both within
+    # ~1e-6 relative of E*.
+    lp_true = float(fitting.error_bounds(jnp.exp, coefficients, -1.0, 1.0).max_abs_error)
+    assert level * (1 - 1e-12) <= float(fit.max_error) <= lp_true * (1 + 1e-12)
+    assert float(fit.max_error) == pytest.approx(level, rel=1e-5)
+    np.testing.assert_allclose(fit.coefficients, coefficients, rtol=1e-4, atol=1e-8)
+
+
+@pytest.mark.parametrize("degree", [2, 6])
+def test_equioscillation_on_random_smooth_functions(degree):
+    rng = np.random.default_rng(100 + degree)
+    for _ in range(3):
+        f = Trig(
+            jnp.asarray(rng.normal(size=4)),
+            jnp.asarray(rng.uniform(0.5, 4.0, size=4)),
+            jnp.asarray(rng.uniform(0.0, 2 * np.pi, size=4)),
+        )
+        fit = fitting.remez(f, -1.0, 1.0, degree)
+        assert fit.result == SUCCESS
+        # Levelled to rtol = 1e-13 or to the rounding floor 8 eps max|f| of evaluating the
+        # error, whichever is larger: 1e-12 relative whenever E >= ~2e-3 max|f|.
+        scale = float(jnp.max(jnp.abs(f(jnp.linspace(-1.0, 1.0, 101)))))
+        floor = 8 * np.finfo(float).eps * scale / float(fit.max_error)
+        _assert_equioscillates(fit, degree, max(1e-12, 1.01 * floor))
+        # No point of [-1, 1] has a larger error than the equioscillation level.
+        x = np.linspace(-1.0, 1.0, 20001)
+        dense = np.abs(np.asarray(f(jnp.asarray(x)) - fit(jnp.asarray(x))))
+        assert dense.max() <= float(fit.max_error) * (1 + 1e-12)
+
+
+def test_relative_and_custom_weight():
+    f = fitting.Expr("1/sqrt(2+z)")
+    a, b = math.sqrt(2), 2.0
+    fit = fitting.remez(f, a, b, 2, weight="relative")
+    x = np.asarray(fit.extrema)
+    fx = 1 / np.sqrt(2 + x)
+    relative = (fx - np.polyval(np.asarray(fit.coefficients)[::-1], x)) / fx
+    np.testing.assert_allclose(relative, fit.extrema_errors, rtol=1e-9)
+    # Relative weight: the rounding floor is 8 eps (w f = 1), i.e. 5e-11 relative to E=4e-5.
+    _assert_equioscillates(fit, 2, 1.01 * 8 * np.finfo(float).eps / float(fit.max_error))
+    # A custom weight equal to 1/f gives the same polynomial.
+    custom = fitting.remez(f, a, b, 2, weight=lambda z: jnp.sqrt(2 + z))
+    np.testing.assert_allclose(custom.coefficients, fit.coefficients, rtol=1e-12)
+    # The relative minimax has a smaller relative error than the absolute one, and vice versa.
+    absolute = fitting.remez(f, a, b, 2)
+    rel_of_abs = fitting.error_bounds(f, absolute.coefficients, a, b).max_rel_error
+    assert float(fit.max_error) < float(rel_of_abs)
+
+
+def test_chebyshev_fits_are_not_better_than_minimax():
+    f = fitting.Expr("1/sqrt(2+z)")
+    a, b = math.sqrt(2), 2.0
+    for degree in (1, 2):
+        best = float(fitting.remez(f, a, b, degree).max_error)
+        for fit in (
+            fitting.chebyshev_interpolant(f, a, b, degree),
+            fitting.chebyshev_series(f, a, b, degree),
+        ):
+            error = float(fitting.error_bounds(f, fit.coefficients, a, b).max_abs_error)
+            assert best <= error <= 1.2 * best
+
+
+def test_new_domain_does_not_recompile():
+    f = fitting.Expr("exp(z)")
+    fitting.remez(f, 0.0, 1.0, 3)
+    before = fitting._remez._remez_jit._cached._cache_size()
+    fitting.remez(f, 0.5, 2.0, 3)
+    assert fitting._remez._remez_jit._cached._cache_size() == before
+
+
+def test_errors():
+    f = fitting.Expr("1/sqrt(2+z)")
+    with pytest.raises(ValueError, match="not finite at z"):
+        fitting.remez(f, -3.0, 0.0, 2)
+    with pytest.raises(ValueError, match="not finite at z = -2"):
+        fitting.remez(f, -2.0, 0.0, 2)
+    with pytest.raises(ValueError, match="a < b"):
+        fitting.remez(f, 2.0, 1.0, 2)
+    with pytest.raises(ValueError, match="too high for float64"):
+        fitting.remez(fitting.Expr("z**2 + 1"), 0.0, 1.0, 3)
+    with pytest.raises(ValueError, match="f != 0"):
+        fitting.remez(jnp.sin, -1.0, 1.0, 2, weight="relative")
+    with pytest.raises(ValueError, match="weight"):
+        fitting.remez(f, 0.0, 1.0, 2, weight="uniform")
+    with pytest.raises(ValueError, match="non-negative integer"):
+        fitting.remez(f, 0.0, 1.0, 1.5)
+
+
+def test_non_convergence_status_and_throw():
+    fit = fitting.remez(jnp.exp, -1.0, 1.0, 6, max_steps=1, throw=False)
+    assert fit.result == optx.RESULTS.nonlinear_max_steps_reached
+    assert int(fit.iterations) == 1
+    with pytest.raises(Exception, match="maximum number of steps"):
+        fitting.remez(jnp.exp, -1.0, 1.0, 6, max_steps=1)
