@@ -1,0 +1,283 @@
+"""`jaxnorm render`: render a mesh with one method, benchmark it, or compare every method."""
+
+import argparse
+import inspect
+import json
+import math
+
+
+def _vector(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected x,y,z numbers; got {text!r}") from None
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected three finite numbers x,y,z; got {text!r}")
+    return values
+
+
+def add_parser(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "render",
+        help="render a mesh with Phong shading and a chosen normal method",
+        description=(
+            "Render MESH (any file trimesh loads) or a built-in mesh with the scanline Phong "
+            "renderer. Conventions follow OpenGL (gluLookAt, gluPerspective, glOrtho)."
+        ),
+    )
+    parser.add_argument("mesh", nargs="?", help="mesh file (OBJ, PLY, STL, GLB, ...)")
+    parser.add_argument(
+        "--builtin",
+        metavar="NAME[:DETAIL]",
+        help="built-in mesh: icosphere:N, uv_sphere:N, torus:N, capsule:N, box",
+    )
+    parser.add_argument("--width", type=int, default=256)
+    parser.add_argument("--height", type=int, default=256)
+    parser.add_argument("--eye", type=_vector, default=(0.0, 0.0, 3.0), metavar="X,Y,Z")
+    parser.add_argument("--target", type=_vector, default=(0.0, 0.0, 0.0), metavar="X,Y,Z")
+    parser.add_argument("--up", type=_vector, default=(0.0, 1.0, 0.0), metavar="X,Y,Z")
+    parser.add_argument("--fov-y", type=float, default=45.0, metavar="DEG")
+    parser.add_argument("--near", type=float, default=0.1)
+    parser.add_argument("--far", type=float, default=100.0)
+    parser.add_argument(
+        "--ortho", type=float, default=None, metavar="SCALE", help="orthographic, half-height"
+    )
+    parser.add_argument("--light", type=_vector, default=(2.0, 2.0, 3.0), metavar="X,Y,Z")
+    parser.add_argument(
+        "--directional", action="store_true", help="--light is a direction towards the light"
+    )
+    parser.add_argument(
+        "--method",
+        default="linear",
+        metavar="NAME[:DENOMINATOR]",
+        help="normal method (as `jaxnorm demo` lists); e.g. dichotomy:eq9 for the printed eq. 9",
+    )
+    parser.add_argument("--ka", type=float, default=0.1)
+    parser.add_argument("--kd", type=float, default=0.7)
+    parser.add_argument("--ks", type=float, default=0.4)
+    parser.add_argument("--shininess", type=float, default=32.0)
+    parser.add_argument("--albedo", type=_vector, default=(0.8, 0.8, 0.8), metavar="R,G,B")
+    parser.add_argument("--shading", choices=("phong", "blinn-phong"), default="phong")
+    parser.add_argument("--cull", choices=("none", "back", "front"), default="none")
+    parser.add_argument(
+        "--normals",
+        default=None,
+        help="vertex normals: vertex (from the file), uniform, area, angle, face, or a crease "
+        "angle in degrees",
+    )
+    parser.add_argument("-o", "--output", default="render.png", help="PNG path")
+    parser.add_argument("--npy", default=None, help="also save the raw float image (H, W, 3)")
+    parser.add_argument(
+        "--bench",
+        type=int,
+        default=0,
+        metavar="N",
+        help="time N renders after compiling; print JSON timings",
+    )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="render every method; write a sheet of images and error heat maps vs linear",
+    )
+    parser.set_defaults(func=run)
+
+
+def _scene(args):
+    import jaxnorm
+
+    if (args.mesh is None) == (args.builtin is None):
+        raise ValueError("Give exactly one of MESH (a file) or --builtin NAME[:DETAIL].")
+    if args.builtin is not None:
+        spec = args.builtin
+        if spec.partition(":")[0] not in ("icosphere", "uv_sphere", "torus", "capsule", "box"):
+            raise ValueError(f"Unknown built-in mesh {spec!r}.")
+        source = spec
+    else:
+        import os
+
+        if not os.path.exists(args.mesh):
+            raise ValueError(f"Mesh file {args.mesh!r} does not exist.")
+        source = args.mesh
+    normals = args.normals
+    if normals is not None:
+        try:
+            normals = float(normals)
+        except ValueError:
+            pass
+    mesh = jaxnorm.load_mesh(source, normals=normals)
+    camera = jaxnorm.Camera(
+        args.eye,
+        args.target,
+        args.up,
+        width=args.width,
+        height=args.height,
+        fov_y=args.fov_y,
+        near=args.near,
+        far=args.far,
+        ortho_scale=args.ortho,
+    )
+    light = jaxnorm.Light(args.light, directional=args.directional)
+    material = jaxnorm.Material(args.ka, args.kd, args.ks, args.shininess, args.albedo)
+    return mesh, camera, light, material
+
+
+def method_from_spec(spec: str):
+    """`NAME` or `NAME:DENOMINATOR` (e.g. `dichotomy:eq9`) to a method object."""
+    import jaxnorm
+
+    name, _, denominator = spec.partition(":")
+    if denominator:
+        return jaxnorm.get_interpolator(name, denominator=denominator)
+    return jaxnorm.get_interpolator(name)
+
+
+def _save_png(path: str, image) -> None:
+    import numpy as np
+    from PIL import Image
+
+    pixels = np.clip(np.asarray(image, dtype=np.float64), 0, 1)
+    Image.fromarray(np.round(pixels * 255).astype(np.uint8)).save(path)
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    import jaxnorm
+
+    if args.bench < 0:
+        raise ValueError(f"--bench must be >= 0; got {args.bench}.")
+    mesh, camera, light, material = _scene(args)
+    if args.compare:
+        return _compare(args, mesh, camera, light, material)
+    options = dict(shading=args.shading, cull=args.cull)
+    method = method_from_spec(args.method)
+    result = jaxnorm.render(mesh, camera, light, material, method, **options)
+    _save_png(args.output, result.image)
+    if args.npy:
+        np.save(args.npy, np.asarray(result.image))
+    print(
+        f"wrote {args.output}: {args.width}x{args.height}, {mesh.num_faces} faces, "
+        f"{int(result.num_fragments)} fragments, {int(np.sum(result.coverage))} pixels covered, "
+        f"method {args.method}"
+    )
+    if args.bench:
+        print(json.dumps(bench(mesh, camera, light, material, method, args.bench, options)))
+    return 0
+
+
+def bench(mesh, camera, light, material, method, repeats: int, options: dict) -> dict:
+    """Compile time, forward and gradient medians (ms), fragments and peak memory of one scene.
+
+    The gradient is of the mean image with respect to the light position. Mesh and camera are
+    arguments of the compiled functions (not constants folded into them)."""
+    import jax
+
+    import jaxnorm
+    from jaxnorm._benchmark import peak_rss_mb, time_jitted
+
+    caps = jaxnorm.capacities(mesh, camera, cull=options.get("cull", "none"))
+
+    def forward(mesh, camera, position):
+        lights = jaxnorm.Light(position, light.colour, directional=light.directional)
+        return jaxnorm.render(mesh, camera, lights, material, method, capacities=caps, **options)
+
+    def image(mesh, camera, position):
+        return forward(mesh, camera, position).image
+
+    def gradient(mesh, camera, position):
+        return jax.grad(lambda p: image(mesh, camera, p).mean())(position)
+
+    fwd = time_jitted(image, mesh, camera, light.position, repeats=repeats)
+    grad = time_jitted(gradient, mesh, camera, light.position, repeats=repeats)
+    fragments = int(forward(mesh, camera, light.position).num_fragments)
+    return {
+        "compile_s": round(fwd.compile_s, 3),
+        "forward_ms_median": round(1000 * fwd.median_s, 3),
+        "grad_ms_median": round(1000 * grad.median_s, 3),
+        "grad_compile_s": round(grad.compile_s, 3),
+        "fragments": fragments,
+        "peak_rss_mb": round(peak_rss_mb(), 1),
+    }
+
+
+def _compare(args, mesh, camera, light, material) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    import jaxnorm
+
+    names = []
+    for info in jaxnorm.methods():
+        if info.kind != "interpolator":
+            continue
+        names.append(info.name)
+        if "denominator" in inspect.signature(info.cls).parameters:
+            names += [f"{info.name}:eq8", f"{info.name}:eq9"]  # the paper's printed polynomials
+    if "linear" not in names:
+        raise ValueError("The comparison needs the 'linear' method as its reference.")
+    names.remove("linear")
+    names.insert(0, "linear")
+    options = dict(shading=args.shading, cull=args.cull)
+    caps = jaxnorm.capacities(mesh, camera, cull=args.cull)
+    results = {
+        name: jaxnorm.render(
+            mesh, camera, light, material, method_from_spec(name), capacities=caps, **options
+        )
+        for name in names
+    }
+    reference = results["linear"]
+    covered = np.asarray(reference.coverage)
+    ref_image = np.asarray(reference.image, dtype=np.float64)
+    ref_normal = np.asarray(reference.normal, dtype=np.float64)
+    rows = []
+    errors = {}
+    for name in names:
+        image = np.asarray(results[name].image, dtype=np.float64)
+        normal = np.asarray(results[name].normal, dtype=np.float64)
+        error = np.abs(np.clip(image, 0, 1) - np.clip(ref_image, 0, 1)).max(axis=-1)
+        mse = float(np.mean((np.clip(image, 0, 1) - np.clip(ref_image, 0, 1)) ** 2))
+        psnr = math.inf if mse == 0 else 10 * math.log10(1 / mse)
+        # atan2(|a x b|, a.b): accurate for tiny angles, unlike arccos of a rounded cosine.
+        sine = np.linalg.norm(np.cross(normal, ref_normal), axis=-1)
+        angle = np.degrees(np.arctan2(sine, np.sum(normal * ref_normal, axis=-1)))
+        angle = angle[covered] if covered.any() else np.zeros(1)
+        length = np.linalg.norm(normal, axis=-1)[covered] if covered.any() else np.ones(1)
+        rows.append(
+            (name, psnr, float(angle.max()), float(np.abs(length - 1).max()), float(error.max()))
+        )
+        errors[name] = error
+    print(f"{'method':<22} {'PSNR dB':>9} {'max angle deg':>14} {'max |len-1|':>12} {'max err':>9}")
+    for name, psnr, angle, length, err in rows:
+        print(f"{name:<22} {psnr:>9.2f} {angle:>14.4g} {length:>12.3g} {err:>9.3g}")
+    columns = min(len(names), 5)
+    blocks = -(-len(names) // columns)
+    figure, axes = plt.subplots(
+        2 * blocks,
+        columns,
+        figsize=(2.3 * columns + 1.2, 4.6 * blocks + 0.4),
+        squeeze=False,
+        layout="constrained",
+    )
+    for axis in axes.ravel():
+        axis.set_axis_off()
+    top = max(max(float(e.max()) for e in errors.values()), 2e-6)
+    norm = matplotlib.colors.LogNorm(vmin=1e-6, vmax=top)
+    for k, (name, psnr, angle, _, err) in enumerate(rows):
+        image_axis = axes[2 * (k // columns), k % columns]
+        error_axis = axes[2 * (k // columns) + 1, k % columns]
+        image_axis.imshow(np.clip(np.asarray(results[name].image), 0, 1))
+        image_axis.set_title(name, fontsize=9)
+        shown = error_axis.imshow(np.maximum(errors[name], 1e-6), cmap="inferno", norm=norm)
+        label = "reference" if name == "linear" else f"PSNR {psnr:.1f} dB\nmax {angle:.3g} deg"
+        error_axis.set_title(label, fontsize=8)
+    figure.colorbar(shown, ax=axes.ravel().tolist(), shrink=0.6, label="|RGB - linear|")
+    figure.suptitle(
+        f"{mesh.num_faces} faces, {args.width}x{args.height}: each method vs linear", fontsize=10
+    )
+    figure.savefig(args.output, dpi=110)
+    plt.close(figure)
+    print(f"wrote {args.output}")
+    return 0
