@@ -269,8 +269,13 @@ def keys_to_float32(keys: np.ndarray) -> np.ndarray:
 class Float32Error(eqx.Module):
     """The exact maximum error over every float32 in `[a, b]` (see `float32_error`).
 
-    - `max_abs_error`, `argmax_abs`: `max |p32(x) - f(x)|` and the float32 `x` attaining it.
+    - `max_abs_error`, `argmax_abs`: `max |p32(x) - f(x)|` and the float32 `x` attaining it,
+      with `p32` strict IEEE float32 Horner (every multiply and add rounded separately).
     - `max_rel_error`, `argmax_rel`: `max |p32(x) - f(x)| / |f(x)|` and where.
+    - `jit_max_abs_error`, `jit_max_rel_error`: the same with `fitting.horner` compiled by
+      XLA on the default backend, as the renderer runs it; XLA may fuse a multiply and the
+      following add into one FMA (one rounding), so these can differ from the strict values
+      by about one float32 ulp.
     - `count`: how many float32 numbers were checked.
     """
 
@@ -278,14 +283,22 @@ class Float32Error(eqx.Module):
     argmax_abs: float = eqx.field(static=True)
     max_rel_error: float = eqx.field(static=True)
     argmax_rel: float = eqx.field(static=True)
+    jit_max_abs_error: float = eqx.field(static=True)
+    jit_max_rel_error: float = eqx.field(static=True)
     count: int = eqx.field(static=True)
 
 
 @jax.jit
-def _float32_chunk(coefficients32, x32, reference):
-    p = horner(coefficients32, x32).astype(reference.dtype)
-    err = jnp.abs(p - reference)
-    return err, err / jnp.abs(reference)
+def _horner_jit(coefficients32, x32):
+    return horner(coefficients32, x32)
+
+
+def _strict_horner32(c32: np.ndarray, x32: np.ndarray) -> np.ndarray:
+    # numpy float32 arrays: each operation rounds to float32, never contracted to an FMA.
+    p = np.full_like(x32, c32[-1])
+    for c in c32[-2::-1]:
+        p = p * x32 + c
+    return p
 
 
 def float32_error(
@@ -299,10 +312,12 @@ def float32_error(
 ) -> Float32Error:
     """Exact maximum absolute and relative error over every float32 `x` in `[a, b]` of
     `p32(x) = horner(float32(coefficients), x)` evaluated in float32 (one multiply and one add
-    per degree, as the renderer does), against `fn(x)` evaluated in float64.
+    per degree, as a shader does), against `fn(x)` evaluated in float64.
 
     The float32 numbers are enumerated through their bit patterns (`float32_grid`); for
-    `[sqrt(2), 2]` that is 3.5 million numbers.
+    `[sqrt(2), 2]` that is 4.9 million numbers. Two evaluations are checked: strict IEEE
+    float32 (numpy; separately rounded multiply and add) and the XLA-compiled
+    `fitting.horner` that the renderer runs (which may use fused multiply-adds).
 
     **Arguments:**
 
@@ -327,7 +342,7 @@ def float32_error(
             "jax.config.update('jax_enable_x64', True)."
         )
     a, b = _check_domain(a, b)
-    c32 = jnp.asarray(_check_coefficients(coefficients).astype(np.float32))
+    c32 = _check_coefficients(coefficients).astype(np.float32)
     first, last = float32_grid(a, b)
     count = last - first + 1
     if count < 1:
@@ -339,16 +354,24 @@ def float32_error(
         )
     best_abs = (-1.0, 0.0)
     best_rel = (-1.0, 0.0)
+    jit_abs = jit_rel = -1.0
     for start in range(first, last + 1, chunk):
         x32 = keys_to_float32(np.arange(start, min(start + chunk, last + 1)))
-        reference = jnp.asarray(fn(jnp.asarray(x32, jnp.float64)))
-        if not bool(jnp.all(jnp.isfinite(reference))):
+        reference = np.asarray(fn(jnp.asarray(x32, jnp.float64)), np.float64)
+        if not np.all(np.isfinite(reference)):
             raise ValueError(f"f is not finite at some float32 point of [{a}, {b}].")
-        err, rel = _float32_chunk(c32, jnp.asarray(x32), reference)
-        k = int(jnp.argmax(err))
-        if float(err[k]) > best_abs[0]:
+        err = np.abs(_strict_horner32(c32, x32).astype(np.float64) - reference)
+        rel = err / np.abs(reference)
+        k = int(np.argmax(err))
+        if err[k] > best_abs[0]:
             best_abs = (float(err[k]), float(x32[k]))
-        k = int(jnp.argmax(rel))
-        if float(rel[k]) > best_rel[0]:
+        k = int(np.argmax(rel))
+        if rel[k] > best_rel[0]:
             best_rel = (float(rel[k]), float(x32[k]))
-    return Float32Error(best_abs[0], best_abs[1], best_rel[0], best_rel[1], int(count))
+        p_jit = np.asarray(_horner_jit(jnp.asarray(c32), jnp.asarray(x32)), np.float64)
+        err_jit = np.abs(p_jit - reference)
+        jit_abs = max(jit_abs, float(err_jit.max()))
+        jit_rel = max(jit_rel, float((err_jit / np.abs(reference)).max()))
+    return Float32Error(
+        best_abs[0], best_abs[1], best_rel[0], best_rel[1], jit_abs, jit_rel, int(count)
+    )

@@ -64,6 +64,8 @@ def run(args: argparse.Namespace) -> int:
         "float32_max_abs_error": exhaustive.max_abs_error,
         "float32_argmax_abs": exhaustive.argmax_abs,
         "float32_max_rel_error": exhaustive.max_rel_error,
+        "float32_jit_max_abs_error": exhaustive.jit_max_abs_error,
+        "float32_jit_max_rel_error": exhaustive.jit_max_rel_error,
         "float32_count": exhaustive.count,
     }
     if args.json:
@@ -80,5 +82,9 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"  {'exact max, float32 Horner':28} {out['float32_max_abs_error']:12.6g} "
         f"{out['float32_max_rel_error']:12.6g}   ({exhaustive.count} float32 numbers)"
+    )
+    print(
+        f"  {'exact max, XLA-compiled':28} {out['float32_jit_max_abs_error']:12.6g} "
+        f"{out['float32_jit_max_rel_error']:12.6g}   (may fuse multiply-add)"
     )
     return 0

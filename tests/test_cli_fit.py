@@ -1,0 +1,123 @@
+"""`jaxnorm fit`, `jaxnorm bounds`, `jaxnorm claims` (the aggregator) from the command line."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import fitting
+import jaxnorm._claims as claims
+from jaxnorm._cli import main
+
+
+def _run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_fit_json(capsys):
+    code, out, _ = _run(
+        capsys,
+        "fit",
+        "--function",
+        "1/sqrt(2+z)",
+        "--domain",
+        "sqrt(2),2",
+        "--degree",
+        "2",
+        "--json",
+    )
+    assert code == 0
+    data = json.loads(out)
+    assert {"coefficients", "max_abs_error", "max_rel_error", "extrema", "iterations"} <= set(data)
+    reference = fitting.remez(fitting.Expr("1/sqrt(2+z)"), math.sqrt(2), 2.0, 2)
+    np.testing.assert_allclose(data["coefficients"], reference.coefficients, rtol=1e-14)
+    assert data["max_abs_error"] == pytest.approx(float(reference.max_error), rel=1e-12)
+    assert len(data["extrema"]) == 4 and data["iterations"] >= 1
+
+
+def test_fit_table_and_relative(capsys):
+    code, out, _ = _run(
+        capsys,
+        "fit",
+        "--function",
+        "1/sqrt(2+z)",
+        "--domain",
+        "sqrt(2),2",
+        "--degree",
+        "1",
+        "--relative",
+    )
+    assert code == 0 and "relative error" in out and "c1" in out
+
+
+def test_bounds_json(capsys):
+    code, out, _ = _run(
+        capsys,
+        "bounds",
+        "--function",
+        "1/sqrt(2+z)",
+        "--domain",
+        "sqrt(2),2",
+        "--coeffs",
+        "0.64,-0.07",
+        "--json",
+    )
+    assert code == 0
+    data = json.loads(out)
+    for key in ("max_abs_error", "max_rel_error", "certified_abs_upper", "float32_max_abs_error"):
+        assert math.isfinite(data[key])
+    assert data["max_abs_error"] <= data["certified_abs_upper"]
+    # Independent check: a dense numpy sample of the same error.
+    z = np.linspace(math.sqrt(2), 2, 100001)
+    dense = np.max(np.abs(1 / np.sqrt(2 + z) - (0.64 - 0.07 * z)))
+    assert data["max_abs_error"] == pytest.approx(dense, rel=1e-8)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["fit", "--function", "1/sqrt(2+z)", "--domain=-3,0", "--degree", "2"], "not finite"),
+        (["fit", "--function", "1/sqrt(2+z)", "--domain", "2,1", "--degree", "2"], "a < b"),
+        (["fit", "--function", "open('x')", "--domain", "0,1", "--degree", "2"], "not allowed"),
+        (["fit", "--function", "z", "--domain", "0,1,2", "--degree", "2"], "A,B"),
+        (["fit", "--function", "z**2", "--domain", "0,1", "--degree", "4"], "too high"),
+        (["bounds", "--function", "z", "--domain", "0,1", "--coeffs", "1,,2"], "--coeffs"),
+    ],
+)
+def test_cli_errors(capsys, argv, message):
+    code, _, err = _run(capsys, *argv)
+    assert code == 2 and message in err
+
+
+def test_claims_aggregator_validates_and_sorts(monkeypatch):
+    def rows(*, fine):
+        del fine
+        base = dict(statement="s", paper={}, measured={}, verdict="holds", evidence="e")
+        return [dict(base, id="C10"), dict(base, id="C2")], {"extra": 1}
+
+    monkeypatch.setattr(claims, "_PRODUCERS", [rows])
+    table = claims.claims_table()
+    assert [r["id"] for r in table["rows"]] == ["C2", "C10"] and table["extra"] == 1
+
+    def bad(*, fine):
+        del fine
+        return [
+            dict(id="C1", statement="s", paper={}, measured={}, verdict="maybe", evidence="e")
+        ], {}
+
+    monkeypatch.setattr(claims, "_PRODUCERS", [bad])
+    with pytest.raises(ValueError, match="verdict"):
+        claims.claims_table()
+
+
+def test_judge_uses_printed_precision():
+    from fitting._claims import judge
+
+    assert judge(2.016e-5, 2e-5, "2e-5")["at_printed_precision"] == "holds"
+    assert judge(2.016e-5, 2e-5, "2e-5")["strict"] == "fails"
+    assert judge(6.1e-4, 5e-4, "0.0005")["at_printed_precision"] == "fails"
+    assert judge(1.175e-3, 1.2e-3, "0.12 %")["at_printed_precision"] == "holds"
+    assert judge(1.26e-3, 1.2e-3, "0.12 %")["at_printed_precision"] == "fails"
