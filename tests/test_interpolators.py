@@ -1,0 +1,452 @@
+"""Span interpolators (eqs. 6-13) against an independent float64 SLERP, the identities C4 and
+C9, edge cases, gradients, transformations and properties."""
+
+import functools
+import math
+
+import equinox as eqx
+import hypothesis.strategies as st
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from jax.test_util import check_grads
+
+import jaxnorm
+from fitting import horner
+
+# (id, registry name, options)
+CONFIGS = [
+    ("linear", "linear", {}),
+    ("slerp", "slerp", {}),
+    ("dichotomy", "dichotomy", {}),
+    ("dichotomy-renorm", "dichotomy", {"renormalize": True}),
+    ("dichotomy-eq8", "dichotomy", {"denominator": "eq8"}),
+    ("dichotomy-eq9", "dichotomy", {"denominator": "eq9"}),
+    ("quadratic", "quadratic", {}),
+    ("quadratic-eq9", "quadratic", {"denominator": "eq9"}),
+    ("spherical", "spherical", {}),
+    ("spherical_recurrence", "spherical_recurrence", {"m": 8}),
+]
+IDS = [c[0] for c in CONFIGS]
+EXACT_ARC = {"slerp", "spherical", "spherical_recurrence", "dichotomy-renorm"}
+
+
+def slerp_loop(na, nb, t):
+    """Independent reference: plain-Python float64 SLERP, one vector at a time."""
+    shape = np.broadcast_shapes(np.shape(na), np.shape(nb), np.shape(t) + (3,))
+    na = np.broadcast_to(np.asarray(na, float), shape)
+    nb = np.broadcast_to(np.asarray(nb, float), shape)
+    t = np.broadcast_to(np.asarray(t, float), shape[:-1])
+    out = np.empty(shape)
+    for index in np.ndindex(shape[:-1]):
+        a, b, tt = na[index], nb[index], float(t[index])
+        psi = math.atan2(np.linalg.norm(np.cross(a, b)), float(a @ b))
+        if psi < 1e-12:
+            out[index] = (1 - tt) * a + tt * b
+        else:
+            out[index] = (math.sin((1 - tt) * psi) * a + math.sin(tt * psi) * b) / math.sin(psi)
+    return out
+
+
+def angle_deg(a, b):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    assert a.size and np.all(np.isfinite(a)) and np.all(np.isfinite(b))
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, -1)))
+
+
+def ends(psi_degrees, seed=0):
+    """Unit ends at the given angles in a random plane, (A, 3) each."""
+    rng = np.random.default_rng(seed)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    r = np.radians(np.asarray(psi_degrees, float))
+    na = np.broadcast_to(q[:, 0], r.shape + (3,))
+    nb = np.cos(r)[..., None] * q[:, 0] + np.sin(r)[..., None] * q[:, 1]
+    return np.array(na), nb
+
+
+def evaluate(name, options, na, nb, t):
+    method = jaxnorm.get_interpolator(name, **options)
+    if method.recurrent:  # compare at the pixel grid the recurrence runs on
+        t = np.round(np.asarray(t) * method.m) / method.m
+    return np.asarray(jaxnorm.interpolate(na, nb, t, name, **options)), t
+
+
+# Measured worst angular errors (degrees) against float64 SLERP on psi in [0, 45] / [0, 90]
+# (see jaxnorm demo); the bounds below sit just above them, so a regression fails.
+BOUNDS = {
+    "linear": (0.46, 4.08),
+    "slerp": (1e-12, 1e-12),
+    "dichotomy": (2e-6, 1.5e-5),
+    "dichotomy-renorm": (2e-6, 1.5e-5),
+    "dichotomy-eq8": (1e-2, 1.2),
+    "dichotomy-eq9": (9e-3, 0.46),
+    "quadratic": (0.22, 1.65),
+    "quadratic-eq9": (0.22, 1.05),
+    "spherical": (1e-12, 1e-12),
+    "spherical_recurrence": (1e-11, 1e-11),
+}
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_against_float64_slerp_sweep(cid, name, options):
+    psi = np.linspace(0, 90, 31)
+    na, nb = ends(psi)
+    t = np.linspace(0, 1, 37)
+    na_, nb_ = na[:, None], nb[:, None]
+    out, t_used = evaluate(name, options, na_, nb_, np.broadcast_to(t, (31, 37)))
+    error = angle_deg(out, slerp_loop(na_, nb_, t_used)).max(axis=1)
+    in_45 = psi <= 45
+    print(
+        f"{cid}: max angle error {error[in_45].max():.3e} deg (psi<=45), "
+        f"{error.max():.3e} (psi<=90)"
+    )
+    bound_45, bound_90 = BOUNDS[cid]
+    assert error[in_45].max() <= bound_45
+    assert error.max() <= bound_90
+
+
+def test_linear_error_closed_form():
+    # lerp direction is at atan2(t sin psi, 1 - t + t cos psi) from na; slerp at t psi.
+    psi = np.radians(np.linspace(1, 170, 40))[:, None]
+    t = np.linspace(0, 1, 21)[None]
+    na, nb = ends(np.degrees(psi[:, 0]))
+    out = np.asarray(jaxnorm.interpolate(na[:, None], nb[:, None], np.broadcast_to(t, (40, 21))))
+    expected = np.degrees(np.abs(np.arctan2(t * np.sin(psi), 1 - t + t * np.cos(psi)) - t * psi))
+    np.testing.assert_allclose(
+        angle_deg(out, slerp_loop(na[:, None], nb[:, None], t)), expected, atol=1e-9
+    )
+
+
+# ---- identities the paper relies on ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("psi_degrees", [1.0, 30.0, 45.0, 89.0, 120.0])
+def test_c4_z_recurrence_of_eq7(psi_degrees):
+    psi = math.radians(psi_degrees)
+    z = 2 * math.cos(psi)  # z_1 = 2 Na.Nb
+    for n in range(1, 12):
+        printed = math.sqrt(2 * (1 + math.cos(psi / 2 ** (n - 1))))  # the paper's z_(2^n)
+        assert abs(printed - 2 * math.cos(psi / 2**n)) < 1e-14
+        z = math.sqrt(2 + z)  # the denominator is the next z
+        assert abs(z - printed) < 1e-14
+
+
+def test_c4_dichotomy_nodes_are_exact_bisectors():
+    psi = np.linspace(5, 175, 18)
+    na, nb = ends(psi)
+    t = np.arange(65) / 64  # dyadic points: binary nodes at depth 6
+    out = np.asarray(
+        jaxnorm.interpolate(na[:, None], nb[:, None], np.broadcast_to(t, (18, 65)), "dichotomy")
+    )
+    reference = slerp_loop(na[:, None], nb[:, None], t)
+    np.testing.assert_allclose(out, reference, atol=1e-13)
+
+
+def test_c9_cosine_identity_and_recurrence_reproduces_eq12():
+    phi = np.linspace(0.01, 0.3, 7)[:, None]
+    k = np.arange(1, 40)[None]
+    np.testing.assert_allclose(
+        np.cos((k + 1) * phi) + np.cos((k - 1) * phi), 2 * np.cos(phi) * np.cos(k * phi), atol=1e-14
+    )
+    np.testing.assert_allclose(
+        np.sin((k + 1) * phi) + np.sin((k - 1) * phi), 2 * np.cos(phi) * np.sin(k * phi), atol=1e-14
+    )
+    na, nb = ends(np.array([10.0, 60.0, 90.0]))
+    na_c, nb_c = jnp.asarray(na.T), jnp.asarray(nb.T)
+    t0 = jnp.array([0.0, 0.1, 0.25])
+    dt = jnp.array([1 / 16, 1 / 40, 0.03])
+    recurrence = jaxnorm.SphericalRecurrence().along_span(na_c, nb_c, t0, dt, 25)
+    direct = jaxnorm.Spherical().along_span(na_c, nb_c, t0, dt, 25)
+    assert recurrence.shape == (3, 25, 3)
+    np.testing.assert_allclose(recurrence, direct, atol=1e-13)
+
+
+def test_spherical_recurrence_float32_drift_is_bounded_and_grows():
+    na, nb = ends(np.array([90.0]))
+    na_c, nb_c = jnp.asarray(na.T, jnp.float32), jnp.asarray(nb.T, jnp.float32)
+    method = jaxnorm.SphericalRecurrence()
+    errors = []
+    for m in (16, 1024):
+        out = method.along_span(
+            na_c, nb_c, jnp.zeros(1, jnp.float32), jnp.full(1, 1 / m, jnp.float32), m + 1
+        )
+        assert out.dtype == jnp.float32
+        ref = slerp_loop(na, nb, np.arange(m + 1)[:, None] / m)
+        errors.append(angle_deg(np.moveaxis(np.asarray(out), 0, -1), ref).max())
+    print(f"float32 eq. 13 drift at 90 deg: m=16 {errors[0]:.2e} deg, m=1024 {errors[1]:.2e} deg")
+    assert errors[0] < 1e-3 and errors[1] > errors[0]
+
+
+def test_quadratic_passes_through_its_three_points():
+    na, nb = ends(np.array([20.0, 70.0, 150.0]))
+    for t, expected in ((0.0, na), (1.0, nb)):
+        np.testing.assert_allclose(
+            jaxnorm.interpolate(na, nb, t, "quadratic"), expected, atol=1e-15
+        )
+    bisector = (na + nb) / np.linalg.norm(na + nb, axis=-1, keepdims=True)
+    np.testing.assert_allclose(jaxnorm.interpolate(na, nb, 0.5, "quadratic"), bisector, atol=1e-15)
+
+
+def test_eq8_eq9_errors_on_the_documented_domain():
+    low, high = jaxnorm.Z_DOMAIN
+    assert (low, high) == (math.sqrt(2), 2.0)
+    z = np.linspace(low, high, 20001)
+    exact = 1 / np.sqrt(2 + z)
+    # Evidence for the domain: the best (minimax) line of the convex 1/sqrt(2 + z) has the
+    # secant slope and equioscillates; on [sqrt 2, 2] it is 0.6400 - 0.0703 z with relative
+    # error 0.12 %, the paper's figure for eq. 8, and rounds to the printed 0.64 - 0.07 z.
+    slope = (exact[-1] - exact[0]) / (high - low)
+    residual = exact - slope * z
+    intercept = (residual.max() + residual.min()) / 2
+    best = intercept + slope * z
+    relative = np.abs(best / exact - 1).max()
+    print(f"minimax line on Z_DOMAIN: {intercept:.4f} {slope:+.4f} z, rel. error {relative:.3%}")
+    assert round(intercept, 2) == 0.64 and round(slope, 2) == -0.07
+    assert 0.0011 < relative < 0.0013
+    eq8 = np.abs(np.asarray(horner(jnp.asarray(jaxnorm.EQ8_COEFFICIENTS), z)) - exact).max()
+    eq9 = np.abs(np.asarray(horner(jnp.asarray(jaxnorm.EQ9_COEFFICIENTS), z)) - exact).max()
+    print(f"printed eq. 8 max abs error on Z_DOMAIN: {eq8:.3e}; eq. 9: {eq9:.3e}")
+    # As printed (2-digit coefficients) neither meets its stated bound (5e-4, 2e-5) there:
+    # eq. 8 errs 1.13e-3 near z = 1.65, eq. 9 1.0e-3 at z = 2. Recorded here; the fitting
+    # package settles claims C5-C6.
+    assert 1.0e-3 < eq8 < 1.2e-3
+    assert 0.9e-3 < eq9 < 1.1e-3
+
+
+@pytest.mark.parametrize(
+    "name,options", [("dichotomy", {"denominator": "eq9"}), ("quadratic", {"denominator": "eq8"})]
+)
+def test_out_of_domain_flags(name, options):
+    na, nb = ends(np.array([0.0, 30.0, 45.0 - 1e-6, 46.0, 90.0, 180.0]))
+    flags = np.asarray(jaxnorm.domain_violation(na, nb, name, **options))
+    np.testing.assert_array_equal(flags, [False, False, False, True, True, True])
+    nan = np.asarray(jaxnorm.domain_violation(np.array([np.nan, 0, 1.0]), nb[0], name, **options))
+    assert nan.item()
+    exact = np.asarray(jaxnorm.domain_violation(na, nb, name))
+    assert exact.shape == (6,) and not exact.any()
+
+
+# ---- edge cases -----------------------------------------------------------------------------
+
+
+def _all_finite(tree):
+    leaves = [np.asarray(x) for x in jax.tree_util.tree_leaves(tree) if eqx.is_array(x)]
+    return all(x.size and np.all(np.isfinite(x)) for x in leaves)
+
+
+def _grads(name, options, na, nb, t):
+    f = lambda na, nb, t: jnp.sum(jnp.sin(jaxnorm.interpolate(na, nb, t, name, **options)))  # noqa: E731
+    return jax.grad(f, argnums=(0, 1, 2))(jnp.asarray(na), jnp.asarray(nb), jnp.asarray(t))
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_equal_ends(cid, name, options):
+    n = jnp.array([0.48, 0.6, 0.64])
+    t = jnp.array([0.0, 0.3, 0.5, 1.0])
+    out = jaxnorm.interpolate(n, n, t, name, **options)
+    # Loose for eqs. 8-9: their factor errors (1e-3 at z = 2) compound over the 6 halvings.
+    np.testing.assert_allclose(out, jnp.broadcast_to(n, (4, 3)), atol=5e-3)
+    if cid in EXACT_ARC | {"linear", "dichotomy", "quadratic"}:
+        np.testing.assert_allclose(out, jnp.broadcast_to(n, (4, 3)), atol=1e-15)
+    assert _all_finite(_grads(name, options, n, n, t))
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_antiparallel_ends(cid, name, options):
+    na = jnp.array([0.0, 0.6, 0.8])
+    t = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0])
+    out = np.asarray(jaxnorm.interpolate(na, -na, t, name, **options))
+    assert _all_finite(out) and _all_finite(_grads(name, options, na, -na, t))
+    middle = out[2]
+    if cid == "linear":
+        np.testing.assert_array_equal(middle, 0)  # documented: the zero vector
+    else:
+        # Every other method passes through the documented perpendicular at t = 1/2.
+        perpendicular = np.asarray(jaxnorm._slerp.any_perpendicular(na))
+        np.testing.assert_allclose(abs(perpendicular @ na), 0, atol=1e-15)
+        scale = np.linalg.norm(middle)
+        np.testing.assert_allclose(middle / scale, perpendicular, atol=1e-12)
+    if cid in EXACT_ARC:  # a unit half turn
+        np.testing.assert_allclose(np.linalg.norm(out, axis=-1), 1, atol=1e-12)
+        np.testing.assert_allclose(
+            out[:, :] @ np.asarray(na), np.cos(np.pi * np.asarray(t)), atol=1e-12
+        )
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_zero_nonunit_and_nan_inputs(cid, name, options):
+    zero = jnp.zeros(3)
+    n = jnp.array([0.0, 0.6, 0.8])
+    t = jnp.array([0.2, 0.7])
+    for na, nb in ((zero, n), (n, zero), (zero, zero), (2 * n, 0.5 * jnp.array([0.6, 0.8, 0.0]))):
+        out = jaxnorm.interpolate(na, nb, t, name, **options)
+        assert _all_finite(out) and _all_finite(_grads(name, options, na, nb, t))
+    out = np.asarray(jaxnorm.interpolate(jnp.array([jnp.nan, 0.0, 1.0]), n, t, name, **options))
+    assert np.isnan(out).any()
+
+
+# ---- transformations, dtypes, shapes, gradients ----------------------------------------------
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_dtype_and_batch(cid, name, options, key):
+    cases = [
+        ((), jnp.float32),
+        ((1,), jnp.float32),
+        ((3, 1, 2), jnp.float32),
+        ((3, 1, 2), jnp.float64),
+    ]
+    for batch, dtype in cases:
+        k1, k2, k3 = jax.random.split(key, 3)
+        na = jaxnorm.normalize(jax.random.normal(k1, batch + (3,))).astype(dtype)
+        nb = jaxnorm.normalize(na + 0.5 * jax.random.normal(k2, batch + (3,))).astype(dtype)
+        t = jax.random.uniform(k3, batch).astype(dtype)
+        out = jaxnorm.interpolate(na, nb, t, name, **options)
+        assert out.shape == batch + (3,) and out.dtype == dtype
+        method = jaxnorm.get_interpolator(name, **options)
+        component_first = method(jnp.moveaxis(na, -1, 0), jnp.moveaxis(nb, -1, 0), t)
+        assert component_first.shape == (3,) + batch and component_first.dtype == dtype
+        np.testing.assert_allclose(jnp.moveaxis(component_first, 0, -1), out, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_jit_vmap_and_renderer_layout(cid, name, options, key):
+    k1, k2, k3 = jax.random.split(key, 3)
+    na = jaxnorm.normalize(jax.random.normal(k1, (5, 3)))
+    nb = jaxnorm.normalize(na + 0.4 * jax.random.normal(k2, (5, 3)))
+    t = jax.random.uniform(k3, (5,))
+    method = jaxnorm.get_interpolator(name, **options)
+    eager = method(na.T, nb.T, t)  # (3, N) arrays, t (N,): the renderer's layout
+    assert eager.shape == (3, 5)
+    np.testing.assert_allclose(eqx.filter_jit(method)(na.T, nb.T, t), eager, rtol=1e-13, atol=1e-15)
+    vmapped = jax.vmap(method, in_axes=(1, 1, 0), out_axes=1)(na.T, nb.T, t)
+    np.testing.assert_allclose(vmapped, eager, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+def test_check_grads(cid, name, options):
+    na = jaxnorm.normalize(jnp.array([[0.3, 0.5, 0.8], [0.1, -0.2, 0.95]]))
+    nb = jaxnorm.normalize(jnp.array([[0.6, 0.2, 0.7], [0.4, 0.1, 0.9]]))
+    # Away from the kinks: dichotomy's t = k/64 breakpoints, the recurrence's pixel rounding.
+    t = jnp.array([0.3109, 0.7193])
+    method = jaxnorm.get_interpolator(name, **options)
+    if method.recurrent:  # piecewise constant in t: differentiate with respect to the ends only
+        f = lambda a, b: method(a, b, t)  # noqa: E731
+        check_grads(f, (na.T, nb.T), order=2, modes=("fwd", "rev"))
+    else:
+        check_grads(method, (na.T, nb.T, t), order=2, modes=("fwd", "rev"))
+
+
+@pytest.mark.parametrize("name", ["slerp", "spherical"])
+def test_check_grads_at_equal_ends(name):
+    # The series branch makes values and first and second derivatives correct at psi = 0.
+    n = jaxnorm.normalize(jnp.array([0.3, 0.5, 0.8]))
+    method = jaxnorm.get_interpolator(name)
+    pair = jnp.stack([n, n], axis=1)  # (3, 2): the shapes of test_check_grads (cached kernels)
+    t = jnp.array([0.3, 0.3])
+    check_grads(method, (pair, pair, t), order=2, modes=("fwd", "rev"), eps=1e-4)
+    # At na == nb, along the sphere (tangent plane P) both move like the lerp: d/dnb P = t P.
+    # (Off the sphere they differ: eq. 12 removes the na component of nb.)
+    jac = jax.jacfwd(method, argnums=1)(n, n, jnp.array(0.3))
+    tangent = np.eye(3) - np.outer(n, n)
+    np.testing.assert_allclose(jac @ tangent, 0.3 * tangent, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["dichotomy", "quadratic"])
+def test_coefficients_are_differentiable(name):
+    method = jaxnorm.get_interpolator(name, denominator="eq9")
+    na, nb = (jnp.asarray(x.T) for x in ends(np.array([30.0])))
+
+    def loss(method):
+        out = method(na, nb, jnp.array([0.37]))
+        return jnp.sum((jaxnorm._vectors.dot(out, out) - 1) ** 2)
+
+    grads = eqx.filter_grad(loss)(method)
+    assert (
+        grads.coefficients.shape == (3,) and _all_finite(grads) and np.any(grads.coefficients != 0)
+    )
+
+
+# ---- hypothesis properties --------------------------------------------------------------------
+
+unit_vectors = (
+    st.tuples(*[st.floats(-1, 1, allow_nan=False)] * 3)
+    .filter(lambda v: 0.1 < np.linalg.norm(v))
+    .map(lambda v: np.asarray(v) / np.linalg.norm(v))
+)
+
+
+@st.composite
+def end_pairs(draw):
+    na = draw(unit_vectors)
+    kind = draw(st.sampled_from(["random", "equal", "opposite", "near"]))
+    if kind == "equal":
+        nb = na.copy()
+    elif kind == "opposite":
+        nb = -na
+    elif kind == "near":
+        nb = na + 1e-7 * draw(unit_vectors)
+        nb = nb / np.linalg.norm(nb)
+    else:
+        nb = draw(unit_vectors)
+    return na, nb
+
+
+@st.composite
+def rotations(draw):
+    axis = draw(unit_vectors)
+    angle = draw(st.floats(0, 2 * np.pi))
+    k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+@functools.cache
+def _jitted(name, options):
+    return jax.jit(lambda na, nb, t: jaxnorm.interpolate(na, nb, t, name, **dict(options)))
+
+
+SETTINGS = settings(max_examples=15, deadline=None, derandomize=True)
+
+
+@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+@SETTINGS
+@given(pair=end_pairs(), t=st.floats(0, 1), rotation=rotations())
+def test_properties(cid, name, options, pair, t, rotation):
+    na, nb = pair
+    interpolate = _jitted(name, tuple(sorted(options.items())))
+    out = np.asarray(interpolate(na, nb, t))
+    assert np.all(np.isfinite(out))
+    method = jaxnorm.get_interpolator(name, **options)
+    antiparallel = na @ nb < -1 + 1e-12
+    if method.unit_output and not (cid == "linear" and antiparallel):
+        np.testing.assert_allclose(np.linalg.norm(out), 1, atol=1e-12)
+    if not antiparallel:  # the perpendicular chosen at psi = pi is not rotation equivariant
+        rotated = np.asarray(interpolate(rotation @ na, rotation @ nb, t))
+        np.testing.assert_allclose(rotated, rotation @ out, atol=1e-11)
+        if not method.recurrent:  # the recurrence runs from na: no na <-> nb symmetry
+            swapped = np.asarray(interpolate(nb, na, 1 - t))
+            np.testing.assert_allclose(swapped, out, atol=1e-11)
+
+
+def test_unit_output_flags():
+    assert jaxnorm.unit_output("linear") and jaxnorm.unit_output("slerp")
+    assert jaxnorm.unit_output("spherical") and jaxnorm.unit_output("spherical_recurrence")
+    assert not jaxnorm.unit_output("dichotomy")
+    assert jaxnorm.unit_output("dichotomy", renormalize=True)
+    assert not jaxnorm.unit_output("dichotomy", denominator="eq9", renormalize=True)
+    assert not jaxnorm.unit_output("quadratic")
+
+
+def test_bad_options_raise():
+    with pytest.raises(ValueError, match="Unknown denominator"):
+        jaxnorm.Dichotomy("eq10")
+    with pytest.raises(ValueError, match="1-D"):
+        jaxnorm.Quadratic(jnp.ones((2, 2)))
+    with pytest.raises(ValueError, match="depth"):
+        jaxnorm.Dichotomy(depth=-1)
+    with pytest.raises(ValueError, match="span length"):
+        jaxnorm.SphericalRecurrence(m=0)
+    with pytest.raises(ValueError, match="Unknown interpolation method"):
+        jaxnorm.interpolate(jnp.ones(3), jnp.ones(3), 0.5, "cubic")
