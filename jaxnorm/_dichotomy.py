@@ -22,8 +22,11 @@ at most `1 - cos(psi / 2^(depth + 1))`, `7.5e-5` for `psi = 90 deg` at the defau
 **Polynomial denominators.** With a polynomial `p(z) ~ 1/sqrt(2 + z)`, the next `z` is
 `(2 + z) p(z)` (`~ sqrt(2 + z)`, one multiplication instead of a square root). Eqs. 8 and 9 do
 not state the interval of `z` they were fitted on; this module takes `Z_DOMAIN = [sqrt 2, 2]`,
-the angle between the two averaged normals in `[0, 45 deg]`, on which the printed eq. 8 line
-errs by at most ~5e-4 as the paper says (checked in the tests). The first (widest) step has
+the angle between the two averaged normals in `[0, 45 deg]`. Evidence (checked in the tests):
+the minimax line of `1/sqrt(2 + z)` on this interval is `0.6400 - 0.0703 z` with relative error
+0.12 %, the paper's figure for eq. 8, and it rounds to the printed `0.64 - 0.07 z`; the printed,
+rounded coefficients themselves err by 1.13e-3 there (eq. 9 as printed: 1.0e-3 at `z = 2`), more
+than the stated bounds (claims C5-C6, settled by the fitting package). The first (widest) step has
 `z = 2 Na.Nb`, so the span is in the domain when `psi <= 45 deg`; `out_of_domain` flags the
 others. Outside the domain the result is finite but less accurate.
 
