@@ -15,6 +15,7 @@ Writes `speed.json` (the evidence for claims C7-C10), `speed.csv`, `speed.md`, `
     python experiments/speed.py --smoke    # seconds
 """
 
+import json
 import math
 import os
 
@@ -194,17 +195,173 @@ def layout_section(variants, na, nb, t, repeats):
 
 
 def operation_counts(variants, dtype):
-    """Arithmetic operations per normal from each method's jaxpr, where jaxnorm can count them."""
-    counter = getattr(jaxnorm, "count_operations", None)
-    if counter is None:
-        return None
+    """Arithmetic operations of one pixel (per-span set-up included) from each method's jaxpr
+    (`jaxnorm.method_op_counts`), beside the pointwise time per normal."""
     out = {}
     for v in variants:
-        try:
-            out[v.label] = counter(v.interpolator, dtype=dtype)
-        except Exception as error:  # report, never guess, when a method cannot be counted
-            out[v.label] = {"error": f"{type(error).__name__}: {error}"}
+        counts = jaxnorm.method_op_counts(v.interpolator, dtype=dtype)
+        out[v.label] = {
+            k: getattr(counts, k)
+            for k in (
+                "div",
+                "mul",
+                "add",
+                "sqrt",
+                "rsqrt",
+                "transcendental",
+                "compare",
+                "select",
+                "other",
+            )
+        }
     return out
+
+
+def average_triangle(path, size):
+    """(m, psi samples in degrees) of the measured average triangle from spans.json, or None."""
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        data = json.load(f)
+    rows = {r["size"]: r for r in data["average_triangle"]}
+    if not rows:
+        return None
+    size = size if size in rows else sorted(rows)[len(rows) // 2]
+    key = str(size)
+    m = max(1, int(round(rows[size]["pixel_weighted_mean_span_length"])))
+    psi = np.asarray(data["pixel_weighted_samples"][key]["psi_degrees"], np.float64)
+    return {"size": size, "m": m, "psi_samples_degrees": psi, "row": rows[size]}
+
+
+def pairs_with_angles(rng, psi_degrees, n):
+    """n unit end-normal pairs whose angles are drawn from `psi_degrees`."""
+    na, nb, _ = random_pairs(rng, n, 1.0)
+    psi = np.radians(rng.choice(psi_degrees, size=n))
+    # rebuild nb at the drawn angle along the same tangent direction
+    tangent = nb.astype(np.float64) - na * np.sum(na * nb, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=0)
+    nb = na * np.cos(psi) + tangent * np.sin(psi)
+    return na.astype(np.float32), nb.astype(np.float32)
+
+
+def renderer_section(variants, sizes, mesh_spec, repeats):
+    """Whole frames, one per method, side by side (forward pass, float32)."""
+    from _scenes import standard_scene
+
+    rows = []
+    for size in sizes:
+        scene = standard_scene(size, mesh_spec, eye=(0.4, 0.6, 3.2), fov_y=45.0)
+        fns = {
+            v.label: (
+                lambda light, material, f=v.interpolator, scene=scene: (
+                    jaxnorm.render(
+                        scene.mesh,
+                        scene.camera,
+                        light,
+                        material,
+                        method=f,
+                        capacities=scene.capacities,
+                    ).image
+                )
+            )
+            for v in variants
+        }
+        timings = jaxnorm.time_side_by_side(fns, scene.light, scene.material, repeats=repeats)
+        speedup = ratios(timings, "linear")
+        for name, tm in timings.items():
+            rows.append(
+                {
+                    "section": "renderer",
+                    "method": name,
+                    "m": "",
+                    "size": size,
+                    "mesh": mesh_spec,
+                    "fragments_capacity": scene.capacities.fragments,
+                    "span_length_capacity": scene.capacities.span_length,
+                    "median_ms": 1e3 * tm.median_s,
+                    "min_ms": 1e3 * tm.min_s,
+                    "compile_s": tm.compile_s,
+                    "speedup_vs_linear": speedup[name],
+                }
+            )
+    return rows
+
+
+def _ns(rows, method):
+    for r in rows:
+        if r["section"] == "pointwise" and r["method"] == method:
+            return 1e6 * r["median_ms"] / r["normals"]
+    return ""
+
+
+def _median(rows, section, method, m=None):
+    for r in rows:
+        if r["section"] == section and r["method"] == method and (m is None or r["m"] == m):
+            return r["median_ms"]
+    return None
+
+
+def _ratio(rows, section, slow, fast, m=None):
+    a, b = _median(rows, section, slow, m), _median(rows, section, fast, m)
+    return None if a is None or b is None else a / b
+
+
+def claims_evidence(rows):
+    """The measured speed-ups the paper's claims C7-C10 are about (None where not measured).
+
+    Every figure is t_slow / t_fast from one interleaved run (same section, same inputs)."""
+    avg = "average triangle"
+    best = ("quadratic[eq9]", "dichotomy[eq9]", "spherical_recurrence")
+    renderer_sizes = sorted({r["size"] for r in rows if r["section"] == "renderer"})
+    return {
+        "C7": {
+            "claim": "eq. 9 makes the dichotomy 2.5x faster than the classic implementation",
+            "dichotomy_exact_over_eq9_pointwise": _ratio(
+                rows, "pointwise", "dichotomy", "dichotomy[eq9]"
+            ),
+            "dichotomy_exact_over_eq9_average_triangle": _ratio(
+                rows, avg, "dichotomy", "dichotomy[eq9]"
+            ),
+            "linear_over_dichotomy_eq9_pointwise": _ratio(
+                rows, "pointwise", "linear", "dichotomy[eq9]"
+            ),
+            "linear_over_dichotomy_eq9_average_triangle": _ratio(
+                rows, avg, "linear", "dichotomy[eq9]"
+            ),
+        },
+        "C8": {
+            "claim": "quadratic: midpoint normal 2.5x faster, average triangle 2.8x faster",
+            "midpoint_linear_over_quadratic_eq9": _ratio(
+                rows, "midpoint (t = 1/2)", "linear", "quadratic[eq9]"
+            ),
+            "midpoint_linear_over_quadratic_exact": _ratio(
+                rows, "midpoint (t = 1/2)", "linear", "quadratic"
+            ),
+            "average_triangle_linear_over_quadratic_eq9": _ratio(
+                rows, avg, "linear", "quadratic[eq9]"
+            ),
+            "average_triangle_linear_over_quadratic_exact": _ratio(
+                rows, avg, "linear", "quadratic"
+            ),
+        },
+        "C9": {
+            "claim": "the eq. 13 recurrence is 1.7x faster than direct eq. 12 per average triangle",
+            "average_triangle_direct_over_recurrence": _ratio(
+                rows, avg, "spherical", "spherical_recurrence"
+            ),
+        },
+        "C10": {
+            "claim": "the best methods are 1.7-2.8x faster than classic normalization",
+            "average_triangle_linear_over": {b: _ratio(rows, avg, "linear", b) for b in best},
+            "renderer_linear_over": {
+                str(size): {
+                    b: _ratio([r for r in rows if r.get("size") == size], "renderer", "linear", b)
+                    for b in best
+                }
+                for size in renderer_sizes
+            },
+        },
+    }
 
 
 def main(argv=None) -> int:
@@ -213,9 +370,20 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=25)
     p.add_argument("--psi-max", type=float, default=60.0, help="largest angle between end normals")
     p.add_argument("--span-lengths", default="4,16,64,256")
+    p.add_argument(
+        "--spans-json",
+        default=os.path.join("experiments", "results", "spans.json"),
+        help="average triangle measured by spans.py (used when present)",
+    )
+    p.add_argument(
+        "--average-size", type=int, default=512, help="resolution whose average triangle is timed"
+    )
+    p.add_argument("--render-sizes", default="256,512,1024")
+    p.add_argument("--render-mesh", default="icosphere:4")
     args = p.parse_args(argv)
     if args.smoke:
         args.normals, args.repeats, args.span_lengths = 4096, 3, "8"
+        args.render_sizes = "32"
     out = prepare_out(args.out)
     rng = np.random.default_rng(args.seed)
     variants, skipped = interpolator_variants()
@@ -235,6 +403,26 @@ def main(argv=None) -> int:
         s = max(1, args.normals // m)
         a, b, _ = random_pairs(rng, s, args.psi_max)
         rows += span_section(variants, jnp.asarray(a), jnp.asarray(b), m, args.repeats)
+
+    average = average_triangle(args.spans_json, args.average_size)
+    if average is None:  # no measurement: say so, time nothing under that name
+        average_rows = []
+    else:
+        m = average["m"]
+        a, b = pairs_with_angles(rng, average["psi_samples_degrees"], max(1, args.normals // m))
+        average_rows = span_section(variants, jnp.asarray(a), jnp.asarray(b), m, args.repeats)
+        for r in average_rows:
+            r["section"] = "average triangle"
+    rows += average_rows
+    render_variants = variants
+    if args.smoke:
+        render_variants = [v for v in variants if v.label in ("linear", "quadratic[eq9]")]
+    rows += renderer_section(
+        render_variants,
+        [int(x) for x in args.render_sizes.split(",")],
+        args.render_mesh,
+        max(3, args.repeats // 3),
+    )
 
     ops = operation_counts(variants, jnp.float32)
     payload = {
@@ -260,6 +448,15 @@ def main(argv=None) -> int:
         "kernel": rows,
         "layout": layout_rows,
         "operation_counts": ops,
+        "average_triangle": None
+        if average is None
+        else {
+            "source": args.spans_json,
+            "size": average["size"],
+            "m": average["m"],
+            "pixel_weighted_mean_psi_degrees": average["row"]["pixel_weighted_mean_psi_degrees"],
+        },
+        "claims_evidence": claims_evidence(rows),
     }
     write_json(os.path.join(out, "speed.json"), payload)
     write_csv(os.path.join(out, "speed.csv"), rows + layout_rows)
@@ -276,7 +473,7 @@ def main(argv=None) -> int:
             (
                 "Kernels (float32, medians; speed-up = t_linear / t_method)",
                 markdown_table(
-                    rows,
+                    [r for r in rows if r["section"] != "renderer"],
                     [
                         "section",
                         "method",
@@ -287,6 +484,35 @@ def main(argv=None) -> int:
                         "speedup_vs_linear",
                     ],
                 ),
+            ),
+            (
+                "Inside the renderer (whole frame, forward, float32)",
+                markdown_table(
+                    [r for r in rows if r["section"] == "renderer"],
+                    [
+                        "method",
+                        "mesh",
+                        "size",
+                        "fragments_capacity",
+                        "span_length_capacity",
+                        "median_ms",
+                        "compile_s",
+                        "speedup_vs_linear",
+                    ],
+                ),
+            ),
+            (
+                "Operations per pixel from the jaxprs (per-span set-up included)",
+                markdown_table(
+                    [
+                        {"method": k, **v, "pointwise_ns_per_normal": _ns(rows, k)}
+                        for k, v in ops.items()
+                    ]
+                ),
+            ),
+            (
+                "Claims evidence (t_slow / t_fast, same run)",
+                "```\n" + json.dumps(payload["claims_evidence"], indent=1) + "\n```",
             ),
             (
                 "Memory layout",
@@ -304,26 +530,45 @@ def main(argv=None) -> int:
 
 def plot(rows, layout_rows, path):
     plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
-    sections = [("pointwise", "")] + sorted(
-        {(r["section"], r["m"]) for r in rows if r["section"] == "spans"}, key=lambda x: x[1]
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.6), gridspec_kw={"width_ratios": [3, 2]})
+    groups = [("pointwise", None, "pointwise")]
+    groups += [
+        ("spans", m, f"span m={m}")
+        for m in sorted({r["m"] for r in rows if r["section"] == "spans"})
+    ]
+    groups += [
+        ("average triangle", m, f"average triangle m={m}")
+        for m in sorted({r["m"] for r in rows if r["section"] == "average triangle"})
+    ]
+    groups += [
+        ("renderer", size, f"renderer {size}px")
+        for size in sorted({r["size"] for r in rows if r["section"] == "renderer"})
+    ]
+    methods = list(
+        dict.fromkeys(r["method"] for r in rows if r["section"] in ("pointwise", "spans"))
     )
-    methods = list(dict.fromkeys(r["method"] for r in rows))
-    width = 0.8 / max(1, len(sections))
-    for i, (section, m) in enumerate(sections):
-        values = {
-            r["method"]: r["speedup_vs_linear"]
-            for r in rows
-            if r["section"] == section and r["m"] == m
-        }
+    width = 0.85 / max(1, len(groups))
+    for i, (section, key, label) in enumerate(groups):
+        values = {}
+        for r in rows:
+            if r["section"] != section:
+                continue
+            if section == "renderer" and r["size"] != key:
+                continue
+            if section in ("spans", "average triangle") and r["m"] != key:
+                continue
+            values[r["method"]] = r["speedup_vs_linear"]
         x = np.arange(len(methods)) + i * width
-        label = "pointwise" if section == "pointwise" else f"span m={m}"
-        axes[0].bar(x, [values.get(k, math.nan) for k in methods], width, label=label)
+        axes[0].bar(
+            x, [values.get(k, math.nan) for k in methods], width, label=label, color=f"C{i % 10}"
+        )
     axes[0].axhline(1, color="k", lw=0.8)
-    axes[0].set_xticks(np.arange(len(methods)) + 0.4 - width / 2, methods, rotation=30, ha="right")
+    axes[0].set_xticks(
+        np.arange(len(methods)) + 0.425 - width / 2, methods, rotation=30, ha="right"
+    )
     axes[0].set_ylabel("speed-up vs linear (higher is faster)")
-    axes[0].set_title("stand-alone kernels, float32, CPU")
-    axes[0].legend(fontsize=8)
+    axes[0].set_title("float32 on CPU: kernels and whole frames, t_linear / t_method")
+    axes[0].legend(fontsize=7, ncol=2)
     layouts = list(dict.fromkeys(r["layout"] for r in layout_rows))
     lm = list(dict.fromkeys(r["method"] for r in layout_rows))
     width = 0.8 / len(layouts)
