@@ -48,7 +48,8 @@ PRINTED = {
 DOMAIN = (math.sqrt(2.0), 2.0)
 DOMAIN_TEXT = "[2 cos 45deg, 2] = [sqrt(2), 2]"
 EVIDENCE = (
-    "experiments/results/claims_c5_c6.json (experiments/fit_claims.py); tests/test_claims_fit.py"
+    "experiments/results/claims_c5_c6.json (experiments/fit_claims.py); "
+    "tests/test_domain.py, tests/test_bounds.py, tests/test_cli_fit.py"
 )
 
 
