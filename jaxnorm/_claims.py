@@ -22,8 +22,26 @@ def _fitting_rows(*, fine: bool) -> tuple[list[dict], dict]:
     return table["rows"], {"recovered_domain": table["recovered_domain"]}
 
 
+def _method_rows(*, fine: bool) -> tuple[list[dict], dict]:
+    """C1-C4 and the C9 identity, recomputed live (see `jaxnorm._paper_claims`)."""
+    from . import _paper_claims
+
+    return _paper_claims.method_claim_rows(), {}
+
+
+def _speed_rows(*, fine: bool) -> tuple[list[dict], dict]:
+    """C7-C10 from the evidence of experiments/speed.py (see `jaxnorm._paper_claims`)."""
+    from . import _paper_claims
+
+    return _paper_claims.speed_claim_rows(), {}
+
+
 # Producers in any order; each takes the keyword `fine` (slower, finer evidence).
-_PRODUCERS: list[Callable[..., tuple[list[dict], dict]]] = [_fitting_rows]
+_PRODUCERS: list[Callable[..., tuple[list[dict], dict]]] = [
+    _fitting_rows,
+    _method_rows,
+    _speed_rows,
+]
 
 
 def _claim_number(row: dict) -> tuple[int, str]:
