@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._vectors import cross, dot, normalize_exact
+from ._vectors import cross, dot
 
 
 def look_at(
@@ -35,8 +35,8 @@ def look_at(
     eye, target, up = (jnp.asarray(v) for v in (eye, target, up))
     dtype = jnp.result_type(eye, target, up, float)
     eye, target, up = (v.astype(dtype) for v in (eye, target, up))
-    f = normalize_exact(target - eye)
-    s = normalize_exact(cross(f, up))
+    f = _unit(target - eye)
+    s = _unit(cross(f, up))
     u = cross(s, f)
     zero = jnp.zeros((), dtype)
     one = jnp.ones((), dtype)
@@ -48,6 +48,18 @@ def look_at(
             jnp.stack([zero, zero, zero, one]),
         ]
     )
+
+
+def _unit(v: Float[Array, "3"]) -> Float[Array, "3"]:
+    """`v / sqrt(v.v)` with a true division and square root (both correctly rounded), not the
+    reciprocal square root of `normalize_exact`, which XLA may approximate: axis-aligned
+    cameras then give exact matrices and exactly representable window coordinates. Zero maps
+    to zero with a zero gradient."""
+    squared = dot(v, v)
+    positive = squared > 0
+    # The barrier stops XLA rewriting v / sqrt(x) into v * rsqrt(x), which is not exact.
+    length = jax.lax.optimization_barrier(jnp.sqrt(jnp.where(positive, squared, 1)))
+    return jnp.where(positive, v / length, 0)
 
 
 def perspective(

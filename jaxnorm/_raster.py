@@ -68,6 +68,22 @@ def _safe_divide(a: Array, b: Array) -> Array:
     return jnp.where(ok, a / jnp.where(ok, b, 1), 0)
 
 
+def _cut(a: Array, b: Array, s: Array, start: int, stop: int | None) -> Array:
+    """Channels `start:stop` of `a + s (b - a)`."""
+    return a[start:stop] + s[None] * (b[start:stop] - a[start:stop])
+
+
+def _window_parameter(a: Array, b: Array, s: Array) -> Array:
+    """The window-space parameter of the clip-space point `a + s (b - a)` on the projected
+    edge, `s w_b / ((1 - s) w_a + s w_b)`, so that clipping keeps `noperspective` attributes
+    linear in window space (the value at the new corner is the one the unclipped triangle
+    has there). Where an end has `w <= 0` the projected edge does not exist and `s` is used."""
+    wa, wb = a[3], b[3]
+    w = wa + s * (wb - wa)
+    projectable = (wa > 0) & (wb > 0) & (w > 0)
+    return jnp.where(projectable, _safe_divide(s * wb, jnp.where(projectable, w, 1)), s)
+
+
 def clip_near(
     clip: Float[Array, "4 3 F"], attributes: Float[Array, "A 3 F"]
 ) -> tuple[Float[Array, "4 3 P"], Float[Array, "A 3 P"], Bool[Array, " P"]]:
@@ -76,7 +92,8 @@ def clip_near(
     A triangle with one corner in front of the plane becomes one triangle, with two corners a
     quad split into two triangles, winding kept. Each face `f` owns primitives `2 f` and
     `2 f + 1` (`P = 2 F`), so primitive order follows face order. New corners interpolate the
-    clip coordinates and attributes linearly in clip space, as OpenGL clipping does.
+    clip coordinates linearly in clip space and the attributes (all `noperspective`) linearly
+    in window space (see `_window_parameter`).
 
     **Returns:**
 
@@ -104,8 +121,8 @@ def clip_near(
     a, b, c = a[:-1], b[:-1], c[:-1]
     sab = _safe_divide(da, da - db)
     sac = _safe_divide(da, da - dc)
-    ab = a + sab[None] * (b - a)
-    ac = a + sac[None] * (c - a)
+    ab = jnp.concatenate([_cut(a, b, sab, 0, 4), _cut(a, b, _window_parameter(a, b, sab), 4, None)])
+    ac = jnp.concatenate([_cut(a, c, sac, 0, 4), _cut(a, c, _window_parameter(a, c, sac), 4, None)])
     one = (n_inside == 1)[None]
     two = (n_inside == 2)[None]
     first_tri = jnp.stack(

@@ -147,12 +147,14 @@ def shade(
             n_dot_l = dot(normal, to_light)
             lit = n_dot_l > 0
             if model == "phong":
-                reflected = 2 * n_dot_l * normal - to_light
+                reflected = 2 * n_dot_l[None] * normal - to_light
                 cosine = dot(reflected, view)
             else:
                 cosine = dot(normal, normalize_exact(to_light + view))
             specular = jnp.where(lit, _safe_power(jnp.maximum(cosine, 0), material.shininess), 0)
             diffuse = jnp.maximum(n_dot_l, 0)
             c = colours[k].reshape((3,) + extra)
-            colour = colour + c * (material.kd * diffuse * albedo + material.ks * specular)
+            colour = colour + c * (
+                material.kd * diffuse[None] * albedo + material.ks * specular[None]
+            )
     return colour

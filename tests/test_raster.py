@@ -1,0 +1,208 @@
+"""Rasterization: coverage, top-left rule, depth order, clipping, enumeration, against the
+independent per-pixel reference in `render_reference.py`."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import render_reference as ref
+
+import jaxnorm
+from jaxnorm import _raster
+
+LIGHTS = [((2.0, 1.5, 4.0), (1.0, 1.0, 1.0), False)]
+MATERIAL = (0.1, 0.7, 0.4, 16.0, (0.9, 0.6, 0.3))
+
+
+def random_triangles(seed, count, spread=1.2):
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform(-spread, spread, size=(count, 1, 3)) * np.array([1, 1, 0.5])
+    vertices = (centres + rng.normal(scale=0.6, size=(count, 3, 3))).reshape(-1, 3)
+    faces = np.arange(3 * count).reshape(count, 3)
+    normals = rng.normal(size=(count, 3, 3)) * 0.3 + np.array([0.0, 0.0, 1.0])
+    return vertices, faces, normals
+
+
+def reference_of(mesh, camera, cull="none"):
+    return ref.render(
+        np.asarray(mesh.vertices),
+        np.asarray(mesh.faces),
+        np.asarray(mesh.normals),
+        np.asarray(camera.matrix()),
+        camera.width,
+        camera.height,
+        np.asarray(camera.eye),
+        LIGHTS,
+        MATERIAL,
+        cull=cull,
+    )
+
+
+# One capacity for all the small scenes, so that they share compilations.
+SMALL = jaxnorm.Capacities(spans=1024, fragments=8192, span_length=64)
+
+
+PADDED_FACES = 16
+PADDED_VERTICES = 48
+
+
+def padded(mesh):
+    """The mesh with zero-area faces appended up to PADDED_FACES faces, so that the small
+    scenes share one compilation (and every scene also checks that degenerate faces draw
+    nothing)."""
+    extra = PADDED_FACES - mesh.num_faces
+    unused = PADDED_VERTICES - mesh.vertices.shape[0]
+    assert extra >= 0 and unused >= 0, "the test scene is larger than the padding"
+    faces = np.concatenate([np.asarray(mesh.faces), np.zeros((extra, 3), int)])
+    normals = np.concatenate([np.asarray(mesh.normals), np.zeros((extra, 3, 3))])
+    vertices = np.concatenate([np.asarray(mesh.vertices), np.zeros((unused, 3))])
+    return jaxnorm.Mesh(vertices, faces, normals)
+
+
+def render_of(mesh, camera, **kwargs):
+    kwargs.setdefault("capacities", SMALL)
+    return jaxnorm.render(
+        padded(mesh),
+        camera,
+        [jaxnorm.Light(p, c, directional=d) for p, c, d in LIGHTS],
+        jaxnorm.Material(*MATERIAL),
+        **kwargs,
+    )
+
+
+def assert_nonempty(mask):
+    assert mask.any(), "empty selection: the comparison would pass trivially"
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("cull", ["none", "back"])
+def test_coverage_depth_and_triangle_ids_match_reference(seed, cull):
+    vertices, faces, normals = random_triangles(seed, 12)
+    mesh = jaxnorm.Mesh(vertices, faces, normals)
+    camera = jaxnorm.Camera([0.3, -0.2, 5.0], [0.0, 0.0, 0.0], width=37, height=29, fov_y=50.0)
+    expected = reference_of(mesh, camera, cull)
+    result = render_of(mesh, camera, cull=cull)
+    assert_nonempty(expected["coverage"])
+    np.testing.assert_array_equal(np.asarray(result.coverage), expected["coverage"])
+    np.testing.assert_array_equal(np.asarray(result.triangle), expected["triangle"])
+    np.testing.assert_allclose(np.asarray(result.depth), expected["depth"], rtol=0, atol=1e-12)
+    assert int(result.num_fragments) == expected["fragments"]
+
+
+def test_depth_order_of_overlapping_triangles():
+    # Two big triangles crossing each other in depth: each wins where it is nearer.
+    vertices = np.array(
+        [[-1.5, -1.0, 0.5], [1.5, -1.0, -0.5], [0.0, 1.5, 0.0],
+         [-1.5, 1.0, -0.5], [1.5, 1.0, 0.5], [0.0, -1.5, 0.0]]
+    )
+    mesh = jaxnorm.Mesh(vertices, [[0, 1, 2], [3, 4, 5]], None)
+    camera = jaxnorm.Camera([0.0, 0.0, 4.0], [0.0, 0.0, 0.0], width=32, height=32, fov_y=50.0)
+    result = render_of(mesh, camera)
+    expected = reference_of(mesh, camera)
+    triangle = np.asarray(result.triangle)
+    np.testing.assert_array_equal(triangle, expected["triangle"])
+    # Triangle 0 has z = -x/3 and triangle 1 z = x/3: on the middle row, where both cover,
+    # triangle 0 (nearer the camera at z = 4) wins left of the centre, triangle 1 right of it.
+    assert np.all(triangle[16, 8:15] == 0) and np.all(triangle[16, 17:24] == 1)
+
+
+def test_equal_depth_first_triangle_wins():
+    vertices = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 1.0, 0.0]])
+    mesh = jaxnorm.Mesh(np.concatenate([vertices, vertices]), [[0, 1, 2], [3, 4, 5]], None)
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=32, height=32)
+    triangle = np.asarray(render_of(mesh, camera).triangle)
+    assert_nonempty(triangle >= 0)
+    assert set(np.unique(triangle)) == {-1, 0}
+
+
+def exact_camera(size):
+    # Orthographic camera with window x = world x and window y = size - world y, exactly.
+    half = size / 2
+    return jaxnorm.Camera(
+        [half, half, 10.0], [half, half, 0.0], width=size, height=size, ortho_scale=half
+    )
+
+
+def test_top_left_rule_tiles_shared_edges_exactly():
+    # A fan of triangles whose vertices sit on pixel centres and corners: many pixel centres
+    # lie exactly on shared edges; each must be covered exactly once.
+    size = 32
+    points = np.array(
+        [[2.5, 2.5], [13.5, 2.5], [13.5, 13.5], [2.5, 13.5], [8.0, 8.0], [8.5, 2.0], [2.0, 8.5]]
+    )
+    vertices = np.concatenate([points, np.zeros((len(points), 1))], axis=1)
+    vertices[:, 1] = size - vertices[:, 1]
+    faces = [[4, 0, 5], [4, 5, 1], [4, 1, 2], [4, 2, 3], [4, 3, 6], [4, 6, 0]]
+    mesh = jaxnorm.Mesh(vertices, faces, None)
+    camera = exact_camera(size)
+    result = render_of(mesh, camera)
+    expected = reference_of(mesh, camera)
+    np.testing.assert_array_equal(np.asarray(result.coverage), expected["coverage"])
+    np.testing.assert_array_equal(np.asarray(result.triangle), expected["triangle"])
+    # No pixel is covered twice: fragments == covered pixels (the fan does not overlap).
+    assert int(result.num_fragments) == int(np.sum(expected["coverage"]))
+    # The square [2.5, 13.5]^2 covers the centres 3..13 (inclusive top/left, exclusive
+    # bottom/right) -> columns and rows 2..12.
+    coverage = np.asarray(result.coverage)
+    assert coverage[2:13, 2:13].all() and coverage.sum() == 11 * 11
+
+
+def test_zero_area_and_far_away_triangles_cover_nothing():
+    vertices = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0], [0.0, 0.0, -500.0],
+                         [1.0, 0.0, -500.0], [0.0, 1.0, -500.0]])
+    mesh = jaxnorm.Mesh(vertices, [[0, 1, 2], [0, 0, 1], [3, 4, 5]], None)
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=32, height=32)
+    result = render_of(mesh, camera)
+    assert int(result.num_fragments) == 0 and not np.asarray(result.coverage).any()
+    assert np.all(np.isfinite(np.asarray(result.image)))
+
+
+def test_near_plane_clipping_equals_discarding_nearer_fragments():
+    # All corners have w > 0 but one lies nearer than the near plane: clipping the triangle
+    # must cover exactly the pixels whose interpolated depth is >= 0 (the reference discards
+    # fragments outside [0, 1] without clipping).
+    vertices = np.array([[-1.0, -1.0, 0.0], [1.0, -0.8, 0.0], [0.1, 0.9, 2.7]])
+    mesh = jaxnorm.Mesh(vertices, [[0, 1, 2]], [[0.0, 0.0, 1.0]] * 3)
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=32, height=32, near=0.5)
+    result = render_of(mesh, camera)
+    expected = reference_of(mesh, camera)
+    assert_nonempty(expected["coverage"])
+    np.testing.assert_array_equal(np.asarray(result.coverage), expected["coverage"])
+    np.testing.assert_allclose(np.asarray(result.image), expected["image"], atol=1e-9)
+
+
+def test_triangle_behind_the_eye_is_clipped_not_wrapped():
+    # One corner behind the camera (w < 0): without clipping its projection would flip.
+    vertices = np.array([[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 0.5, 6.0]])
+    mesh = jaxnorm.Mesh(vertices, [[0, 1, 2]], [[0.0, 0.0, 1.0]] * 3)
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=32, height=32, near=0.5)
+    result = render_of(mesh, camera)
+    coverage = np.asarray(result.coverage)
+    depth = np.asarray(result.depth)
+    assert_nonempty(coverage)
+    assert np.all((depth[coverage] >= 0) & (depth[coverage] <= 1))
+    # The visible part is the triangle's region with z < 2.5 (in front of the near plane):
+    # it reaches the bottom rows (the base edge) and widens towards the image top.
+    assert coverage[-8:].any() and np.all(np.isfinite(np.asarray(result.image)))
+
+
+def test_clip_near_keeps_unclipped_corners_bit_for_bit():
+    clip = jnp.asarray(np.random.default_rng(3).uniform(0.5, 2.0, size=(4, 3, 5)))
+    attributes = jnp.asarray(np.random.default_rng(4).normal(size=(2, 3, 5)))
+    out_clip, out_attributes, valid = _raster.clip_near(clip, attributes)
+    assert np.asarray(valid).tolist() == [True, False] * 5
+    np.testing.assert_array_equal(np.asarray(out_clip[:, :, 0::2]), np.asarray(clip))
+    np.testing.assert_array_equal(np.asarray(out_attributes[:, :, 0::2]), np.asarray(attributes))
+
+
+@pytest.mark.parametrize("counts", [[0], [3], [2, 0, 0, 5, 1], [0, 0, 4, 0]])
+def test_enumerate_segments_against_a_loop(counts):
+    counts_array = jnp.asarray(counts, jnp.int32)
+    capacity = max(sum(counts), 1) + 3
+    owner, local, valid, total = _raster.enumerate_segments(counts_array, capacity)
+    expected = [(a, k) for a, c in enumerate(counts) for k in range(c)]
+    assert int(total) == len(expected)
+    assert np.asarray(valid).tolist() == [True] * len(expected) + [False] * (
+        capacity - len(expected)
+    )
+    pairs = list(zip(np.asarray(owner)[: len(expected)], np.asarray(local)[: len(expected)]))
+    assert [(int(a), int(k)) for a, k in pairs] == expected
