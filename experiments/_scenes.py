@@ -67,11 +67,12 @@ def standard_scene(
 
 
 def renderer(scene: Scene, method, **kwargs):
-    """A jitted `(light, material) -> RenderResult` for one method, capacities fixed."""
+    """A jitted `(light, material) -> RenderResult` for one method, capacities fixed (the
+    mesh is passed traced, so XLA does not constant-fold it)."""
 
-    def run(light, material):
+    def run(light, material, mesh):
         return jaxnorm.render(
-            scene.mesh,
+            mesh,
             scene.camera,
             light,
             material,
@@ -80,7 +81,8 @@ def renderer(scene: Scene, method, **kwargs):
             **kwargs,
         )
 
-    return jax.jit(run)
+    jitted = jax.jit(run)
+    return lambda light, material: jitted(light, material, scene.mesh)
 
 
 def psnr(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> float:

@@ -60,3 +60,26 @@ def normalizers() -> list[tuple[str, jaxnorm.AbstractNormalizer, str]]:
         for info in jaxnorm.methods()
         if info.kind == "normalizer"
     ]
+
+
+SMOKE_LABELS = (
+    "linear",
+    "dichotomy",
+    "dichotomy[eq9]",
+    "quadratic[eq9]",
+    "spherical",
+    "spherical_recurrence",
+)
+
+
+def select(variants: list[Variant], labels: str | None) -> list[Variant]:
+    """The variants named in the comma-separated `labels` (all when None or empty); an
+    unknown label is an error naming the available ones."""
+    if not labels:
+        return variants
+    wanted = [x for x in labels.split(",") if x]
+    known = {v.label: v for v in variants}
+    unknown = [x for x in wanted if x not in known]
+    if unknown:
+        raise SystemExit(f"Unknown methods {unknown}; available: {sorted(known)}.")
+    return [known[x] for x in wanted]

@@ -29,15 +29,18 @@ from _common import (
     write_markdown,
 )
 from _scenes import normal_angle_degrees, psnr, renderer, standard_scene
-from _variants import interpolator_variants
+from _variants import interpolator_variants, select
 from tqdm import tqdm
 
 import jaxnorm
 
 
-def method_sheet(size: int, out: str):
+def method_sheet(size: int, out: str, labels: str):
     scene = standard_scene(size)
     variants, skipped = interpolator_variants()
+    variants = select(variants, labels)
+    if "linear" not in [v.label for v in variants]:
+        raise SystemExit("--methods must include linear: it is the reference of the error maps.")
     results = {}
     for v in tqdm(variants, desc="methods", disable=None):
         r = renderer(scene, v.interpolator)(scene.light, scene.material)
@@ -151,10 +154,13 @@ def crease_sheet(size: int, out: str):
 def main(argv=None) -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--size", type=int, default=320)
+    p.add_argument("--methods", default="", help="comma-separated labels (default: all)")
     args = p.parse_args(argv)
-    size = 48 if args.smoke else args.size
+    size = 32 if args.smoke else args.size
+    if args.smoke:
+        args.methods = args.methods or "linear,quadratic[eq9],spherical_recurrence"
     out = prepare_out(args.out)
-    rows, skipped, scene = method_sheet(size, out)
+    rows, skipped, scene = method_sheet(size, out, args.methods)
     crease = crease_sheet(size, out)
     payload = {
         "experiment": "pictures",

@@ -33,7 +33,7 @@ from _common import (
     write_json,
     write_markdown,
 )
-from _variants import interpolator_variants, normalizers
+from _variants import SMOKE_LABELS, interpolator_variants, normalizers, select
 
 import jaxnorm
 
@@ -111,6 +111,11 @@ def midpoint_section(variants, na, nb, repeats):
     fns = {
         v.label: (lambda a, b, s, f=v.interpolator: f(a, b, s)) for v in variants if not v.recurrent
     }
+    # Eq. 11 alone: one bisection step, (Nl + Nr) / sqrt(2 + z) with z = 2 Nl.Nr, exactly or
+    # by the eq. 9 polynomial (the dichotomy at depth 1 evaluated at t = 1/2 is that bisector).
+    for label, denominator in (("eq. 11 midpoint", "exact"), ("eq. 11 midpoint[eq9]", "eq9")):
+        f = jaxnorm.Dichotomy(denominator, depth=1)
+        fns[label] = lambda a, b, s, f=f: f(a, b, s)
     timings = jaxnorm.time_side_by_side(fns, na, nb, half, repeats=repeats)
     speedup = ratios(timings, "linear")
     n = half.size
@@ -331,6 +336,12 @@ def claims_evidence(rows):
         },
         "C8": {
             "claim": "quadratic: midpoint normal 2.5x faster, average triangle 2.8x faster",
+            "midpoint_linear_over_eq11_eq9": _ratio(
+                rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint[eq9]"
+            ),
+            "midpoint_linear_over_eq11_exact": _ratio(
+                rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint"
+            ),
             "midpoint_linear_over_quadratic_eq9": _ratio(
                 rows, "midpoint (t = 1/2)", "linear", "quadratic[eq9]"
             ),
@@ -380,13 +391,16 @@ def main(argv=None) -> int:
     )
     p.add_argument("--render-sizes", default="256,512,1024")
     p.add_argument("--render-mesh", default="icosphere:4")
+    p.add_argument("--methods", default="", help="comma-separated labels (default: all)")
     args = p.parse_args(argv)
     if args.smoke:
         args.normals, args.repeats, args.span_lengths = 4096, 3, "8"
         args.render_sizes = "32"
+        args.methods = args.methods or ",".join(SMOKE_LABELS)
     out = prepare_out(args.out)
     rng = np.random.default_rng(args.seed)
     variants, skipped = interpolator_variants()
+    variants = select(variants, args.methods)
     span_lengths = [int(x) for x in args.span_lengths.split(",")]
 
     na, nb, _ = random_pairs(rng, args.normals, args.psi_max)

@@ -97,3 +97,61 @@ def test_drift(tmp_path):
         # float64 runs the same loop with ~1e-16 rounding: it must not drift visibly
         assert row["float64_error_at_longest_m_deg"] < 1e-6
     assert_png(tmp_path / "drift.png")
+
+
+def test_spans(tmp_path):
+    run_smoke("spans.py", tmp_path)
+    data = load(tmp_path, "spans.json")
+    (average,) = data["average_triangle"]
+    assert average["spans"] > 0 and average["fragments"] >= average["spans"]
+    assert 1 <= average["pixel_weighted_mean_span_length"] <= 48  # the smoke image is 48 px
+    assert 0 <= average["pixel_weighted_mean_psi_degrees"] < 90
+    assert_png(tmp_path / "spans.png")
+
+
+def test_pictures(tmp_path):
+    run_smoke("pictures.py", tmp_path)
+    data = load(tmp_path, "pictures.json")
+    rows = {r["method"]: r for r in data["methods"]}
+    assert rows["linear"]["max_abs_intensity_diff"] == 0
+    for row in rows.values():
+        assert row["finite"] and row["coverage_equal"]
+        assert row["psnr_vs_linear_db"] == "inf" or row["psnr_vs_linear_db"] > 20
+    assert len(data["crease"]) == 4
+    assert_png(tmp_path / "pictures_methods.png")
+    assert_png(tmp_path / "pictures_crease.png")
+
+
+def test_inverse_rendering(tmp_path):
+    run_smoke("inverse_rendering.py", tmp_path)
+    data = load(tmp_path, "inverse_rendering.json")
+    (run,) = data["runs"]
+    losses = [h["loss"] for h in run["history"]]
+    assert all(math.isfinite(x) for x in losses)
+    assert losses[-1] < losses[0]  # BFGS makes progress even in a few steps
+    assert_png(tmp_path / "inverse_rendering.png")
+
+
+def test_image_fit(tmp_path):
+    run_smoke("image_fit.py", tmp_path)
+    data = load(tmp_path, "image_fit.json")
+    assert data["fits"] and data["best"]
+    for row in data["rows"]:
+        assert math.isfinite(row["image_mse_vs_linear"]) and row["image_mse_vs_linear"] >= 0
+    printed = [r for r in data["rows"] if r["coefficients_from"] == "printed eq. 9"]
+    minimax = [r for r in data["rows"] if r["coefficients_from"].startswith("minimax")]
+    # the re-derived minimax coefficients are ~50x more accurate than the printed ones
+    assert min(r["function_max_abs_error"] for r in minimax) < printed[0]["function_max_abs_error"]
+    assert_png(tmp_path / "image_fit.png")
+
+
+def test_sensitivity(tmp_path):
+    run_smoke("sensitivity.py", tmp_path)
+    data = load(tmp_path, "sensitivity.json")
+    assert data["rows"] and "linear" in data["methods_without_coefficients"]
+    for row in data["rows"]:
+        assert math.isfinite(row["dL_dc"]) and math.isfinite(row["finite_difference"])
+        # reverse mode through the renderer agrees with a central difference (float32
+        # renders, step 1e-4: a loose 25 % + 1e-3 tolerance)
+        assert abs(row["dL_dc"] - row["finite_difference"]) <= 0.25 * abs(row["dL_dc"]) + 1e-3
+    assert_png(tmp_path / "sensitivity.png")
