@@ -79,6 +79,13 @@ def add_parser(subparsers) -> None:
         action="store_true",
         help="render every method; write a sheet of images and error heat maps vs linear",
     )
+    parser.add_argument(
+        "--methods",
+        default=None,
+        metavar="A,B,...",
+        help="with --compare: the methods to show (default: every registered method and the "
+        "printed-polynomial variants)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -216,8 +223,10 @@ def _compare(args, mesh, camera, light, material) -> int:
         names.append(info.name)
         if "denominator" in inspect.signature(info.cls).parameters:
             names += [f"{info.name}:eq8", f"{info.name}:eq9"]  # the paper's printed polynomials
+    if args.methods:
+        names = [name.strip() for name in args.methods.split(",") if name.strip()]
     if "linear" not in names:
-        raise ValueError("The comparison needs the 'linear' method as its reference.")
+        names.append("linear")
     names.remove("linear")
     names.insert(0, "linear")
     options = dict(shading=args.shading, cull=args.cull)

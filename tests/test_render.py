@@ -1,0 +1,409 @@
+"""The renderer end to end: "linear" against the per-pixel numpy reference, every method
+against "linear", method selection, capacities, bad input, vmap, sharding, meshes, CLI."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+import textwrap
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import render_reference as ref
+import trimesh
+
+import jaxnorm
+
+WIDTH = HEIGHT = 32
+CAPS = jaxnorm.Capacities(spans=1024, fragments=4096, span_length=64)
+LIGHTS = [((2.0, 1.5, 4.0), (1.0, 0.9, 0.8), False), ((-1.0, 2.0, 0.5), (0.3, 0.3, 0.5), True)]
+MATERIAL = (0.1, 0.7, 0.5, 12.0, (0.9, 0.6, 0.3))
+
+
+def padded(mesh, faces=80, vertices=48):
+    """Append zero-area faces and unused vertices so the small scenes share compilations."""
+    extra, unused = faces - mesh.num_faces, vertices - mesh.vertices.shape[0]
+    assert extra >= 0 and unused >= 0, "the test scene is larger than the padding"
+    return jaxnorm.Mesh(
+        np.concatenate([np.asarray(mesh.vertices, np.float64), np.zeros((unused, 3))]),
+        np.concatenate([np.asarray(mesh.faces), np.zeros((extra, 3), int)]),
+        np.concatenate([np.asarray(mesh.normals, np.float64), np.zeros((extra, 3, 3))]),
+    )
+
+
+def sphere(subdivisions=1, pad=True):
+    mesh = trimesh.creation.icosphere(subdivisions=subdivisions)
+    mesh = jaxnorm.Mesh(
+        np.asarray(mesh.vertices), mesh.faces, np.asarray(mesh.vertex_normals)[mesh.faces]
+    )
+    return padded(mesh) if pad else mesh
+
+
+def camera(eye=(0.4, 0.6, 3.2), **kwargs):
+    kwargs = {"width": WIDTH, "height": HEIGHT, "fov_y": 40.0, **kwargs}
+    eye = (1.5, 1.2, 2.0) if eye is None else eye
+    return jaxnorm.Camera(eye, [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], **kwargs)
+
+
+def lights():
+    return [jaxnorm.Light(p, c, directional=d) for p, c, d in LIGHTS]
+
+
+def render(mesh, cam, method="linear", **kwargs):
+    kwargs.setdefault("capacities", CAPS)
+    return jaxnorm.render(mesh, cam, lights(), jaxnorm.Material(*MATERIAL), method, **kwargs)
+
+
+def reference(mesh, cam, model="phong"):
+    return ref.render(
+        np.asarray(mesh.vertices), np.asarray(mesh.faces), np.asarray(mesh.normals),
+        np.asarray(cam.matrix()), cam.width, cam.height, np.asarray(cam.eye), LIGHTS, MATERIAL,
+        model,
+    )
+
+
+@pytest.fixture(scope="module")
+def smooth_sphere():
+    return sphere(1)
+
+
+@pytest.mark.parametrize("model", ["phong", "blinn-phong"])
+def test_linear_matches_reference_pixel_for_pixel(smooth_sphere, model):
+    cam = camera()
+    result = render(smooth_sphere, cam, shading=model)
+    expected = reference(smooth_sphere, cam, model)
+    covered = expected["coverage"]
+    assert covered.sum() > 200
+    np.testing.assert_array_equal(np.asarray(result.coverage), covered)
+    np.testing.assert_array_equal(np.asarray(result.triangle), expected["triangle"])
+    # float64 on both sides; the two compute the same quantities in different orders.
+    np.testing.assert_allclose(np.asarray(result.image), expected["image"], rtol=0, atol=1e-10)
+    np.testing.assert_allclose(np.asarray(result.normal), expected["normal"], rtol=0, atol=1e-10)
+    assert np.all(np.asarray(result.image)[~covered] == 0)
+
+
+def test_linear_with_crease_split_normals_matches_reference():
+    mesh = padded(jaxnorm.load_mesh("box", normals=30.0))
+    cam = camera(eye=None)
+    result = render(mesh, cam)
+    expected = reference(mesh, cam)
+    np.testing.assert_array_equal(np.asarray(result.coverage), expected["coverage"])
+    np.testing.assert_allclose(np.asarray(result.image), expected["image"], atol=1e-10)
+    # Three faces are visible with three distinct flat normals (the creases are kept).
+    normals = np.round(np.asarray(result.normal)[np.asarray(result.coverage)], 6)
+    assert len(np.unique(normals, axis=0)) == 3
+
+
+def test_span_end_normalization_is_what_linear_means():
+    # The classic scanline normalizes the span's end normals before interpolating along the
+    # span; that differs (slightly) from normalizing the barycentric normal per pixel.
+    mesh = sphere(0)  # 20 faces (padded): wide spans make the difference visible
+    result = render(mesh, camera())
+    covered = np.asarray(result.coverage)
+    per_pixel = []
+    expected = reference(mesh, camera())
+    np.testing.assert_allclose(np.asarray(result.normal), expected["normal"], atol=1e-10)
+    for i, j in zip(*np.nonzero(covered)):
+        f = int(result.triangle[i, j])
+        assert f < 20
+        # barycentric normal of the pixel, normalized once
+        corners = np.asarray(mesh.vertices)[np.asarray(mesh.faces)[f]]
+        clip = np.concatenate([corners, np.ones((3, 1))], 1) @ np.asarray(camera().matrix()).T
+        xy = np.stack([(clip[:, 0] / clip[:, 3] + 1) * 16, (1 - clip[:, 1] / clip[:, 3]) * 16], 1)
+        m = np.array([[xy[0, 0], xy[1, 0], xy[2, 0]], [xy[0, 1], xy[1, 1], xy[2, 1]], [1, 1, 1]])
+        weights = np.linalg.solve(m, [j + 0.5, i + 0.5, 1])
+        n = weights @ np.asarray(mesh.normals)[f]
+        per_pixel.append(n / np.linalg.norm(n))
+    difference = np.linalg.norm(np.asarray(result.normal)[covered] - np.array(per_pixel), axis=1)
+    # Measured: up to 0.039 (2.2 degrees) on this 20-face sphere, whose spans are ~60 degrees.
+    assert 1e-6 < difference.max() < 0.1
+
+
+def interpolator_names():
+    return [info.name for info in jaxnorm.methods() if info.kind == "interpolator"]
+
+
+@pytest.fixture(scope="module")
+def sphere_64():
+    mesh = sphere(3, pad=False)
+    cam = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=64, height=64, fov_y=45.0)
+    caps = jaxnorm.capacities(mesh, cam)
+    light = jaxnorm.Light([2.0, 2.0, 3.0])
+    baseline = jaxnorm.render(mesh, cam, light, jaxnorm.Material(), "linear", capacities=caps)
+    return mesh, cam, caps, light, baseline
+
+
+SPECS = [name for name in interpolator_names()] + ["dichotomy:eq8", "dichotomy:eq9",
+                                                    "quadratic:eq9"]
+
+
+def method_of(spec):
+    name, _, denominator = spec.partition(":")
+    return jaxnorm.get_interpolator(name, **({"denominator": denominator} if denominator else {}))
+
+
+@pytest.fixture(scope="module")
+def every_method(sphere_64):
+    """Each method's render of the sphere, from one compilation: all methods in a tuple and
+    `triangle_method` (a traced array) choosing one for every triangle."""
+    mesh, cam, caps, light, baseline = sphere_64
+    methods = tuple(method_of(spec) for spec in SPECS)
+    run = eqx.filter_jit(
+        lambda choice: jaxnorm.render(mesh, cam, light, jaxnorm.Material(), methods,
+                                      capacities=caps, triangle_method=choice)
+    )
+    return {spec: run(jnp.full(mesh.num_faces, k, jnp.int32)) for k, spec in enumerate(SPECS)}
+
+
+@pytest.mark.parametrize("spec", SPECS)
+def test_each_method_is_close_to_linear_on_a_smooth_sphere(sphere_64, every_method, spec):
+    mesh, cam, caps, light, baseline = sphere_64
+    result = every_method[spec]
+    covered = np.asarray(baseline.coverage)
+    np.testing.assert_array_equal(np.asarray(result.coverage), covered)
+    a, b = np.asarray(result.normal)[covered], np.asarray(baseline.normal)[covered]
+    angle = np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), np.sum(a * b, 1)))
+    mse = np.mean((np.asarray(result.image) - np.asarray(baseline.image)) ** 2)
+    psnr = np.inf if mse == 0 else 10 * np.log10(1 / mse)
+    # Thresholds from the methods' accuracy on this sphere (1280 faces, spans of at most
+    # ~10 degrees, float64): the exact methods (SLERP, spherical, exact-denominator dichotomy
+    # and quadratic, the recurrence) differ from normalized lerp only by where along the arc
+    # they put a pixel, at most ~psi^3/100 ~ 1e-4 rad here (measured: < 0.01 degree, PSNR
+    # > 100 dB); 0.05 degree and 80 dB leave room. The printed polynomial denominators
+    # (eqs. 8-9) leave length errors up to ~1 % (measured PSNR 40-75 dB on this scene), so
+    # they get 30 dB, and their directions stay within 0.05 degree.
+    assert angle.max() < 0.05, (spec, angle.max())
+    assert psnr > (30 if ":" in spec else 80), (spec, psnr)
+
+
+def test_method_tuple_with_triangle_choice(sphere_64):
+    mesh, cam, caps, light, baseline = sphere_64
+    choice = np.arange(mesh.num_faces) % 2
+    mixed = jaxnorm.render(mesh, cam, light, jaxnorm.Material(), ("linear", "dichotomy"),
+                           capacities=caps, triangle_method=choice)
+    other = jaxnorm.render(mesh, cam, light, jaxnorm.Material(), "dichotomy", capacities=caps)
+    triangle = np.asarray(baseline.triangle)
+    use_linear = (triangle >= 0) & (choice[np.maximum(triangle, 0)] == 0)
+    use_other = (triangle >= 0) & (choice[np.maximum(triangle, 0)] == 1)
+    assert use_linear.any() and use_other.any()
+    np.testing.assert_array_equal(
+        np.asarray(mixed.normal)[use_linear], np.asarray(baseline.normal)[use_linear]
+    )
+    np.testing.assert_array_equal(
+        np.asarray(mixed.normal)[use_other], np.asarray(other.normal)[use_other]
+    )
+    with pytest.raises(ValueError, match="triangle_method"):
+        jaxnorm.render(mesh, cam, light, None, ("linear", "slerp"), capacities=caps)
+    with pytest.raises(ValueError, match=r"\[0, 2\)"):
+        jaxnorm.render(mesh, cam, light, None, ("linear", "slerp"), capacities=caps,
+                       triangle_method=np.full(mesh.num_faces, 2))
+
+
+def test_fallback_outside_the_polynomial_domain():
+    # icosphere:0 has spans up to ~63 degrees, beyond the eq. 9 domain (psi <= 45 degrees).
+    mesh = sphere(0)
+    cam = camera()
+    method = jaxnorm.get_interpolator("dichotomy", denominator="eq9")
+    plain = render(mesh, cam, method)
+    guarded = render(mesh, cam, method, fallback="linear")
+    linear = render(mesh, cam, "linear")
+    covered = np.asarray(linear.coverage)
+    n_linear, n_guarded = np.asarray(linear.normal), np.asarray(guarded.normal)
+    same_as_linear = np.all(n_guarded == n_linear, axis=-1) & covered
+    assert same_as_linear.any() and (~same_as_linear & covered).any()
+    assert not np.array_equal(np.asarray(plain.normal), n_guarded)
+
+
+def test_capacity_overflow_raises_with_the_needed_counts(smooth_sphere):
+    cam = camera()
+    needed = jaxnorm.capacities(smooth_sphere, cam)
+    tiny = jaxnorm.Capacities(10, 10, 1)
+    with pytest.raises(ValueError, match=r"needs \d+ spans, \d+ fragments") as error:
+        render(smooth_sphere, cam, capacities=tiny)
+    # The message gives the exact counts (recounted even though the spans overflowed first).
+    spans, fragments = (int(v) for v in re.findall(r"needs (\d+) spans, (\d+)", str(error))[0])
+    full = render(smooth_sphere, cam)
+    assert (spans, fragments) == (int(full.num_spans), int(full.num_fragments))
+    with pytest.raises(ValueError, match="spans up to"):
+        render(smooth_sphere, cam, "spherical_recurrence",
+               capacities=jaxnorm.Capacities(needed.spans, needed.fragments, 2))
+    # Traced: the same check as a runtime error.
+    traced = eqx.filter_jit(lambda c: render(smooth_sphere, c, capacities=tiny).image)
+    with pytest.raises(Exception, match="capacities"):
+        traced(cam)
+
+
+def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
+    cam = camera()
+    result = jaxnorm.render(smooth_sphere, cam, lights())
+    caps = jaxnorm.capacities(smooth_sphere, cam)
+    assert int(result.num_fragments) <= caps.fragments <= max(1.13 * int(result.num_fragments),
+                                                             1024)
+    assert int(result.num_spans) <= caps.spans
+
+
+def test_bad_input():
+    vertices = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    with pytest.raises(ValueError, match="finite"):
+        jaxnorm.Mesh(np.where(np.eye(3) == 1, np.nan, vertices), [[0, 1, 2]])
+    with pytest.raises(ValueError, match="finite"):
+        jaxnorm.Mesh(np.where(np.eye(3) == 1, np.inf, vertices), [[0, 1, 2]])
+    with pytest.raises(ValueError, match="range"):
+        jaxnorm.Mesh(vertices, [[0, 1, 3]])
+    with pytest.raises(ValueError, match="range"):
+        jaxnorm.Mesh(vertices, [[0, -1, 2]])
+    with pytest.raises(ValueError, match=r"\(F, 3\)"):
+        jaxnorm.Mesh(vertices, [[0, 1, 2, 0]])
+    with pytest.raises(ValueError, match=r"\(V, 3\)"):
+        jaxnorm.Mesh(vertices[:, :2], [[0, 1, 2]])
+    with pytest.raises(ValueError, match="normals"):
+        jaxnorm.Mesh(vertices, [[0, 1, 2]], np.ones((2, 3)))
+    with pytest.raises(ValueError, match="integer"):
+        jaxnorm.Mesh(vertices, [[0.0, 1.0, 2.0]])
+    mesh = jaxnorm.Mesh(vertices, [[0, 1, 2]])
+    with pytest.raises(ValueError, match="Unknown interpolation method"):
+        render(mesh, camera(), "nope")
+    with pytest.raises(ValueError, match="cull"):
+        render(mesh, camera(), cull="sideways")
+    with pytest.raises(ValueError, match="Light"):
+        jaxnorm.render(mesh, camera(), [], None)
+    with pytest.raises(ValueError, match="shape"):
+        jaxnorm.Light([1.0, 2.0])
+    with pytest.raises(ValueError, match="neither"):
+        jaxnorm.load_mesh("no-such-file.obj")
+
+
+def test_traced_faces_out_of_range_raise():
+    vertices = jnp.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
+    faces = jnp.array([[0, 1, 2]])
+
+    @eqx.filter_jit
+    def image(faces):
+        return render(jaxnorm.Mesh(vertices, faces), camera()).image
+
+    assert np.all(np.isfinite(np.asarray(image(faces))))
+    with pytest.raises(Exception, match="out of range"):
+        image(faces + 5)
+
+
+def test_empty_mesh_gives_the_background():
+    mesh = jaxnorm.Mesh(np.zeros((0, 3)), np.zeros((0, 3), int))
+    result = jaxnorm.render(mesh, camera(), lights())
+    assert result.image.shape == (HEIGHT, WIDTH, 3) and not np.asarray(result.image).any()
+    assert np.all(np.asarray(result.triangle) == -1) and np.all(np.asarray(result.depth) == 1)
+
+
+def test_vmap_over_lights_materials_and_cameras(smooth_sphere):
+    positions = jnp.array([[2.0, 1.5, 4.0], [-2.0, 0.0, 3.0], [0.0, 3.0, 1.0]])
+    material = jaxnorm.Material(*MATERIAL)
+    (_, colour, _), (direction, sky, _) = LIGHTS
+
+    def by_light(p):  # the same light structure as `lights()`: one compilation for the loop
+        scene_lights = [jaxnorm.Light(p, colour), jaxnorm.Light(direction, sky, directional=True)]
+        return jaxnorm.render(smooth_sphere, camera(), scene_lights, material,
+                              capacities=CAPS).image
+
+    batched = jax.vmap(by_light)(positions)
+    for k in range(3):
+        np.testing.assert_allclose(np.asarray(batched[k]), np.asarray(by_light(positions[k])),
+                                   atol=1e-12)
+    kd = jnp.array([0.2, 0.9])
+
+    def by_material(kd):
+        m = jaxnorm.Material(0.1, kd, 0.3, 10.0, (1.0, 1.0, 1.0))
+        return jaxnorm.render(smooth_sphere, camera(), lights(), m, capacities=CAPS).image
+
+    batched = jax.vmap(by_material)(kd)
+    np.testing.assert_allclose(np.asarray(batched[1]), np.asarray(by_material(kd[1])), atol=1e-12)
+    cams = [camera(), camera(eye=(-2.0, 1.0, 2.5))]
+    stacked = jax.tree.map(lambda *v: jnp.stack(v), *cams)
+    caps = jaxnorm.capacities(smooth_sphere, stacked)
+    assert caps.fragments <= CAPS.fragments
+    batched = jax.vmap(lambda c: render(smooth_sphere, c).image)(stacked)
+    for k, cam in enumerate(cams):
+        np.testing.assert_allclose(np.asarray(batched[k]),
+                                   np.asarray(render(smooth_sphere, cam).image), atol=1e-12)
+    with pytest.raises(ValueError, match="traced"):
+        jax.vmap(lambda c: jaxnorm.render(smooth_sphere, c, lights()).image)(stacked)
+
+
+def test_views_sharded_over_four_host_devices():
+    script = textwrap.dedent(
+        """
+        import jax, jax.numpy as jnp, numpy as np, jaxnorm
+        assert len(jax.devices()) == 4, jax.devices()
+        mesh = jaxnorm.load_mesh("icosphere:2")
+        cams = [jaxnorm.Camera([3 * np.sin(a), 0.5, 3 * np.cos(a)], [0.0, 0, 0], width=24,
+                               height=24) for a in np.linspace(0, 3, 6)]
+        stacked = jax.tree.map(lambda *v: jnp.stack(v), *cams)
+        light = jaxnorm.Light([2.0, 2.0, 3.0])
+        out = jaxnorm.render_views(mesh, stacked, light, method="slerp")
+        assert out.image.shape == (6, 24, 24, 3)
+        assert len(out.image.sharding.device_set) == 4, out.image.sharding
+        caps = jaxnorm.capacities(mesh, stacked)
+        for k, cam in enumerate(cams):
+            one = jaxnorm.render(mesh, cam, light, method="slerp", capacities=caps)
+            assert np.allclose(np.asarray(out.image[k]), np.asarray(one.image), atol=1e-6)
+        print("ok")
+        """
+    )
+    env = dict(os.environ, XLA_FLAGS="--xla_force_host_platform_device_count=4",
+               JAX_PLATFORMS="cpu")
+    done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-3000:]
+
+
+def test_meshes_from_files_and_builtins(tmp_path):
+    box = trimesh.creation.box()
+    for suffix in ("obj", "ply", "stl"):
+        path = tmp_path / f"box.{suffix}"
+        box.export(path)
+        mesh = jaxnorm.load_mesh(str(path), normals="face")
+        assert mesh.num_faces == 12 and mesh.normals.shape == (12, 3, 3)
+        area = np.abs(np.asarray(mesh.vertices)).max()
+        assert np.isclose(area, 0.5)
+    ico = jaxnorm.load_mesh("icosphere:2")
+    assert ico.num_faces == 320
+    # `icosphere:N` carries trimesh's vertex normals of icosphere(subdivisions=N).
+    source = trimesh.creation.icosphere(subdivisions=2)
+    np.testing.assert_allclose(
+        np.asarray(ico.normals), source.vertex_normals[source.faces], atol=1e-6
+    )
+    for spec in ("torus:12", "capsule:8", "uv_sphere:8", "box"):
+        assert jaxnorm.load_mesh(spec).num_faces > 0
+    with pytest.raises(ValueError, match="Unknown built-in"):
+        jaxnorm.builtin_mesh("teapot")
+    with pytest.raises(ValueError, match="integer"):
+        jaxnorm.builtin_mesh("icosphere:x")
+
+
+def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
+    from jaxnorm._cli import main
+
+    png, npy = tmp_path / "out.png", tmp_path / "out.npy"
+    common = ["render", "--builtin", "icosphere:1", "--width", "24", "--height", "24"]
+    assert main(common + ["--method", "slerp", "-o", str(png), "--npy", str(npy),
+                          "--bench", "1"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    timings = json.loads(lines[-1])
+    assert set(timings) >= {"compile_s", "forward_ms_median", "grad_ms_median", "fragments",
+                            "peak_rss_mb"}
+    assert timings["fragments"] > 0
+    image = np.load(npy)
+    assert image.shape == (24, 24, 3) and image.max() > 0.2
+    from PIL import Image
+
+    with Image.open(png) as opened:
+        assert opened.size == (24, 24)
+    sheet = tmp_path / "sheet.png"
+    assert main(common + ["--compare", "--methods", "linear,dichotomy:eq9",
+                          "-o", str(sheet)]) == 0
+    out = capsys.readouterr().out
+    assert "dichotomy:eq9" in out and "PSNR" in out and sheet.exists()
+    assert main(["render", "--width", "8"]) == 2  # neither a file nor --builtin
+    assert main(common + ["--method", "nope"]) == 2
