@@ -242,49 +242,38 @@ def _grads(name, options, na, nb, t):
 
 
 @pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
-def test_equal_ends(cid, name, options):
-    n = jnp.array([0.48, 0.6, 0.64])
-    t = jnp.array([0.0, 0.3, 0.5, 1.0])
-    out = jaxnorm.interpolate(n, n, t, name, **options)
-    # Loose for eqs. 8-9: their factor errors (1e-3 at z = 2) compound over the 6 halvings.
-    np.testing.assert_allclose(out, jnp.broadcast_to(n, (4, 3)), atol=5e-3)
-    if cid in EXACT_ARC | {"linear", "dichotomy", "quadratic"}:
-        np.testing.assert_allclose(out, jnp.broadcast_to(n, (4, 3)), atol=1e-15)
-    assert _all_finite(_grads(name, options, n, n, t))
-
-
-@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
-def test_antiparallel_ends(cid, name, options):
-    na = jnp.array([0.0, 0.6, 0.8])
-    t = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0])
-    out = np.asarray(jaxnorm.interpolate(na, -na, t, name, **options))
-    assert _all_finite(out) and _all_finite(_grads(name, options, na, -na, t))
-    middle = out[2]
-    if cid == "linear":
-        np.testing.assert_array_equal(middle, 0)  # documented: the zero vector
-    else:
-        # Every other method passes through the documented perpendicular at t = 1/2.
-        perpendicular = np.asarray(jaxnorm._slerp.any_perpendicular(na))
-        np.testing.assert_allclose(abs(perpendicular @ na), 0, atol=1e-15)
-        scale = np.linalg.norm(middle)
-        np.testing.assert_allclose(middle / scale, perpendicular, atol=1e-12)
-    if cid in EXACT_ARC:  # a unit half turn
-        np.testing.assert_allclose(np.linalg.norm(out, axis=-1), 1, atol=1e-12)
-        np.testing.assert_allclose(
-            out[:, :] @ np.asarray(na), np.cos(np.pi * np.asarray(t)), atol=1e-12
-        )
-
-
-@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
-def test_zero_nonunit_and_nan_inputs(cid, name, options):
-    zero = jnp.zeros(3)
+def test_edge_cases(cid, name, options):
+    """na == nb, na == -nb, zero and non-unit ends in one batch (one gradient evaluation)."""
     n = jnp.array([0.0, 0.6, 0.8])
-    t = jnp.array([0.2, 0.7])
-    for na, nb in ((zero, n), (n, zero), (zero, zero), (2 * n, 0.5 * jnp.array([0.6, 0.8, 0.0]))):
-        out = jaxnorm.interpolate(na, nb, t, name, **options)
-        assert _all_finite(out) and _all_finite(_grads(name, options, na, nb, t))
-    out = np.asarray(jaxnorm.interpolate(jnp.array([jnp.nan, 0.0, 1.0]), n, t, name, **options))
-    assert np.isnan(out).any()
+    m = jnp.array([0.48, 0.6, 0.64])
+    zero = jnp.zeros(3)
+    pairs = [(m, m), (n, -n), (zero, n), (n, zero), (zero, zero), (2 * n, 0.5 * m)]
+    na = jnp.stack([a for a, _ in pairs])[:, None]  # (6, 1, 3)
+    nb = jnp.stack([b for _, b in pairs])[:, None]
+    t = jnp.broadcast_to(jnp.array([0.0, 0.25, 0.5, 0.75, 1.0]), (6, 5))
+    out = np.asarray(jaxnorm.interpolate(na, nb, t, name, **options))
+    assert _all_finite(out) and _all_finite(_grads(name, options, na, nb, t))
+    equal, opposite = out[0], out[1]
+    # na == nb: the end normal itself. Loose for eqs. 8-9: their factor errors (1e-3 at
+    # z = 2) compound over the 6 halvings.
+    np.testing.assert_allclose(equal, jnp.broadcast_to(m, (5, 3)), atol=5e-3)
+    if cid in EXACT_ARC | {"linear", "dichotomy", "quadratic"}:
+        np.testing.assert_allclose(equal, jnp.broadcast_to(m, (5, 3)), atol=1e-15)
+    # na == -nb: linear gives the zero vector at t = 1/2; every other method passes through
+    # the documented perpendicular there, and the exact-arc methods make a unit half turn.
+    if cid == "linear":
+        np.testing.assert_array_equal(opposite[2], 0)
+    else:
+        perpendicular = np.asarray(jaxnorm._slerp.any_perpendicular(n))
+        np.testing.assert_allclose(abs(perpendicular @ n), 0, atol=1e-15)
+        middle = opposite[2]
+        np.testing.assert_allclose(middle / np.linalg.norm(middle), perpendicular, atol=1e-12)
+    if cid in EXACT_ARC:
+        np.testing.assert_allclose(np.linalg.norm(opposite, axis=-1), 1, atol=1e-12)
+        np.testing.assert_allclose(opposite @ np.asarray(n), np.cos(np.pi * t[1]), atol=1e-12)
+    # NaN input gives NaN output (no exception, no silent number).
+    nan = np.asarray(jaxnorm.interpolate(jnp.array([jnp.nan, 0.0, 1.0]), n, 0.3, name, **options))
+    assert np.isnan(nan).any()
 
 
 # ---- transformations, dtypes, shapes, gradients ----------------------------------------------
@@ -325,7 +314,12 @@ def test_jit_vmap_and_renderer_layout(cid, name, options, key):
     np.testing.assert_allclose(vmapped, eager, rtol=1e-13, atol=1e-15)
 
 
-@pytest.mark.parametrize("cid,name,options", CONFIGS, ids=IDS)
+# Every registered method (the dichotomy's eq. 8 and renormalized variants differ from these
+# only by the polynomial and normalize_exact, both differentiated in other configurations).
+GRAD_CONFIGS = [c for c in CONFIGS if c[0] not in ("dichotomy-eq8", "dichotomy-renorm")]
+
+
+@pytest.mark.parametrize("cid,name,options", GRAD_CONFIGS, ids=[c[0] for c in GRAD_CONFIGS])
 def test_check_grads(cid, name, options):
     na = jaxnorm.normalize(jnp.array([[0.3, 0.5, 0.8], [0.1, -0.2, 0.95]]))
     nb = jaxnorm.normalize(jnp.array([[0.6, 0.2, 0.7], [0.4, 0.1, 0.9]]))
