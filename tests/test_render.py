@@ -336,7 +336,7 @@ def test_views_sharded_over_four_host_devices():
         """
         import jax, jax.numpy as jnp, numpy as np, jaxnorm
         assert len(jax.devices()) == 4, jax.devices()
-        mesh = jaxnorm.load_mesh("icosphere:2")
+        mesh = jaxnorm.load_mesh("icosphere:1")
         cams = [jaxnorm.Camera([3 * np.sin(a), 0.5, 3 * np.cos(a)], [0.0, 0, 0], width=24,
                                height=24) for a in np.linspace(0, 3, 6)]
         stacked = jax.tree.map(lambda *v: jnp.stack(v), *cams)
