@@ -54,12 +54,14 @@ def enumerate_segments(
 
 
 def gather(table: Array, index: Int[Array, " n"]) -> Array:
-    """`table[..., index]` for a component-first table `(..., N)`.
+    """`table[..., index]` for a component-first table `(..., N)`: shape `(..., n)`.
 
-    Written as one `take` along the last axis of a 2-D view: XLA's CPU gather of
-    `table[:, :, index]` on a 3-D array is an order of magnitude slower."""
+    Done as one 1-D `take` per row, then stacked. On XLA's CPU backend this is 2-3x faster
+    than a 2-D gather of rows or columns followed by the transpose the component-first
+    layout needs (measured in `experiments/bench_render.py`'s notes)."""
     flat = table.reshape(-1, table.shape[-1])
-    return jnp.take(flat, index, axis=1, mode="clip").reshape(table.shape[:-1] + index.shape)
+    rows = [jnp.take(flat[r], index, mode="clip") for r in range(flat.shape[0])]
+    return jnp.stack(rows).reshape(table.shape[:-1] + index.shape)
 
 
 def _safe_divide(a: Array, b: Array) -> Array:
@@ -141,14 +143,14 @@ class Primitives(eqx.Module):
 
     Half `q = 2 p + h` of primitive `p` (`h = 0` upper, `1` lower):
 
-    - `edges`: `(4, C, 2P)`: the left edge's start and end corners, then the right edge's,
+    - `edges`: `(4 C, 2P)`: the left edge's start and end corners, then the right edge's,
       each with channels `X, Y, Z` (window coordinates) then the attributes.
     - `row_start`, `num_rows`: `(2P,)` first covered pixel row and the number of rows.
     - `valid`: `(P,)` the primitive produces pixels (not culled, clipped away, degenerate or
       non-finite).
     """
 
-    edges: Float[Array, "4 C Q"]
+    edges: Float[Array, "4C Q"]
     row_start: Int[Array, " Q"]
     num_rows: Int[Array, " Q"]
     valid: Bool[Array, " P"]
@@ -225,17 +227,16 @@ def setup_triangles(
     left = short_left[None]
 
     def half(short_a, short_b):
-        return jnp.stack(
-            [
-                jnp.where(left, short_a, c0),
-                jnp.where(left, short_b, c2),
-                jnp.where(left, c0, short_a),
-                jnp.where(left, c2, short_b),
-            ]
-        )  # (4, C, P)
+        corners = (
+            jnp.where(left, short_a, c0),
+            jnp.where(left, short_b, c2),
+            jnp.where(left, c0, short_a),
+            jnp.where(left, c2, short_b),
+        )
+        return jnp.concatenate(corners)  # (4 C, P)
 
-    edges = jnp.stack([half(c0, c1), half(c1, c2)], axis=-1)
-    edges = edges.reshape(edges.shape[:2] + (-1,))
+    edges = jnp.stack([half(c0, c1), half(c1, c2)], axis=-1)  # (4 C, P, 2)
+    edges = edges.reshape(edges.shape[0], -1)
     return Primitives(edges, row_start, num_rows, valid)
 
 
@@ -243,23 +244,32 @@ class Spans(eqx.Module):
     """One entry per (primitive, row) pair, with the span's end data.
 
     - `primitive`, `row`: owner primitive and pixel row.
-    - `left`, `right`: end data `(C, S)`: channels `X, Y, Z` then attributes (end normals are
-      normalized by the caller).
+    - `ends`: `(2 C, S)`: the left end's channels (`X, Y, Z`, then attributes; end normals
+      are normalized by the caller), then the right end's.
     - `column_start`, `num_columns`: first covered column and the number of covered pixels.
     - `valid`: the slot holds a real span.
     """
 
     primitive: Int[Array, " S"]
     row: Int[Array, " S"]
-    left: Float[Array, "C S"]
-    right: Float[Array, "C S"]
+    ends: Float[Array, "2C S"]
     column_start: Int[Array, " S"]
     num_columns: Int[Array, " S"]
     valid: Bool[Array, " S"]
 
+    @property
+    def left(self) -> Float[Array, "C S"]:
+        """Left end data, component-first `(C, S)`."""
+        return self.ends[: self.ends.shape[0] // 2]
 
-def _edge_point(a: Array, b: Array, y: Array) -> Array:
-    """The point of edge `a -> b` (corner data `(C, S)`) at window row height `y`, all channels.
+    @property
+    def right(self) -> Float[Array, "C S"]:
+        """Right end data, component-first `(C, S)`."""
+        return self.ends[self.ends.shape[0] // 2 :]
+
+
+def _edge_point(a: list[Array], b: list[Array], y: Array) -> list[Array]:
+    """The point of edge `a -> b` (lists of per-channel `(S,)` columns) at row height `y`.
 
     `x` is computed as `xa + (y - ya) (xb - xa) / (yb - ya)` so that an exactly representable
     crossing (a centre exactly on an edge) comes out exact and the top-left rule is decided
@@ -268,8 +278,7 @@ def _edge_point(a: Array, b: Array, y: Array) -> Array:
     height = b[Y] - a[Y]
     x = a[X] + _safe_divide((y - a[Y]) * (b[X] - a[X]), height)
     s = _safe_divide(y - a[Y], height)
-    rest = a[Y:] + s[None] * (b[Y:] - a[Y:])
-    return jnp.concatenate([x[None], rest], axis=0)
+    return [x] + [ac + s * (bc - ac) for ac, bc in zip(a[Y:], b[Y:])]
 
 
 def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Array]:
@@ -280,11 +289,13 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     `(spans, total)` where `total` is the number of spans the scene needs.
     """
     owner, local, valid, total = enumerate_segments(prims.num_rows, capacity)
-    row = gather(prims.row_start, owner) + local
-    left_a, left_b, right_a, right_b = gather(prims.edges, owner)  # (C, S) each
-    y = row.astype(left_a.dtype) + 0.5
-    left = _edge_point(left_a, left_b, y)
-    right = _edge_point(right_a, right_b, y)
+    row = prims.row_start[owner] + local
+    rows = gather(prims.edges, owner)  # (4 C, S)
+    channels = rows.shape[0] // 4
+    corner = [[rows[k * channels + c] for c in range(channels)] for k in range(4)]
+    y = row.astype(rows.dtype) + 0.5
+    left = _edge_point(corner[0], corner[1], y)
+    right = _edge_point(corner[2], corner[3], y)
     x_left, x_right = left[X], right[X]
     # Columns whose centre x = j + 0.5 satisfies x_left <= x < x_right.
     limit = width + 1.0
@@ -293,7 +304,8 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     column_start = jnp.maximum(first, 0)
     column_end = jnp.minimum(last, width)
     num_columns = jnp.where(valid, jnp.maximum(column_end - column_start, 0), 0)
-    spans = Spans(owner // 2, row, left, right, column_start, num_columns, valid)
+    ends = jnp.stack(left + right)
+    spans = Spans(owner // 2, row, ends, column_start, num_columns, valid)
     return spans, total
 
 
@@ -302,7 +314,6 @@ class Fragments(eqx.Module):
 
     - `span`: owner span slot; `column`, `pixel = row * width + column`.
     - `local`: pixel number along its span (0 at the first covered pixel).
-    - `t`: span parameter `(x - x_left) / (x_right - x_left)` at the pixel centre.
     - `valid`: the slot holds a real fragment.
     """
 
@@ -310,7 +321,6 @@ class Fragments(eqx.Module):
     local: Int[Array, " K"]
     column: Int[Array, " K"]
     pixel: Int[Array, " K"]
-    t: Float[Array, " K"]
     valid: Bool[Array, " K"]
 
 
@@ -322,14 +332,9 @@ def make_fragments(spans: Spans, capacity: int, width: int) -> tuple[Fragments, 
     `(fragments, total)` where `total` is the number of fragments the scene needs.
     """
     owner, local, valid, total = enumerate_segments(spans.num_columns, capacity)
-    start_row = gather(jnp.stack([spans.column_start, spans.row]), owner)
-    column = start_row[0] + local
-    x_left, x_right = gather(jnp.stack([spans.left[X], spans.right[X]]), owner)
-    span_width = x_right - x_left
-    x = column.astype(x_left.dtype) + 0.5
-    t = _safe_divide(x - x_left, span_width)
-    pixel = jnp.where(valid, start_row[1] * width + column, -1)
-    return Fragments(owner, local, column, pixel, t, valid), total
+    column = spans.column_start[owner] + local
+    pixel = jnp.where(valid, spans.row[owner] * width + column, -1)
+    return Fragments(owner, local, column, pixel, valid), total
 
 
 def resolve_depth(

@@ -45,11 +45,15 @@ class Capacities(NamedTuple):
     - `fragments`: covered pixels summed over triangles, before the depth test.
     - `span_length`: pixels of the longest span (used only by recurrent methods, whose
       scanline loop runs `span_length` steps for every span).
+    - `near_clipping`: clip triangles against the near plane (each face then costs two
+      primitives in triangle setup). `jaxnorm.capacities` turns it off when no triangle
+      crosses the near plane; a scene that needs it while it is off raises an error.
     """
 
     spans: int
     fragments: int
     span_length: int
+    near_clipping: bool = True
 
 
 class RenderResult(eqx.Module):
@@ -62,6 +66,8 @@ class RenderResult(eqx.Module):
     - `triangle`: `(H, W)` int32 face index of the visible fragment, -1 where uncovered.
     - `normal`: `(H, W, 3)` the method's normal at the visible fragment, 0 where uncovered.
     - `num_spans`, `num_fragments`, `longest_span`: what the scene needed (int32 scalars).
+    - `num_crossing`: triangles crossing the near plane (clipped, or an error when
+      `capacities.near_clipping` is off).
     """
 
     image: Float[Array, "H W 3"]
@@ -72,30 +78,47 @@ class RenderResult(eqx.Module):
     num_spans: Int[Array, ""]
     num_fragments: Int[Array, ""]
     longest_span: Int[Array, ""]
+    num_crossing: Int[Array, ""]
 
 
-def _project(mesh: Mesh, camera: Camera, dtype) -> tuple[Array, Array, Array, Array]:
-    """Corners to clip space, near clipping. Returns clip, attributes, valid, face index."""
+def _project(mesh: Mesh, camera: Camera, dtype, near_clipping: bool):
+    """Corners to clip space and near clipping.
+
+    Returns `(clip, attributes, valid, face, num_crossing)`. Without clipping, triangles with
+    a corner in front of the near plane are dropped and counted in `num_crossing`."""
     matrix = camera.matrix().astype(dtype)
     positions = jnp.transpose(mesh.vertices.astype(dtype)[mesh.faces], (2, 1, 0))  # (3, 3, F)
     normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
     clip = jnp.einsum("ij,jcf->icf", matrix[:, :3], positions) + matrix[:, 3, None, None]
     attributes = jnp.concatenate([positions, normals], axis=0)
-    clip, attributes, valid = _raster.clip_near(clip, attributes)
-    face = jnp.arange(valid.shape[0], dtype=jnp.int32) // 2
-    return clip, attributes, valid, face
+    behind = clip[2] + clip[3] < 0  # (3, F): corner in front of the near plane
+    num_crossing = jnp.sum(jnp.any(behind, axis=0) & ~jnp.all(behind, axis=0)).astype(jnp.int32)
+    if near_clipping:
+        clip, attributes, valid = _raster.clip_near(clip, attributes)
+        face = jnp.arange(valid.shape[0], dtype=jnp.int32) // 2
+    else:
+        valid = ~jnp.any(behind, axis=0)
+        face = jnp.arange(valid.shape[0], dtype=jnp.int32)
+    return clip, attributes, valid, face, num_crossing
+
+
+def _setup_counted(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = True):
+    """Triangle setup: `(primitives, face of each primitive, triangles crossing near)`."""
+    clip, attributes, valid, face, crossing = _project(mesh, camera, dtype, near_clipping)
+    prims = _raster.setup_triangles(clip, attributes, valid, camera.width, camera.height, cull)
+    return prims, face, crossing
 
 
 def _setup(mesh: Mesh, camera: Camera, cull: str, dtype):
-    clip, attributes, valid, face = _project(mesh, camera, dtype)
-    prims = _raster.setup_triangles(clip, attributes, valid, camera.width, camera.height, cull)
+    """Triangle setup with near clipping: `(primitives, face of each primitive)`."""
+    prims, face, _ = _setup_counted(mesh, camera, cull, dtype)
     return prims, face
 
 
 @eqx.filter_jit
-def _count_spans(mesh: Mesh, camera: Camera, cull: str) -> Array:
-    prims, _ = _setup(mesh, camera, cull, _dtype(mesh, camera))
-    return jnp.sum(prims.num_rows)
+def _count_spans(mesh: Mesh, camera: Camera, cull: str) -> tuple[Array, Array]:
+    prims, _, crossing = _setup_counted(mesh, camera, cull, _dtype(mesh, camera))
+    return jnp.sum(prims.num_rows), crossing
 
 
 @eqx.filter_jit
@@ -127,32 +150,36 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     **Returns:**
 
-    `Capacities`, rounded up (by at most 9 %) so that similar scenes reuse the compilation.
+    `Capacities`, rounded up (by at most 12.5 %) so that similar scenes reuse the
+    compilation, with `near_clipping` on only if some triangle crosses the near plane.
     """
     if _is_traced((mesh, camera)):
         raise ValueError(
             "capacities() needs concrete mesh and camera values; call it outside jit/vmap/grad "
             "and pass the result to render(..., capacities=...)."
         )
-    spans, fragments, longest = _exact_counts(mesh, camera, cull)
-    return Capacities(_round_up(spans, 256), _round_up(fragments, 1024), _round_up(longest, 8))
+    spans, fragments, longest, crossing = _exact_counts(mesh, camera, cull)
+    return Capacities(
+        _round_up(spans, 256), _round_up(fragments, 1024), _round_up(longest, 8), crossing > 0
+    )
 
 
-def _exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int]:
-    """Spans, fragments and the longest span the scene needs (max over a camera batch)."""
+def _exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, int]:
+    """Spans, fragments, the longest span and the triangles crossing the near plane that the
+    scene needs (the maximum over a camera batch)."""
     if mesh.num_faces == 0:
-        return 0, 0, 0
+        return 0, 0, 0, 0
     if camera.eye.ndim > 1:
         batch = camera.eye.shape[:-1]
         flat = jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch) :]), camera)
-        count = jax.vmap(lambda c: _count_spans(mesh, c, cull))
-        spans = int(jnp.max(count(flat)))
+        spans, crossing = jax.vmap(lambda c: _count_spans(mesh, c, cull))(flat)
+        spans, crossing = int(jnp.max(spans)), int(jnp.max(crossing))
         span_capacity = _round_up(spans, 256)
         totals, longest = jax.vmap(lambda c: _count_fragments(mesh, c, cull, span_capacity))(flat)
-        return spans, int(jnp.max(totals)), int(jnp.max(longest))
-    spans = int(_count_spans(mesh, camera, cull))
+        return spans, int(jnp.max(totals)), int(jnp.max(longest)), crossing
+    spans, crossing = (int(v) for v in _count_spans(mesh, camera, cull))
     fragments, longest = _count_fragments(mesh, camera, cull, _round_up(spans, 256))
-    return spans, int(fragments), int(longest)
+    return spans, int(fragments), int(longest), crossing
 
 
 _automatic_capacities = capacities
@@ -220,6 +247,7 @@ def _empty_result(camera: Camera, dtype) -> RenderResult:
         zero,
         zero,
         zero,
+        zero,
     )
 
 
@@ -244,14 +272,19 @@ def _render(
         mesh = eqx.error_if(
             mesh, out_of_range, "Mesh faces index vertices out of range [0, V)."
         )
-    prims, face = _setup(mesh, camera, cull, dtype)
+    prims, face, num_crossing = _setup_counted(mesh, camera, cull, dtype, caps.near_clipping)
     spans, num_spans = _raster.make_spans(prims, caps.spans, width)
     fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
     longest = jnp.max(spans.num_columns)
 
-    left, right = spans.left, spans.right
-    normal_left = normalize_exact(left[_NORMAL])
-    normal_right = normalize_exact(right[_NORMAL])
+    ends = spans.ends
+    channels = ends.shape[0] // 2
+    left = [ends[c] for c in range(channels)]
+    right = [ends[channels + c] for c in range(channels)]
+    normal_left = normalize_exact(jnp.stack(left[_NORMAL]))  # (3, S)
+    normal_right = normalize_exact(jnp.stack(right[_NORMAL]))
+    x_left = left[_raster.X]
+    span_width = right[_raster.X] - x_left
 
     # Which method each span uses.
     span_face = face[spans.primitive]
@@ -262,30 +295,32 @@ def _render(
     else:  # single method plus a fallback outside its domain
         choice = methods[0].out_of_domain(normal_left, normal_right).astype(jnp.int32)
 
+    # What each fragment needs of its span, one table gathered row by row.
+    table = jnp.stack(
+        [x_left, span_width, left[_raster.Z], right[_raster.Z]]
+        + left[_POSITION]
+        + right[_POSITION]
+        + list(normal_left)
+        + list(normal_right)
+    )  # (16, S)
     owner = fragments.span
-    t = fragments.t
-    t_row = t[None]
-    ends = _raster.gather(
-        jnp.concatenate(
-            [left[_POSITION], left[2:3], right[_POSITION], right[2:3], normal_left, normal_right]
-        ),
-        owner,
-    )  # (14, K)
-    position = ends[0:3] + t_row * (ends[4:7] - ends[0:3])
-    depth = ends[3] + t * (ends[7] - ends[3])
-    na, nb = ends[8:11], ends[11:14]
+    rows = _raster.gather(table, owner)  # (16, K)
+    x = fragments.column.astype(dtype) + 0.5
+    t = _raster._safe_divide(x - rows[0], rows[1])
+    depth = rows[2] + t * (rows[3] - rows[2])
+    position = rows[4:7] + t[None] * (rows[7:10] - rows[4:7])
+    na, nb = rows[10:13], rows[13:16]
 
     normal = None
     for index, method in enumerate(methods):
         if method.recurrent:
-            span_width = right[_raster.X] - left[_raster.X]
             first_x = spans.column_start.astype(dtype) + 0.5
-            t0 = _raster._safe_divide(first_x - left[_raster.X], span_width)
+            t0 = _raster._safe_divide(first_x - x_left, span_width)
             dt = _raster._safe_divide(jnp.ones_like(span_width), span_width)
             along = method.along_span(normal_left, normal_right, t0, dt, caps.span_length)
             local = jnp.clip(fragments.local, 0, caps.span_length - 1)
             flat = along.reshape(3, -1)
-            candidate = flat[:, local * caps.spans + owner]
+            candidate = _raster.gather(flat, local * caps.spans + owner)
         else:
             candidate = method(na, nb, t)
         if normal is None:
@@ -309,6 +344,13 @@ def _render(
         overflow = (num_spans > caps.spans) | (num_fragments > caps.fragments)
         if recurrent:
             overflow = overflow | (longest > caps.span_length)
+        if not caps.near_clipping:
+            image = eqx.error_if(
+                image,
+                num_crossing > 0,
+                "A triangle crosses the near plane but `capacities.near_clipping` is False; "
+                "pass capacities with near_clipping=True.",
+            )
         image = eqx.error_if(
             image,
             overflow,
@@ -326,6 +368,7 @@ def _render(
         num_spans=num_spans,
         num_fragments=num_fragments,
         longest_span=longest,
+        num_crossing=num_crossing,
     )
 
 
@@ -415,8 +458,8 @@ def render(
             )
         capacities = _automatic_capacities(mesh, camera, cull=cull)
     else:
-        capacities = Capacities(*(int(c) for c in capacities))
-        if min(capacities) < 1:
+        capacities = Capacities(*(int(c) for c in capacities[:3]), *map(bool, capacities[3:]))
+        if min(capacities[:3]) < 1:
             raise ValueError(f"Capacities must be positive; got {capacities}.")
     traced = _is_traced((mesh, camera, lights, material, methods, triangle_method))
     result = _render(
@@ -424,6 +467,12 @@ def render(
         traced,
     )
     if not traced:
+        if not capacities.near_clipping and int(result.num_crossing) > 0:
+            raise ValueError(
+                f"{int(result.num_crossing)} triangles cross the near plane but "
+                "`capacities.near_clipping` is False; pass near_clipping=True (or leave the "
+                "capacities None)."
+            )
         needed = (int(result.num_spans), int(result.num_fragments), int(result.longest_span))
         recurrent = any(m.recurrent for m in methods)
         if (
@@ -432,7 +481,7 @@ def render(
             or (recurrent and needed[2] > capacities.span_length)
         ):
             if needed[0] > capacities.spans:  # the fragment count is then incomplete
-                needed = _exact_counts(mesh, camera, cull)
+                needed = _exact_counts(mesh, camera, cull)[:3]
             raise ValueError(
                 f"The scene needs {needed[0]} spans, {needed[1]} fragments and spans up to "
                 f"{needed[2]} pixels long, more than the capacities {tuple(capacities)} "
