@@ -172,7 +172,7 @@ def main(argv=None) -> int:
         (label, start)
         for label in labels
         for start in STARTS
-        if label == "linear" or start == "poor"
+        if (label == "linear" and not args.smoke) or start == "poor"
     ]
     for label, start in tqdm(jobs, desc="inverse rendering", disable=None):
         image_fn = make_image_fn(scene, by_label[label])

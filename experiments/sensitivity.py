@@ -48,7 +48,7 @@ def main(argv=None) -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--sizes", default="128,256")
     args = p.parse_args(argv)
-    sizes = [24] if args.smoke else [int(s) for s in args.sizes.split(",")]
+    sizes = [32] if args.smoke else [int(s) for s in args.sizes.split(",")]
     out = prepare_out(args.out)
     variants, skipped = interpolator_variants()
     if args.smoke:

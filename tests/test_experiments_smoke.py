@@ -3,28 +3,78 @@
 Each script is a subprocess with this interpreter, as a user runs it; the test checks the files
 exist, the JSON has the expected keys and its numbers are finite where they must be, and the
 figures are real PNGs.
+
+The scripts are compile-bound at smoke size, so they are started together (three at a time)
+the first time any test here needs one, and XLA's backend optimisation is turned down for them
+(smoke runs check plumbing and numbers, never speed).
 """
 
+import concurrent.futures
 import json
 import math
+import os
 import pathlib
 import subprocess
 import sys
 
+import pytest
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXPERIMENTS = ROOT / "experiments"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+SCRIPTS = (
+    "speed.py",
+    "pictures.py",
+    "inverse_rendering.py",
+    "image_fit.py",
+    "sensitivity.py",
+    "spans.py",
+    "accuracy.py",
+    "drift.py",
+)
+SMOKE_ENV = {
+    **os.environ,
+    "XLA_FLAGS": (
+        os.environ.get("XLA_FLAGS", "")
+        + " --xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+    ).strip(),
+}
 
 
-def run_smoke(script: str, out: pathlib.Path) -> None:
-    proc = subprocess.run(
+def _run(script: str, out: pathlib.Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
         [sys.executable, str(EXPERIMENTS / script), "--smoke", "--out", str(out)],
         cwd=ROOT,
+        env=SMOKE_ENV,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=600,
     )
-    assert proc.returncode == 0, f"{script} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    """{script: (future of the finished process, its output directory)}, all started at once."""
+    pool = concurrent.futures.ThreadPoolExecutor(max_workers=3)
+    runs = {}
+    for script in SCRIPTS:
+        out = tmp_path_factory.mktemp(script.removesuffix(".py"))
+        runs[script] = (pool.submit(_run, script, out), out)
+    yield runs
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.fixture
+def smoke(smoke_runs):
+    def finished(script: str) -> pathlib.Path:
+        future, out = smoke_runs[script]
+        proc = future.result()
+        assert proc.returncode == 0, (
+            f"{script} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+        )
+        return out
+
+    return finished
 
 
 def load(out: pathlib.Path, name: str) -> dict:
@@ -54,8 +104,8 @@ def finite_numbers(values) -> list[float]:
     return flat
 
 
-def test_speed(tmp_path):
-    run_smoke("speed.py", tmp_path)
+def test_speed(smoke):
+    tmp_path = smoke("speed.py")
     data = load(tmp_path, "speed.json")
     for key in ("machine", "hardware_note", "kernel", "layout", "config"):
         assert key in data
@@ -71,8 +121,8 @@ def test_speed(tmp_path):
     assert_png(tmp_path / "speed.png")
 
 
-def test_accuracy(tmp_path):
-    run_smoke("accuracy.py", tmp_path)
+def test_accuracy(smoke):
+    tmp_path = smoke("accuracy.py")
     data = load(tmp_path, "accuracy.json")
     assert data["usable"], "no usable-range rows"
     labels = {v["label"] for v in data["variants"]}
@@ -88,8 +138,8 @@ def test_accuracy(tmp_path):
         assert_png(tmp_path / name)
 
 
-def test_drift(tmp_path):
-    run_smoke("drift.py", tmp_path)
+def test_drift(smoke):
+    tmp_path = smoke("drift.py")
     data = load(tmp_path, "drift.json")
     assert data["restart"] and data["power_law_float32"] is not None
     for row in data["restart"]:
@@ -99,8 +149,8 @@ def test_drift(tmp_path):
     assert_png(tmp_path / "drift.png")
 
 
-def test_spans(tmp_path):
-    run_smoke("spans.py", tmp_path)
+def test_spans(smoke):
+    tmp_path = smoke("spans.py")
     data = load(tmp_path, "spans.json")
     (average,) = data["average_triangle"]
     assert average["spans"] > 0 and average["fragments"] >= average["spans"]
@@ -109,8 +159,8 @@ def test_spans(tmp_path):
     assert_png(tmp_path / "spans.png")
 
 
-def test_pictures(tmp_path):
-    run_smoke("pictures.py", tmp_path)
+def test_pictures(smoke):
+    tmp_path = smoke("pictures.py")
     data = load(tmp_path, "pictures.json")
     rows = {r["method"]: r for r in data["methods"]}
     assert rows["linear"]["max_abs_intensity_diff"] == 0
@@ -122,8 +172,8 @@ def test_pictures(tmp_path):
     assert_png(tmp_path / "pictures_crease.png")
 
 
-def test_inverse_rendering(tmp_path):
-    run_smoke("inverse_rendering.py", tmp_path)
+def test_inverse_rendering(smoke):
+    tmp_path = smoke("inverse_rendering.py")
     data = load(tmp_path, "inverse_rendering.json")
     (run,) = data["runs"]
     losses = [h["loss"] for h in run["history"]]
@@ -132,8 +182,8 @@ def test_inverse_rendering(tmp_path):
     assert_png(tmp_path / "inverse_rendering.png")
 
 
-def test_image_fit(tmp_path):
-    run_smoke("image_fit.py", tmp_path)
+def test_image_fit(smoke):
+    tmp_path = smoke("image_fit.py")
     data = load(tmp_path, "image_fit.json")
     assert data["fits"] and data["best"]
     for row in data["rows"]:
@@ -145,8 +195,8 @@ def test_image_fit(tmp_path):
     assert_png(tmp_path / "image_fit.png")
 
 
-def test_sensitivity(tmp_path):
-    run_smoke("sensitivity.py", tmp_path)
+def test_sensitivity(smoke):
+    tmp_path = smoke("sensitivity.py")
     data = load(tmp_path, "sensitivity.json")
     assert data["rows"] and "linear" in data["methods_without_coefficients"]
     for row in data["rows"]:
