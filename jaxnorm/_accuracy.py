@@ -10,6 +10,7 @@ is evaluated as a scanline runs it (`along_span` from `t = 0` with `dt = 1/m`) a
 
 import dataclasses
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -120,7 +121,14 @@ def accuracy_table(rows=DEFAULT_ROWS, num_angles: int = 91, num_t: int = 101):
     **Returns:**
 
     A tuple of `AccuracyRow`.
+
+    Requires `jax.config.update("jax_enable_x64", True)`: the float64 columns would otherwise
+    silently be float32.
     """
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "accuracy_table needs float64: call jax.config.update('jax_enable_x64', True) first."
+        )
     psi, na, nb, t = sweep(num_angles, 90.0, num_t)
     in_45 = psi <= 45.0 + 1e-9
     result = []
