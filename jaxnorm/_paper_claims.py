@@ -272,8 +272,12 @@ def _speed_rows() -> list[dict]:
         value = evidence.get(key, {}).get(field)
         others = {k: v for k, v in evidence.get(key, {}).items() if k not in ("claim", field)}
         verdict = _judge(value, paper)
-        measured = {"speed_up": value, "definition": definition, "other ratios": others,
-                    "hardware": hardware}
+        measured = {
+            "summary": (f"{value:.2f}x measured vs {paper}x claimed: {definition}; {hardware}"
+                        if value is not None else f"not measured ({definition})"),
+            "speed_up": value, "definition": definition, "other ratios": others,
+            "hardware": hardware,
+        }
         if "average" in field:
             measured["average_triangle"] = avg
         if verdict == "cannot be decided":

@@ -82,7 +82,12 @@ def run(args: argparse.Namespace) -> int:
         if row["id"] in ("C5", "C6"):
             _print_fit_row(row)
         else:
-            print(f"  measured: {json.dumps(row['measured'])[:400]}")
+            measured = row["measured"]
+            if isinstance(measured, dict) and "summary" in measured:
+                measured = measured["summary"]
+            if not isinstance(measured, str):
+                measured = json.dumps(measured)[:400]
+            print(f"  measured: {measured}")
         print(f"  evidence: {row['evidence']}")
         print()
     return 0
