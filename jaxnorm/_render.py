@@ -266,12 +266,6 @@ def _render(
 ) -> RenderResult:
     dtype = _dtype(mesh, camera, lights, material)
     width, height = camera.width, camera.height
-    if check:
-        # Inside a transformation the wrapper cannot look at the values: guard them here.
-        out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
-        mesh = eqx.error_if(
-            mesh, out_of_range, "Mesh faces index vertices out of range [0, V)."
-        )
     prims, face, num_crossing = _setup_counted(mesh, camera, cull, dtype, caps.near_clipping)
     spans, num_spans = _raster.make_spans(prims, caps.spans, width)
     fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
@@ -340,25 +334,30 @@ def _render(
     triangle = jnp.where(covered, span_face[owner[visible_index]], -1)
 
     if check:
-        recurrent = any(m.recurrent for m in methods)
+        # Inside a transformation the wrapper cannot look at the values: check them here.
+        # The check is tied to the image through a cheap scalar dependency (`+ 0 * flag`),
+        # not by passing the big arrays through the check, which costs ~30 % of a render.
+        out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
         overflow = (num_spans > caps.spans) | (num_fragments > caps.fragments)
-        if recurrent:
+        if any(m.recurrent for m in methods):
             overflow = overflow | (longest > caps.span_length)
-        if not caps.near_clipping:
-            image = eqx.error_if(
-                image,
-                num_crossing > 0,
+        crossing = (num_crossing > 0) & (not caps.near_clipping)
+        problem = jnp.stack([out_of_range, overflow, crossing])
+        flag = eqx.branched_error_if(
+            jnp.zeros((), dtype),
+            jnp.any(problem),
+            jnp.argmax(problem),
+            [
+                "Mesh faces index vertices out of range [0, V).",
+                "The scene needs more spans, fragments or span length than `capacities` "
+                "gives; compute enough with jaxnorm.capacities(mesh, camera) outside the "
+                "transformation (it returns the exact counts, rounded up), or render without "
+                "transforms to get the counts in the error message.",
                 "A triangle crosses the near plane but `capacities.near_clipping` is False; "
                 "pass capacities with near_clipping=True.",
-            )
-        image = eqx.error_if(
-            image,
-            overflow,
-            "The scene needs more spans, fragments or span length than `capacities` gives; "
-            "compute enough with jaxnorm.capacities(mesh, camera) outside the transformation "
-            "(it returns the exact counts, rounded up), or render without transforms to get "
-            "the counts in the error message.",
+            ],
         )
+        image = image + 0 * flag
     return RenderResult(
         image=image.T.reshape(height, width, 3),
         coverage=covered.reshape(height, width),
