@@ -268,7 +268,6 @@ def _render(
     width, height = camera.width, camera.height
     prims, face, num_crossing = _setup_counted(mesh, camera, cull, dtype, caps.near_clipping)
     spans, num_spans = _raster.make_spans(prims, caps.spans, width)
-    fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
     longest = jnp.max(spans.num_columns)
 
     ends = spans.ends
@@ -297,6 +296,10 @@ def _render(
         + list(normal_left)
         + list(normal_right)
     )  # (16, S)
+    # Materialize the span table: otherwise XLA fuses the span computation into each
+    # fragment gather and redoes it per fragment (measured 1.3x slower).
+    table, spans = jax.lax.optimization_barrier((table, spans))
+    fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
     owner = fragments.span
     rows = _raster.gather(table, owner)  # (16, K)
     x = fragments.column.astype(dtype) + 0.5
