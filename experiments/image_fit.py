@@ -119,6 +119,8 @@ def main(argv=None) -> int:
                     "family": family,
                     "size": n,
                     "coefficients": c.tolist(),
+                    # deep levels have z -> 2: p(2) = 1/2 keeps z = 2 a fixed point
+                    "p_at_2_minus_half": float(c[0] + 2 * c[1] + 4 * c[2] - 0.5),
                     "steps": int(sol.stats["num_steps"]),
                     "result": str(sol.result),
                     "function_space_max_abs_error": abs_e,
@@ -194,6 +196,7 @@ def main(argv=None) -> int:
                         "size",
                         "coefficients",
                         "steps",
+                        "p_at_2_minus_half",
                         "function_space_max_abs_error",
                         "function_space_max_rel_error",
                     ],
