@@ -33,11 +33,15 @@ def _evidence(tmp_path, ratios):
         "average_triangle": {"size": 512, "m": 10},
         "claims_evidence": {
             "C7": {"dichotomy_exact_over_eq9_pointwise": ratios[0]},
-            "C8": {"midpoint_linear_over_eq11_eq9": ratios[1],
-                   "average_triangle_linear_over_quadratic_eq9": ratios[2]},
+            "C8": {
+                "midpoint_linear_over_eq11_eq9": ratios[1],
+                "average_triangle_linear_over_quadratic_eq9": ratios[2],
+            },
             "C9": {"average_triangle_direct_over_recurrence": ratios[3]},
-            "C10": {"average_triangle_linear_over": {"a": ratios[4], "b": ratios[5]},
-                    "renderer_linear_over": {}},
+            "C10": {
+                "average_triangle_linear_over": {"a": ratios[4], "b": ratios[5]},
+                "renderer_linear_over": {},
+            },
         },
     }
     path = tmp_path / "speed.json"
