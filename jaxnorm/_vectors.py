@@ -58,13 +58,4 @@ def normalize_exact(v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
     squared = dot(v, v)
     positive = squared > tiny(squared.dtype)
     inverse = jnp.where(positive, 1 / jnp.sqrt(jnp.where(positive, squared, 1)), 0)
-    return scale(inverse, v)
-
-
-def scale(s: Float[Array, "..."], v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
-    """`s v` for scalars `s` of the batch shape: `[s v0, s v1, s v2]`.
-
-    Written per component rather than as `s[None] * v`: the transpose of a broadcast is a
-    reduction over the 3 components, which XLA's CPU backend runs several times slower than
-    these elementwise products (measured ~25 % of a renderer gradient)."""
-    return jnp.stack([s * v[0], s * v[1], s * v[2]])
+    return v * inverse[None]
