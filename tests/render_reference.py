@@ -67,14 +67,23 @@ def phong(normal, position, eye, lights, material, model="phong"):
         else:
             cosine = normal @ _unit(to_light + view)
         specular = max(cosine, 0) ** shininess if n_dot_l > 0 else 0.0
-        colour = colour + np.asarray(light_colour) * (
-            kd * max(n_dot_l, 0) * albedo + ks * specular
-        )
+        colour = colour + np.asarray(light_colour) * (kd * max(n_dot_l, 0) * albedo + ks * specular)
     return colour
 
 
-def render(vertices, faces, corner_normals, matrix, width, height, eye, lights, material,
-           model="phong", cull="none"):
+def render(
+    vertices,
+    faces,
+    corner_normals,
+    matrix,
+    width,
+    height,
+    eye,
+    lights,
+    material,
+    model="phong",
+    cull="none",
+):
     """Returns dict(image, coverage, depth, triangle, normal, fragments)."""
     vertices = np.asarray(vertices, np.float64)
     faces = np.asarray(faces)

@@ -91,8 +91,14 @@ def test_coverage_depth_and_triangle_ids_match_reference(seed, cull):
 def test_depth_order_of_overlapping_triangles():
     # Two big triangles crossing each other in depth: each wins where it is nearer.
     vertices = np.array(
-        [[-1.5, -1.0, 0.5], [1.5, -1.0, -0.5], [0.0, 1.5, 0.0],
-         [-1.5, 1.0, -0.5], [1.5, 1.0, 0.5], [0.0, -1.5, 0.0]]
+        [
+            [-1.5, -1.0, 0.5],
+            [1.5, -1.0, -0.5],
+            [0.0, 1.5, 0.0],
+            [-1.5, 1.0, -0.5],
+            [1.5, 1.0, 0.5],
+            [0.0, -1.5, 0.0],
+        ]
     )
     mesh = jaxnorm.Mesh(vertices, [[0, 1, 2], [3, 4, 5]], None)
     camera = jaxnorm.Camera([0.0, 0.0, 4.0], [0.0, 0.0, 0.0], width=32, height=32, fov_y=50.0)
@@ -147,8 +153,16 @@ def test_top_left_rule_tiles_shared_edges_exactly():
 
 
 def test_zero_area_and_far_away_triangles_cover_nothing():
-    vertices = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0], [0.0, 0.0, -500.0],
-                         [1.0, 0.0, -500.0], [0.0, 1.0, -500.0]])
+    vertices = np.array(
+        [
+            [0.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [2.0, 2.0, 0.0],
+            [0.0, 0.0, -500.0],
+            [1.0, 0.0, -500.0],
+            [0.0, 1.0, -500.0],
+        ]
+    )
     mesh = jaxnorm.Mesh(vertices, [[0, 1, 2], [0, 0, 1], [3, 4, 5]], None)
     camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=32, height=32)
     result = render_of(mesh, camera)
