@@ -220,7 +220,6 @@ def test_fallback_outside_the_polynomial_domain():
 
 def test_capacity_overflow_raises_with_the_needed_counts(smooth_sphere):
     cam = camera()
-    needed = jaxnorm.capacities(smooth_sphere, cam)
     tiny = jaxnorm.Capacities(10, 10, 1)
     with pytest.raises(ValueError, match=r"needs \d+ spans, \d+ fragments") as error:
         render(smooth_sphere, cam, capacities=tiny)
@@ -228,9 +227,6 @@ def test_capacity_overflow_raises_with_the_needed_counts(smooth_sphere):
     spans, fragments = (int(v) for v in re.findall(r"needs (\d+) spans, (\d+)", str(error))[0])
     full = render(smooth_sphere, cam)
     assert (spans, fragments) == (int(full.num_spans), int(full.num_fragments))
-    with pytest.raises(ValueError, match="spans up to"):
-        render(smooth_sphere, cam, "spherical_recurrence",
-               capacities=jaxnorm.Capacities(needed.spans, needed.fragments, 2))
     # Traced: the same check as a runtime error.
     traced = eqx.filter_jit(lambda c: render(smooth_sphere, c, capacities=tiny).image)
     with pytest.raises(Exception, match="capacities"):

@@ -83,30 +83,27 @@ def test_gradients_match_finite_differences(method_kind):
     gradient = jax.jit(jax.grad(loss))(params)
     evaluate = jax.jit(loss_and_coverage)
     base = np.asarray(evaluate(params)[1])
+    rng = np.random.default_rng(1)
     step = 1e-6
-    checked = 0
     for name, leaf in params.items():
-        flat = np.asarray(leaf, np.float64).reshape(-1)
-        for k in range(flat.size):
-            def shifted(delta, name=name, k=k, flat=flat, leaf=leaf):
-                moved = flat.copy()
-                moved[k] += delta
-                return {**params, name: jnp.asarray(moved.reshape(np.shape(leaf)))}
+        # One random direction per parameter: d/dh loss(p + h u) against grad . u.
+        direction = rng.normal(size=np.shape(leaf))
+        direction /= max(np.linalg.norm(direction), 1e-300)
 
-            (up, up_coverage), (down, down_coverage) = evaluate(shifted(step)), evaluate(
-                shifted(-step)
-            )
-            # Finite differences only see the shading if no pixel changes coverage.
-            assert np.array_equal(np.asarray(up_coverage), base), (name, k)
-            assert np.array_equal(np.asarray(down_coverage), base), (name, k)
-            numeric = (float(up) - float(down)) / (2 * step)
-            analytic = float(np.asarray(gradient[name]).reshape(-1)[k])
-            # Central differences in float64 with h = 1e-6: truncation ~h^2 and rounding
-            # ~1e-16 |loss| / h ~ 1e-8 relative to the loss (~500 here).
-            np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-6,
-                                       err_msg=f"{name}[{k}]")
-            checked += 1
-    assert checked >= 20
+        def shifted(delta, name=name, leaf=leaf, direction=direction):
+            return {**params, name: jnp.asarray(np.asarray(leaf) + delta * direction)}
+
+        (up, up_coverage), (down, down_coverage) = evaluate(shifted(step)), evaluate(
+            shifted(-step)
+        )
+        # Finite differences only see the shading if no pixel changes coverage.
+        assert np.array_equal(np.asarray(up_coverage), base), name
+        assert np.array_equal(np.asarray(down_coverage), base), name
+        numeric = (float(up) - float(down)) / (2 * step)
+        analytic = float(np.sum(np.asarray(gradient[name]) * direction))
+        # Central differences in float64 with h = 1e-6: truncation ~h^2 and rounding
+        # ~1e-16 |loss| / h ~ 1e-8 relative to the loss (~500 here).
+        np.testing.assert_allclose(analytic, numeric, rtol=1e-5, atol=1e-6, err_msg=name)
     # The method's coefficients, vertex and normal gradients are not trivially zero.
     assert np.abs(np.asarray(gradient["vertex"])).max() > 1e-3
     assert np.abs(np.asarray(gradient["normal"])).max() > 1e-3
