@@ -398,11 +398,15 @@ def render(
     - `method`: the span method: a name from `jaxnorm.methods()` (kind `"interpolator"`), an
       `AbstractInterpolator` instance (for example with trainable coefficients), or a tuple of
       them with `triangle_method` choosing one per triangle (the method is a per-span choice;
-      every candidate is evaluated on every fragment and the chosen one kept).
+      every candidate is evaluated on every fragment and the chosen one kept). Recurrent
+      methods (eq. 13) run their scanline loop `capacities.span_length` steps on every span
+      slot, so they cost spans x longest span rather than fragments.
     - `shading`: `"phong"` (`R.V`) or `"blinn-phong"` (`N.H`).
     - `cull`: `"none"` (OpenGL's default), `"back"` or `"front"` (counter-clockwise front).
     - `capacities`: static work-list sizes; default: computed by `jaxnorm.capacities` (an
-      eager pre-pass, possible when `mesh` and `camera` are not traced).
+      eager pre-pass, possible when `mesh` and `camera` are not traced; it costs about as much
+      as a render, so compute it once and pass it when rendering a scene repeatedly, and
+      always inside `jit`/`vmap`/`grad` of the mesh or camera).
     - `triangle_method`: `(F,)` integer index into the `method` tuple for each triangle.
     - `fallback`: a method used on the spans whose end normals lie outside the domain of a
       single `method` (`method.out_of_domain`), e.g. `fallback="linear"` for a polynomial
@@ -417,7 +421,8 @@ def render(
     needs more than `capacities`, a `ValueError` says how much it needs (under `jit`/`vmap`/
     `grad` of the mesh or camera, an equinox runtime error says so instead). An empty mesh
     gives the background. Zero-area triangles cover no pixel. Triangles crossing the near
-    plane are clipped; fragments beyond the far plane are discarded.
+    plane are clipped; fragments beyond the far plane are discarded. Under `jit`/`vmap`/`grad`
+    of the mesh, non-finite vertices are not checked: their triangles are dropped.
 
     **Gradients:** `jax.grad` flows to lights, material, vertex normals, method coefficients,
     and to the camera and vertex positions through the shading of covered pixels (positions,
