@@ -56,26 +56,52 @@ def ratios(timings: dict, baseline: str) -> dict[str, float]:
     return {name: base / t.median_s for name, t in timings.items()}
 
 
-def pointwise_section(variants, na, nb, t, repeats):
-    fns = {v.label: (lambda a, b, s, f=v.interpolator: f(a, b, s)) for v in variants}
-    timings = jaxnorm.time_side_by_side(fns, na, nb, t, repeats=repeats)
-    n = t.size
-    speedup = ratios(timings, "linear")
-    rows = [
-        {
-            "section": "pointwise",
-            "method": name,
-            "m": "",
-            "normals": n,
-            "median_ms": 1e3 * tm.median_s,
-            "min_ms": 1e3 * tm.min_s,
-            "compile_s": tm.compile_s,
-            "mnormals_per_s": n / tm.median_s / 1e6,
-            "speedup_vs_linear": speedup[name],
-        }
-        for name, tm in timings.items()
-    ]
+ROWS_OUT = "|rows out"
+
+
+def with_rows_out(fns):
+    """Each kernel twice: as written (component-first (3, ...) output) and with its output
+    moved to rows (..., 3) inside the same jit. XLA CPU can run the second several times
+    faster (a (3, ...) output built by stacking three components can make XLA's fusion
+    recompute the shared work per component), so both are timed and the faster counts."""
+    out = dict(fns)
+    for label, fn in fns.items():
+        out[label + ROWS_OUT] = lambda *args, fn=fn: jnp.moveaxis(fn(*args), 0, -1)
+    return out
+
+
+def section_rows(section, timings, normals, m=""):
+    """Rows of one side-by-side run of `with_rows_out` kernels: per method the median of each
+    output layout, the best of the two, and speed-ups against linear (best vs best, and
+    component-first vs component-first)."""
+    labels = [k for k in timings if not k.endswith(ROWS_OUT)]
+    best = {k: min(timings[k].median_s, timings[k + ROWS_OUT].median_s) for k in labels}
+    rows = []
+    for k in labels:
+        cf, ro = timings[k], timings[k + ROWS_OUT]
+        rows.append(
+            {
+                "section": section,
+                "method": k,
+                "m": m,
+                "normals": normals,
+                "median_ms": 1e3 * best[k],
+                "median_ms_component_first_out": 1e3 * cf.median_s,
+                "median_ms_rows_out": 1e3 * ro.median_s,
+                "min_ms": 1e3 * min(cf.min_s, ro.min_s),
+                "compile_s": cf.compile_s,
+                "mnormals_per_s": normals / best[k] / 1e6,
+                "speedup_vs_linear": best["linear"] / best[k],
+                "speedup_vs_linear_component_first_out": (timings["linear"].median_s / cf.median_s),
+            }
+        )
     return rows
+
+
+def pointwise_section(variants, na, nb, t, repeats):
+    fns = with_rows_out({v.label: (lambda a, b, s, f=v.interpolator: f(a, b, s)) for v in variants})
+    timings = jaxnorm.time_side_by_side(fns, na, nb, t, repeats=repeats)
+    return section_rows("pointwise", timings, t.size)
 
 
 def normalizer_section(na, nb, t, repeats):
@@ -116,23 +142,8 @@ def midpoint_section(variants, na, nb, repeats):
     for label, denominator in (("eq. 11 midpoint", "exact"), ("eq. 11 midpoint[eq9]", "eq9")):
         f = jaxnorm.Dichotomy(denominator, depth=1)
         fns[label] = lambda a, b, s, f=f: f(a, b, s)
-    timings = jaxnorm.time_side_by_side(fns, na, nb, half, repeats=repeats)
-    speedup = ratios(timings, "linear")
-    n = half.size
-    return [
-        {
-            "section": "midpoint (t = 1/2)",
-            "method": name,
-            "m": "",
-            "normals": n,
-            "median_ms": 1e3 * tm.median_s,
-            "min_ms": 1e3 * tm.min_s,
-            "compile_s": tm.compile_s,
-            "mnormals_per_s": n / tm.median_s / 1e6,
-            "speedup_vs_linear": speedup[name],
-        }
-        for name, tm in timings.items()
-    ]
+    timings = jaxnorm.time_side_by_side(with_rows_out(fns), na, nb, half, repeats=repeats)
+    return section_rows("midpoint (t = 1/2)", timings, half.size)
 
 
 def span_section(variants, na_spans, nb_spans, m, repeats):
@@ -145,23 +156,10 @@ def span_section(variants, na_spans, nb_spans, m, repeats):
         v.label: (lambda a, b, a0, d, f=v.interpolator: f.along_span(a, b, a0, d, m))
         for v in variants
     }
-    timings = jaxnorm.time_side_by_side(fns, na_spans, nb_spans, t0, dt, repeats=repeats)
-    speedup = ratios(timings, "linear")
-    n = s * m
-    return [
-        {
-            "section": "spans",
-            "method": name,
-            "m": m,
-            "normals": n,
-            "median_ms": 1e3 * tm.median_s,
-            "min_ms": 1e3 * tm.min_s,
-            "compile_s": tm.compile_s,
-            "mnormals_per_s": n / tm.median_s / 1e6,
-            "speedup_vs_linear": speedup[name],
-        }
-        for name, tm in timings.items()
-    ]
+    timings = jaxnorm.time_side_by_side(
+        with_rows_out(fns), na_spans, nb_spans, t0, dt, repeats=repeats
+    )
+    return section_rows("spans", timings, s * m, m)
 
 
 def layout_section(variants, na, nb, t, repeats):
@@ -299,22 +297,26 @@ def _ns(rows, method):
     return ""
 
 
-def _median(rows, section, method, m=None):
+def _median(rows, section, method, key="median_ms"):
     for r in rows:
-        if r["section"] == section and r["method"] == method and (m is None or r["m"] == m):
-            return r["median_ms"]
+        if r["section"] == section and r["method"] == method:
+            return r.get(key)
     return None
 
 
-def _ratio(rows, section, slow, fast, m=None):
-    a, b = _median(rows, section, slow, m), _median(rows, section, fast, m)
+def _ratio(rows, section, slow, fast, key="median_ms"):
+    a, b = _median(rows, section, slow, key), _median(rows, section, fast, key)
     return None if a is None or b is None else a / b
+
+
+CF = "median_ms_component_first_out"
 
 
 def claims_evidence(rows):
     """The measured speed-ups the paper's claims C7-C10 are about (None where not measured).
 
-    Every figure is t_slow / t_fast from one interleaved run (same section, same inputs)."""
+    Every figure is t_slow / t_fast from one interleaved run (same section, same inputs), each
+    method at the faster of its two output layouts (see `with_rows_out`)."""
     avg = "average triangle"
     best = ("quadratic[eq9]", "dichotomy[eq9]", "spherical_recurrence")
     renderer_sizes = sorted({r["size"] for r in rows if r["section"] == "renderer"})
@@ -323,6 +325,9 @@ def claims_evidence(rows):
             "claim": "eq. 9 makes the dichotomy 2.5x faster than the classic implementation",
             "dichotomy_exact_over_eq9_pointwise": _ratio(
                 rows, "pointwise", "dichotomy", "dichotomy[eq9]"
+            ),
+            "dichotomy_exact_over_eq9_pointwise_component_first_out": _ratio(
+                rows, "pointwise", "dichotomy", "dichotomy[eq9]", CF
             ),
             "dichotomy_exact_over_eq9_average_triangle": _ratio(
                 rows, avg, "dichotomy", "dichotomy[eq9]"
@@ -339,6 +344,9 @@ def claims_evidence(rows):
             "midpoint_linear_over_eq11_eq9": _ratio(
                 rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint[eq9]"
             ),
+            "midpoint_linear_over_eq11_eq9_component_first_out": _ratio(
+                rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint[eq9]", CF
+            ),
             "midpoint_linear_over_eq11_exact": _ratio(
                 rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint"
             ),
@@ -351,12 +359,18 @@ def claims_evidence(rows):
             "average_triangle_linear_over_quadratic_eq9": _ratio(
                 rows, avg, "linear", "quadratic[eq9]"
             ),
+            "average_triangle_linear_over_quadratic_eq9_component_first_out": _ratio(
+                rows, avg, "linear", "quadratic[eq9]", CF
+            ),
             "average_triangle_linear_over_quadratic_exact": _ratio(
                 rows, avg, "linear", "quadratic"
             ),
         },
         "C9": {
             "claim": "the eq. 13 recurrence is 1.7x faster than direct eq. 12 per average triangle",
+            "average_triangle_direct_over_recurrence_component_first_out": _ratio(
+                rows, avg, "spherical", "spherical_recurrence", CF
+            ),
             "average_triangle_direct_over_recurrence": _ratio(
                 rows, avg, "spherical", "spherical_recurrence"
             ),
@@ -485,7 +499,9 @@ def main(argv=None) -> int:
                 f"{SHARED_MACHINE_NOTE}",
             ),
             (
-                "Kernels (float32, medians; speed-up = t_linear / t_method)",
+                "Kernels (float32, medians; speed-up = t_linear / t_method, each timed with "
+                "its output component-first (3, ...) and moved to rows (..., 3) in the same "
+                "jit; median_ms is the faster of the two, and speed-ups compare best with best)",
                 markdown_table(
                     [r for r in rows if r["section"] != "renderer"],
                     [
@@ -494,8 +510,11 @@ def main(argv=None) -> int:
                         "m",
                         "normals",
                         "median_ms",
+                        "median_ms_component_first_out",
+                        "median_ms_rows_out",
                         "mnormals_per_s",
                         "speedup_vs_linear",
+                        "speedup_vs_linear_component_first_out",
                     ],
                 ),
             ),
