@@ -62,14 +62,7 @@ def normalizers() -> list[tuple[str, jaxnorm.AbstractNormalizer, str]]:
     ]
 
 
-SMOKE_LABELS = (
-    "linear",
-    "dichotomy",
-    "dichotomy[eq9]",
-    "quadratic[eq9]",
-    "spherical",
-    "spherical_recurrence",
-)
+SMOKE_LABELS = ("linear", "dichotomy[eq9]", "quadratic[eq9]", "spherical_recurrence")
 
 
 def select(variants: list[Variant], labels: str | None) -> list[Variant]:

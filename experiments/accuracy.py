@@ -45,7 +45,7 @@ from _reference import (
     slerp_along_plane,
     span_geometry,
 )
-from _variants import interpolator_variants, normalizers
+from _variants import SMOKE_LABELS, interpolator_variants, normalizers, select
 from tqdm import tqdm
 
 ANGLE_LIMIT_DEG = 0.1
@@ -105,6 +105,7 @@ def normalizer_accuracy(na, nb, psis_deg, pixels: int = 65):
 def main(argv=None) -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--orientations", type=int, default=6)
+    p.add_argument("--methods", default="", help="comma-separated labels (default: all)")
     args = p.parse_args(argv)
     jax.config.update("jax_enable_x64", True)  # float64 runs; float32 inputs stay float32
     if args.smoke:
@@ -125,6 +126,7 @@ def main(argv=None) -> int:
     na, nb, axis, tangent = span_geometry(rng, psis, orientations)
     lights = lights_for(na, tangent, axis, psis)
     variants, skipped = interpolator_variants()
+    variants = select(variants, ",".join(SMOKE_LABELS) if args.smoke else args.methods)
     dtypes = ["float32", "float64"]
     shape = (len(variants), len(dtypes), len(psis), len(ms))
     angle = np.full(shape, np.nan)
