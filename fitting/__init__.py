@@ -16,9 +16,15 @@ from ._chebyshev import chebyshev_interpolant as chebyshev_interpolant
 from ._chebyshev import chebyshev_series as chebyshev_series
 from ._chebyshev import from_monomial as from_monomial
 from ._chebyshev import to_monomial as to_monomial
+from ._claims import claims_c5_c6 as claims_c5_c6
+from ._claims import recovered_domain as recovered_domain
+from ._domain import DomainRecovery as DomainRecovery
+from ._domain import recover_domain as recover_domain
 from ._expr import Expr as Expr
 from ._expr import parse_constant as parse_constant
 from ._polynomial import horner as horner
+from ._quantize import QuantizedFit as QuantizedFit
+from ._quantize import best_quantized as best_quantized
 from ._remez import MinimaxResult as MinimaxResult
 from ._remez import remez as remez
 from ._remez import remez_batch as remez_batch
