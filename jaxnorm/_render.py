@@ -303,7 +303,9 @@ def _render(
     owner = fragments.span
     rows = _raster.gather(table, owner)  # (16, K)
     x = fragments.column.astype(dtype) + 0.5
-    t = _raster._safe_divide(x - rows[0], rows[1])
+    # Padding slots (beyond the scene's fragments) extrapolate far past their span; a huge t
+    # gives polynomial methods inf normals whose zero cotangents still make NaN gradients.
+    t = jnp.where(fragments.valid, _raster._safe_divide(x - rows[0], rows[1]), 0)
     depth = rows[2] + t * (rows[3] - rows[2])
     position = rows[4:7] + t[None] * (rows[7:10] - rows[4:7])
     na, nb = rows[10:13], rows[13:16]

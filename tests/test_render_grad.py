@@ -158,3 +158,29 @@ def test_no_nan_gradients_on_degenerate_input():
     # The zero-area face draws nothing; the zero-normal face is drawn (ambient only).
     triangle = np.asarray(result.triangle)
     assert not np.any(triangle == 2) and np.any(triangle == 3)
+
+
+@pytest.mark.parametrize("size", [24, 40])
+def test_no_nan_gradients_from_padding_fragments(size):
+    # Automatic capacities leave padding slots past the last fragment; they extrapolate far
+    # beyond their span (huge t), where the polynomial methods' normals overflow. The
+    # gradients must not see them (regression: these sizes once gave NaN for every
+    # parameter with dichotomy and quadratic).
+    mesh = jaxnorm.load_mesh("icosphere:2")
+    camera = jaxnorm.Camera(jnp.float32([0, 0, 3]), jnp.float32([0, 0, 0]), width=size,
+                            height=size, fov_y=40.0)
+    caps = jaxnorm.capacities(mesh, camera)
+
+    def loss(light, coefficients):
+        method = jaxnorm.Dichotomy(coefficients)
+        image = jaxnorm.render(mesh, camera, jaxnorm.Light(light), method=method,
+                               capacities=caps).image
+        quadratic = jaxnorm.render(mesh, camera, jaxnorm.Light(light), method="quadratic",
+                                   capacities=caps).image
+        return jnp.mean(image**2) + jnp.mean(quadratic**2)
+
+    grads = jax.grad(loss, argnums=(0, 1))(jnp.float32([2, 2, 3]),
+                                           jnp.float32([0.681, -0.119, 0.014]))
+    for g in grads:
+        assert np.all(np.isfinite(np.asarray(g))), grads
+        assert np.any(np.asarray(g) != 0)
