@@ -166,17 +166,26 @@ def test_no_nan_gradients_from_padding_fragments(size):
     # beyond their span (huge t), where the polynomial methods' normals overflow. The
     # gradients must not see them (regression: these sizes once gave NaN for every
     # parameter with dichotomy and quadratic).
-    mesh = jaxnorm.load_mesh("icosphere:2")
+    source = trimesh.creation.icosphere(subdivisions=2)
+    # float32 on purpose: in float64 the overflow does not happen.
+    mesh = jaxnorm.Mesh(np.float32(source.vertices), source.faces,
+                        np.float32(source.vertex_normals)[source.faces])
     camera = jaxnorm.Camera(jnp.float32([0, 0, 3]), jnp.float32([0, 0, 0]), width=size,
                             height=size, fov_y=40.0)
+    camera = jax.tree.map(
+        lambda x: x.astype(jnp.float32) if eqx.is_inexact_array(x) else x, camera
+    )
     caps = jaxnorm.capacities(mesh, camera)
+    material = jaxnorm.Material(*(np.float32(v) for v in (0.1, 0.7, 0.4, 32.0)),
+                                albedo=np.float32([0.8, 0.8, 0.8]))
 
     def loss(light, coefficients):
+        lights = jaxnorm.Light(light, np.float32([1, 1, 1]))
         method = jaxnorm.Dichotomy(coefficients)
-        image = jaxnorm.render(mesh, camera, jaxnorm.Light(light), method=method,
-                               capacities=caps).image
-        quadratic = jaxnorm.render(mesh, camera, jaxnorm.Light(light), method="quadratic",
+        image = jaxnorm.render(mesh, camera, lights, material, method, capacities=caps).image
+        quadratic = jaxnorm.render(mesh, camera, lights, material, "quadratic",
                                    capacities=caps).image
+        assert image.dtype == quadratic.dtype == jnp.float32
         return jnp.mean(image**2) + jnp.mean(quadratic**2)
 
     grads = jax.grad(loss, argnums=(0, 1))(jnp.float32([2, 2, 3]),
