@@ -1,7 +1,9 @@
 """`jaxnorm demo`: the main job on built-in data.
 
 Prints every method, the accuracy of each against float64 SLERP on a sweep of angles, and the
-paper's worked example (claim C1) with exact figures beside the printed ones.
+paper's worked example (claim C1) with exact figures beside the printed ones; renders the
+built-in scene with every method into a comparison sheet (`jaxnorm render --compare`); ends
+with the claims table (`jaxnorm claims`).
 """
 
 import argparse
@@ -9,6 +11,12 @@ import argparse
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser("demo", help="run the main job on built-in data")
+    parser.add_argument(
+        "--out", default="out", help="folder for the comparison sheet (default: out)"
+    )
+    parser.add_argument(
+        "--builtin", default="icosphere:3", metavar="NAME[:DETAIL]", help="scene mesh"
+    )
     parser.set_defaults(func=run)
 
 
@@ -59,4 +67,27 @@ def run(args: argparse.Namespace) -> int:
     print_methods()
     print_accuracy()
     print_worked_example()
+    return run_subcommands(args)
+
+
+def run_subcommands(args: argparse.Namespace) -> int:
+    """The comparison sheet and the claims table, exactly as their own commands make them."""
+    import os
+
+    from . import build_parser
+
+    os.makedirs(args.out, exist_ok=True)
+    sheet = os.path.join(args.out, "compare.png")
+    print()
+    print(f"rendering {args.builtin} with every method -> {sheet}")
+    for argv in (
+        ["render", "--builtin", args.builtin, "--width", "256", "--height", "256", "--compare",
+         "-o", sheet],
+        ["claims"],
+    ):
+        sub = build_parser().parse_args(argv)
+        code = int(sub.func(sub) or 0)
+        if code:
+            return code
+        print()
     return 0
