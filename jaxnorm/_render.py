@@ -158,7 +158,10 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "capacities() needs concrete mesh and camera values; call it outside jit/vmap/grad "
             "and pass the result to render(..., capacities=...)."
         )
-    spans, fragments, longest, crossing = _exact_counts(mesh, camera, cull)
+    # Inside an outer `jit` with a concrete (closed-over) mesh and camera, evaluate the
+    # pre-pass now instead of staging it into the outer trace.
+    with jax.ensure_compile_time_eval():
+        spans, fragments, longest, crossing = _exact_counts(mesh, camera, cull)
     return Capacities(
         _round_up(spans, 256), _round_up(fragments, 1024), _round_up(longest, 8), crossing > 0
     )

@@ -403,3 +403,15 @@ def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
     assert "dichotomy:eq9" in out and "PSNR" in out and sheet.exists()
     assert main(["render", "--width", "8"]) == 2  # neither a file nor --builtin
     assert main(common + ["--method", "nope"]) == 2
+
+
+def test_jit_with_closed_over_scene_computes_capacities():
+    # With the mesh and camera closed over (concrete), render inside jit can still run its
+    # capacity pre-pass; the result equals the eager render.
+    mesh = jaxnorm.load_mesh("icosphere:1")
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=16, height=16)
+    light = jaxnorm.Light([2.0, 2.0, 3.0])
+    jitted = jax.jit(lambda: jaxnorm.render(mesh, camera, light).image)()
+    eager = jaxnorm.render(mesh, camera, light).image
+    assert np.asarray(eager).any()
+    np.testing.assert_allclose(np.asarray(jitted), np.asarray(eager), rtol=1e-12, atol=1e-12)
