@@ -10,6 +10,11 @@ import importlib.metadata
 
 from ._base import AbstractInterpolator as AbstractInterpolator
 from ._base import AbstractNormalizer as AbstractNormalizer
+from ._benchmark import Timing as Timing
+from ._benchmark import machine_info as machine_info
+from ._benchmark import peak_rss_mb as peak_rss_mb
+from ._benchmark import time_jitted as time_jitted
+from ._benchmark import time_side_by_side as time_side_by_side
 from ._camera import Camera as Camera
 from ._camera import look_at as look_at
 from ._camera import orthographic as orthographic
@@ -60,8 +65,3 @@ from ._spherical import Spherical as Spherical
 from ._spherical import SphericalRecurrence as SphericalRecurrence
 
 __version__ = importlib.metadata.version("jaxnorm")
-from ._benchmark import Timing as Timing
-from ._benchmark import machine_info as machine_info
-from ._benchmark import peak_rss_mb as peak_rss_mb
-from ._benchmark import time_jitted as time_jitted
-from ._benchmark import time_side_by_side as time_side_by_side

@@ -1,10 +1,12 @@
 """Component-first vector algebra shared by every method and the renderer.
 
 Every array of 3-vectors inside jaxnorm is stored **component-first**: shape `(3, *batch)`,
-so that `v[0]`, `v[1]`, `v[2]` are contiguous planes. On XLA CPU this layout vectorises far
-better than `(*batch, 3)` (see `experiments/speed.py`, which measures both). The public entry
-points (`jaxnorm.interpolate`, `jaxnorm.normalize`) accept the usual `(..., 3)` layout and move
-the axis once at the boundary.
+so that `v[0]`, `v[1]`, `v[2]` are contiguous planes and every method is plain elementwise
+arithmetic on them. The public entry points (`jaxnorm.interpolate`, `jaxnorm.normalize`) accept
+the usual `(..., 3)` layout and move the axis once at the boundary, inside the same jit.
+`experiments/speed.py` measures the layouts side by side on XLA CPU: that boundary form is the
+fastest of the three tried (0.4-0.8x the time of a kernel that also returns its stacked
+`(3, N)` output, whose fusion XLA recomputes per component, and faster than `vmap` over rows).
 """
 
 import jax.numpy as jnp
