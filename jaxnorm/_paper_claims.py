@@ -243,6 +243,12 @@ def _speed_rows() -> list[dict]:
         ("C7", "with eq. 9 the time to compute N_(1/2^n) in the dichotomy drops 2.5x against "
                "the classic implementation", 2.5, "C7", "dichotomy_exact_over_eq9_pointwise",
          "t(dichotomy, exact 1/sqrt) / t(dichotomy, eq. 9), arbitrary t"),
+        # "The classic implementation" can also mean classic normalization (lerp + exact
+        # normalize), the baseline of every other speed claim: judge that reading too.
+        ("C7 (vs classic normalization)", "with eq. 9 the dichotomy computes normals 2.5x "
+                                          "faster than classic lerp + normalize", 2.5, "C7",
+         "linear_over_dichotomy_eq9_pointwise",
+         "t(linear) / t(dichotomy, eq. 9), arbitrary t"),
         ("C8 (midpoint)", "with a degree-2 polynomial factor the midpoint normal of eq. 11 is "
                           "more than 2.5x faster than the classic implementation", 2.5, "C8",
          "midpoint_linear_over_eq11_eq9", "t(normalize(Nl + Nr)) / t(eq. 11 with eq. 9)"),

@@ -32,7 +32,8 @@ def _evidence(tmp_path, ratios):
         "gpu_available": False,
         "average_triangle": {"size": 512, "m": 10},
         "claims_evidence": {
-            "C7": {"dichotomy_exact_over_eq9_pointwise": ratios[0]},
+            "C7": {"dichotomy_exact_over_eq9_pointwise": ratios[0],
+                   "linear_over_dichotomy_eq9_pointwise": 0.7},
             "C8": {
                 "midpoint_linear_over_eq11_eq9": ratios[1],
                 "average_triangle_linear_over_quadratic_eq9": ratios[2],
@@ -55,6 +56,7 @@ def test_speed_verdict_rule(tmp_path, monkeypatch):
     rows = {r["id"]: r for r in _paper_claims.speed_claim_rows()}
     assert {r["verdict"] for r in rows.values()} <= set(_claims.VERDICTS)
     assert rows["C7"]["verdict"] == "holds"  # 2.4 >= 0.9 x 2.5
+    assert rows["C7 (vs classic normalization)"]["verdict"] == "fails"  # 0.7 < 0.9 x 2.5
     assert rows["C8 (midpoint)"]["verdict"] == "fails"  # 1.0 < 0.9 x 2.5
     assert rows["C8 (average triangle)"]["verdict"] == "holds"
     assert rows["C9 (speed)"]["verdict"] == "cannot be decided"  # not measured
@@ -66,7 +68,7 @@ def test_missing_evidence_cannot_be_decided(tmp_path, monkeypatch):
     monkeypatch.setattr(_paper_claims, "SPEED_EVIDENCE", str(tmp_path / "absent.json"))
     monkeypatch.chdir(tmp_path)
     rows = _paper_claims.speed_claim_rows()
-    assert len(rows) == 5
+    assert len(rows) == 6
     for row in rows:
         assert row["verdict"] == "cannot be decided"
         assert "speed.py" in row["measured"]
