@@ -10,7 +10,6 @@
   is evaluated in float32 by `fitting.horner`, as the renderer does (reference in float64).
 """
 
-import math
 from collections.abc import Callable
 
 import equinox as eqx
@@ -19,21 +18,11 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._chebyshev import from_unit
+from ._chebyshev import _check_domain, from_unit
 from ._expr import Expr
 from ._extrema import local_maxima, maximise_on_bracket
 from ._interval import Interval, Taylor1
 from ._polynomial import horner
-
-
-def _check_domain(a, b) -> tuple[float, float]:
-    a = float(a)
-    b = float(b)
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise ValueError(f"The domain [{a}, {b}] must be finite.")
-    if not a < b:
-        raise ValueError(f"The domain needs a < b; got a = {a}, b = {b} (swap them).")
-    return a, b
 
 
 def _check_coefficients(coefficients) -> np.ndarray:

@@ -122,9 +122,8 @@ class ChebyshevFit(eqx.Module):
         return horner(self.coefficients, x)
 
 
-def _check(a, b, degree) -> tuple[float, float]:
-    if isinstance(degree, bool) or not isinstance(degree, int | np.integer) or degree < 0:
-        raise ValueError(f"`degree` must be a non-negative integer; got {degree!r}.")
+def _check_domain(a, b) -> tuple[float, float]:
+    """`(float(a), float(b))` after checking that `[a, b]` is finite with `a < b`."""
     a = float(a)
     b = float(b)
     if not (math.isfinite(a) and math.isfinite(b)):
@@ -132,6 +131,12 @@ def _check(a, b, degree) -> tuple[float, float]:
     if not a < b:
         raise ValueError(f"The domain needs a < b; got a = {a}, b = {b} (swap them).")
     return a, b
+
+
+def _check(a, b, degree) -> tuple[float, float]:
+    if isinstance(degree, bool) or not isinstance(degree, int | np.integer) or degree < 0:
+        raise ValueError(f"`degree` must be a non-negative integer; got {degree!r}.")
+    return _check_domain(a, b)
 
 
 def _values(fn: Callable, x: Array, what: str, a: float, b: float) -> Array:
