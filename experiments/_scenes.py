@@ -85,21 +85,6 @@ def renderer(scene: Scene, method, **kwargs):
     return lambda light, material: jitted(light, material, scene.mesh)
 
 
-def psnr(image: np.ndarray, reference: np.ndarray, mask: np.ndarray) -> float:
-    """PSNR (dB) of images clipped to [0, 1] over the covered pixels (`mask`)."""
-    a = np.clip(image, 0, 1)[mask]
-    b = np.clip(reference, 0, 1)[mask]
-    mse = float(np.mean((a - b) ** 2)) if a.size else 0.0
-    return float("inf") if mse == 0 else float(10 * np.log10(1.0 / mse))
-
-
-def normal_angle_degrees(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angle between (H, W, 3) normal images, degrees (atan2 form, any lengths)."""
-    c = np.linalg.norm(np.cross(a, b), axis=-1)
-    d = np.sum(a * b, axis=-1)
-    return np.degrees(np.arctan2(c, d))
-
-
 def as_float32(tree):
     return jax.tree_util.tree_map(
         lambda x: (

@@ -33,7 +33,7 @@ from _common import (
     write_json,
     write_markdown,
 )
-from _scenes import psnr, standard_scene
+from _scenes import standard_scene
 from tqdm import tqdm
 
 import fitting
@@ -143,7 +143,7 @@ def main(argv=None) -> int:
                         "c1": c[1],
                         "c2": c[2],
                         "image_mse_vs_linear": float(np.mean((image - ref) ** 2)),
-                        "psnr_vs_linear_db": psnr(image, ref, masks[n]),
+                        "psnr_vs_linear_db": jaxnorm.psnr(image, ref, masks[n]),
                         "function_max_abs_error": abs_e,
                         "function_max_rel_error": rel_e,
                     }

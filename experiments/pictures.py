@@ -28,7 +28,7 @@ from _common import (
     write_json,
     write_markdown,
 )
-from _scenes import normal_angle_degrees, psnr, renderer, standard_scene
+from _scenes import renderer, standard_scene
 from _variants import interpolator_variants, select
 from tqdm import tqdm
 
@@ -50,12 +50,12 @@ def method_sheet(size: int, out: str, labels: str):
     for v in variants:
         image, normal, coverage = results[v.label]
         diff = np.max(np.abs(image - reference), axis=-1)
-        angle = normal_angle_degrees(normal, ref_normal)[mask]
+        angle = jaxnorm.angle_degrees(normal, ref_normal)[mask]
         rows.append(
             {
                 "method": v.label,
                 "equation": v.equation,
-                "psnr_vs_linear_db": psnr(image, reference, mask),
+                "psnr_vs_linear_db": jaxnorm.psnr(image, reference, mask),
                 "max_abs_intensity_diff": float(diff[mask].max()),
                 "mean_abs_intensity_diff": float(diff[mask].mean()),
                 "max_normal_angle_vs_linear_deg": float(angle.max()),

@@ -20,6 +20,8 @@ from ._camera import look_at as look_at
 from ._camera import orthographic as orthographic
 from ._camera import perspective as perspective
 from ._camera import viewport as viewport
+from ._compare import angle_degrees as angle_degrees
+from ._compare import psnr as psnr
 from ._dichotomy import EQ8_COEFFICIENTS as EQ8_COEFFICIENTS
 from ._dichotomy import EQ9_COEFFICIENTS as EQ9_COEFFICIENTS
 from ._dichotomy import Z_DOMAIN as Z_DOMAIN

@@ -14,6 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._compare import angle_degrees
 from ._registry import get_interpolator, get_normalizer
 
 # (label, kind, registry name, options): the rows of the table.
@@ -61,13 +62,6 @@ def reference_slerp(na: np.ndarray, nb: np.ndarray, t: np.ndarray) -> np.ndarray
     return a * na + b * nb
 
 
-def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Angle in degrees between `(..., 3)` vectors (float64, accurate near 0)."""
-    a = np.asarray(a, np.float64)
-    b = np.asarray(b, np.float64)
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, -1)))
-
-
 def sweep(num_angles: int = 91, max_degrees: float = 90.0, num_t: int = 101, seed: int = 0):
     """End normals `(num_angles, 3)` at angles `linspace(0, max_degrees)`, in a random plane,
     and `t` `(num_t,)`. Returns `(psi_degrees, na, nb, t)`."""
@@ -110,7 +104,7 @@ def method_errors(kind, name, options, dtype, psi, na, nb, t):
     """Per-angle worst angular error (deg) and length error, arrays `(A,)`."""
     out, t_used = _evaluate(kind, name, options, na, nb, t, dtype)
     reference = reference_slerp(na[:, None], nb[:, None], t_used)
-    angle = angle_between(out, reference).max(axis=1)
+    angle = angle_degrees(out, reference).max(axis=1)
     length = np.abs(1 - np.linalg.norm(out, axis=-1)).max(axis=1)
     return angle, length
 

@@ -215,6 +215,8 @@ def _compare(args, mesh, camera, light, material) -> int:
     import numpy as np
 
     import jaxnorm
+    from jaxnorm import angle_degrees
+    from jaxnorm import psnr as image_psnr
 
     names = []
     for info in jaxnorm.methods():
@@ -247,11 +249,8 @@ def _compare(args, mesh, camera, light, material) -> int:
         image = np.asarray(results[name].image, dtype=np.float64)
         normal = np.asarray(results[name].normal, dtype=np.float64)
         error = np.abs(np.clip(image, 0, 1) - np.clip(ref_image, 0, 1)).max(axis=-1)
-        mse = float(np.mean((np.clip(image, 0, 1) - np.clip(ref_image, 0, 1)) ** 2))
-        psnr = math.inf if mse == 0 else 10 * math.log10(1 / mse)
-        # atan2(|a x b|, a.b): accurate for tiny angles, unlike arccos of a rounded cosine.
-        sine = np.linalg.norm(np.cross(normal, ref_normal), axis=-1)
-        angle = np.degrees(np.arctan2(sine, np.sum(normal * ref_normal, axis=-1)))
+        psnr = image_psnr(image, ref_image)
+        angle = angle_degrees(normal, ref_normal)
         angle = angle[covered] if covered.any() else np.zeros(1)
         length = np.linalg.norm(normal, axis=-1)[covered] if covered.any() else np.ones(1)
         rows.append(
