@@ -2,7 +2,6 @@
 
 import equinox as eqx
 import jax
-import jax.numpy as jnp
 
 from .._camera import Camera
 from .._io import Mesh
@@ -10,8 +9,8 @@ from .._memory import check_memory, render_memory
 from ._antialias import count_pairs
 from ._rasterize import (
     Capacities,
+    camera_views,
     exact_counts,
-    flatten_cameras,
     is_traced,
     rasterize_unchecked,
     round_up,
@@ -73,15 +72,8 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "lower the image size or use a coarser mesh",
         )
         if mesh.opposite is not None and mesh.num_faces > 0:
-            if camera.eye.ndim > 1:
-                pairs = jax.vmap(lambda c: _count_pairs(mesh, c, caps, cull))(
-                    flatten_cameras(camera)
-                )
-            else:
-                pairs = _count_pairs(mesh, camera, caps, cull)
-            caps = caps._replace(
-                antialias_pairs=round_up(_PAIR_HEADROOM * int(jnp.max(pairs)), 256)
-            )
+            pairs = max(int(_count_pairs(mesh, c, caps, cull)) for c in camera_views(camera))
+            caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * pairs, 256))
     return caps
 
 

@@ -14,6 +14,7 @@ from typing import Literal, NamedTuple
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from .._camera import Camera
@@ -209,16 +210,37 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
     scene needs (the maximum over a camera batch)."""
     if mesh.num_faces == 0:
         return 0, 0, 0, 0
-    if camera.eye.ndim > 1:
-        flat = flatten_cameras(camera)
-        spans, crossing = jax.vmap(lambda c: _count_spans(mesh, c, cull))(flat)
-        spans, crossing = int(jnp.max(spans)), int(jnp.max(crossing))
+    views = camera_views(camera)
+    # Always in this context (which `capacities` needs inside an outer `jit`): a compiled
+    # program is cached per context, so every caller then shares the same programs.
+    with jax.ensure_compile_time_eval():
+        counted = np.max([_count_spans(mesh, c, cull) for c in views], axis=0)
+        spans, crossing = (int(v) for v in counted)
         span_capacity = round_up(spans, 256)
-        totals, longest = jax.vmap(lambda c: _count_fragments(mesh, c, cull, span_capacity))(flat)
-        return spans, int(jnp.max(totals)), int(jnp.max(longest)), crossing
-    spans, crossing = (int(v) for v in _count_spans(mesh, camera, cull))
-    fragments, longest = _count_fragments(mesh, camera, cull, round_up(spans, 256))
-    return spans, int(fragments), int(longest), crossing
+        counted = np.max([_count_fragments(mesh, c, cull, span_capacity) for c in views], 0)
+    fragments, longest = (int(v) for v in counted)
+    return spans, fragments, longest, crossing
+
+
+def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
+    """The spans one view of the scene needs (the first pass of `exact_counts` alone)."""
+    if mesh.num_faces == 0:
+        return 0
+    with jax.ensure_compile_time_eval():  # the context of `exact_counts`: the same program
+        return int(_count_spans(mesh, camera, cull)[0])
+
+
+def camera_views(camera: Camera) -> list[Camera]:
+    """The views of a camera batch (any leading batch shape) one by one, leaves on the host.
+
+    The capacity pre-passes loop over them: every view reuses the single-view compilation
+    (a `vmap` would compile the counting programs again for every batch size)."""
+    if camera.eye.ndim == 1:
+        return [camera]
+    flat = jax.tree_util.tree_map(np.asarray, flatten_cameras(camera))
+    return [
+        jax.tree_util.tree_map(lambda v, k=k: v[k], flat) for k in range(flat.eye.shape[0])
+    ]
 
 
 def flatten_cameras(camera: Camera) -> Camera:

@@ -17,8 +17,8 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import cross, dot, norm, normalize_exact
 from . import _raster
-from ._capacities import capacities
-from ._rasterize import NORMAL, float_dtype, setup
+from .._memory import check_memory, render_memory
+from ._rasterize import NORMAL, exact_span_count, float_dtype, is_traced, round_up, setup
 
 
 @dataclasses.dataclass(frozen=True)
@@ -98,10 +98,24 @@ def span_statistics(mesh: Mesh, camera: Camera, *, cull: str = "none") -> SpanSt
     if mesh.num_faces == 0:
         empty = np.zeros(0)
         return SpanStatistics(empty.astype(int), empty, empty.astype(int), 0)
-    caps = capacities(mesh, camera, cull=cull)
-    length, psi, face, keep, total = _spans(mesh, camera, cull, caps.spans)
-    if int(total) > caps.spans:  # capacities() sized it from the same setup: a bug if hit
-        raise ValueError(f"Span capacity {caps.spans} is below the {int(total)} spans needed.")
+    if is_traced((mesh, camera)):
+        raise ValueError(
+            "span_statistics needs concrete mesh and camera values; call it outside "
+            "jit/vmap/grad."
+        )
+    # Only the span count is needed (the capacity `jaxnorm.capacities` would give the spans):
+    # no fragment or antialiasing pre-pass.
+    num_spans = exact_span_count(mesh, camera, cull)
+    span_capacity = round_up(num_spans, 256)
+    check_memory(
+        f"The span statistics of a {camera.width}x{camera.height} view of {mesh.num_faces} "
+        f"faces ({num_spans} spans)",
+        render_memory(camera.width, camera.height, mesh.num_faces, span_capacity),
+        "lower the image size or use a coarser mesh",
+    )
+    length, psi, face, keep, total = _spans(mesh, camera, cull, span_capacity)
+    if int(total) > span_capacity:  # counted by the same setup: a bug if hit
+        raise ValueError(f"Span capacity {span_capacity} is below the {int(total)} spans needed.")
     keep = np.asarray(keep)
     length = np.asarray(length)[keep]
     return SpanStatistics(

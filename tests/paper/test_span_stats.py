@@ -6,10 +6,14 @@ import trimesh
 import jaxnorm
 import jaxnorm.paper
 
+# One image size and mesh for the sphere views (the test_antialias scene: icosphere:2 seen
+# from (0.3, 0.2, 3) at 32x32), so that they share the counting programs.
+SIZE = 32
+
 
 def test_counts_match_the_renderer():
     mesh = jaxnorm.load_mesh("icosphere:2")
-    camera = jaxnorm.Camera([0.3, 0.2, 3.0], [0, 0, 0], width=64, height=48)
+    camera = jaxnorm.Camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], width=SIZE, height=SIZE)
     stats = jaxnorm.paper.span_statistics(mesh, camera)
     result = jaxnorm.render(mesh, camera, jaxnorm.Light([2.0, 2.0, 3.0]))
     assert stats.length.size > 0 and np.all(stats.length >= 1)
@@ -22,7 +26,7 @@ def test_counts_match_the_renderer():
 
 def test_flat_faces_have_zero_angle_and_sphere_angles_are_bounded():
     box = jaxnorm.load_mesh("box")  # face normals: both ends of every span share one normal
-    camera = jaxnorm.Camera([2.0, 1.5, 2.5], [0, 0, 0], width=40, height=40)
+    camera = jaxnorm.Camera([2.0, 1.5, 2.5], [0, 0, 0], width=SIZE, height=SIZE)
     stats = jaxnorm.paper.span_statistics(box, camera)
     assert stats.psi_degrees.size > 0
     np.testing.assert_allclose(stats.psi_degrees, 0, atol=1e-4)  # float32 rounding of atan2
@@ -42,7 +46,7 @@ def test_flat_faces_have_zero_angle_and_sphere_angles_are_bounded():
 
 
 def test_empty_view():
-    mesh = jaxnorm.load_mesh("icosphere:1")
-    camera = jaxnorm.Camera([0, 0, 3.0], [0, 0, 6.0], width=16, height=16)  # looking away
+    mesh = jaxnorm.load_mesh("icosphere:2")
+    camera = jaxnorm.Camera([0, 0, 3.0], [0, 0, 6.0], width=SIZE, height=SIZE)  # looking away
     stats = jaxnorm.paper.span_statistics(mesh, camera)
     assert stats.length.size == 0 and stats.num_fragments == 0

@@ -90,12 +90,17 @@ def test_public_primitives_compose_to_render():
     mesh = jaxnorm.load_mesh("icosphere:2")
     camera = jaxnorm.Camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], width=SIZE, height=SIZE)
     caps = jaxnorm.capacities(mesh, camera)
-    gbuffer = jaxnorm.rasterize(mesh, camera, caps)
-    normal = jaxnorm.pixel_normals(gbuffer, jaxnorm.Slerp())
-    colour = jaxnorm.shade(normal, gbuffer.position, camera.eye, LIGHT, jaxnorm.Material(),
-                           jaxnorm.BlinnPhong())
-    colour = jnp.where(gbuffer.coverage[None], colour, 0)
-    image = jaxnorm.antialias(colour, gbuffer, mesh, camera)
+
+    @eqx.filter_jit  # the composition as one program (eagerly, every op would compile alone)
+    def compose(mesh, camera):
+        gbuffer = jaxnorm.rasterize(mesh, camera, caps)
+        normal = jaxnorm.pixel_normals(gbuffer, jaxnorm.Slerp())
+        colour = jaxnorm.shade(normal, gbuffer.position, camera.eye, LIGHT, jaxnorm.Material(),
+                               jaxnorm.BlinnPhong())
+        colour = jnp.where(gbuffer.coverage[None], colour, 0)
+        return gbuffer, colour, jaxnorm.antialias(colour, gbuffer, mesh, camera)
+
+    gbuffer, colour, image = compose(mesh, camera)
     result = jaxnorm.render(mesh, camera, LIGHT, method=jaxnorm.Slerp(),
                             shading=jaxnorm.BlinnPhong(), capacities=caps)
     np.testing.assert_allclose(np.moveaxis(np.asarray(image), 0, -1), np.asarray(result.image),
@@ -141,16 +146,34 @@ def assert_matches_finite_differences(value_and_grad, x, directions, step=1e-6, 
 
 def sphere_loss(params, target, material, antialias=True):
     """Squared error against `target` of the sphere shifted by `params[:3]`, seen from
-    `params[3:]`; one compilation serves every sphere test."""
+    `params[3:]`, and the image (aux); one compilation serves every sphere test (its image
+    output renders the targets too)."""
     mesh = sphere()
     moved = mesh.with_vertices(mesh.vertices + params[None, :3])
     image = jaxnorm.render(moved, sphere_camera(params[3:]), LIGHT, material, capacities=CAPS,
                            antialias=antialias).image
-    return jnp.sum((image - target) ** 2)
+    return jnp.sum((image - target) ** 2), image
 
 
-SPHERE_VALUE_AND_GRAD = jax.jit(jax.value_and_grad(sphere_loss))
-SPHERE_SHADING_GRAD = jax.jit(jax.grad(lambda *a: sphere_loss(*a, antialias=False)))
+SPHERE_VALUE_AND_GRAD = jax.jit(jax.value_and_grad(sphere_loss, has_aux=True))
+SPHERE_SHADING_GRAD = jax.jit(
+    jax.grad(lambda *a: sphere_loss(*a, antialias=False), has_aux=True)
+)
+
+
+def sphere_image(params, material):
+    """The antialiased image of the sphere shifted by `params[:3]` seen from `params[3:]`."""
+    (_, image), _ = SPHERE_VALUE_AND_GRAD(jnp.asarray(params), jnp.zeros((SIZE, SIZE, 3)),
+                                          material)
+    return image
+
+
+def sphere_value_and_grad(target, material):
+    def value_and_grad(params):
+        (value, _), gradient = SPHERE_VALUE_AND_GRAD(params, target, material)
+        return value, gradient
+
+    return value_and_grad
 EYE = np.array([0.05, 0.03, 3.2])
 SHADED = jaxnorm.Material()
 FLAT = jaxnorm.Material(1.0, 0.0, 0.0, 1.0, (1.0, 1.0, 1.0))  # one colour: only outlines move
@@ -159,18 +182,17 @@ FLAT = jaxnorm.Material(1.0, 0.0, 0.0, 1.0, (1.0, 1.0, 1.0))  # one colour: only
 @pytest.mark.parametrize("shaded", [True, False])
 def test_sphere_moved_sideways_matches_finite_differences(shaded):
     material = SHADED if shaded else FLAT
-    shifted = sphere().with_vertices(sphere().vertices + np.array([[0.11, -0.07, 0.0]]))
-    target = jaxnorm.render(shifted, sphere_camera(EYE), LIGHT, material, capacities=CAPS).image
+    target = sphere_image(np.r_[0.11, -0.07, 0.0, EYE], material)  # the shifted sphere
     params = jnp.asarray(np.r_[0.013, 0.007, 0.0, EYE])
     gradient, numeric = assert_matches_finite_differences(
-        lambda p: SPHERE_VALUE_AND_GRAD(p, target, material), params, np.eye(6)[:3]
+        sphere_value_and_grad(target, material), params, np.eye(6)[:3]
     )
     # Towards the target (which sits at +x, -y): the loss falls that way.
     assert gradient[0] < 0 and gradient[1] > 0
     # Without antialiasing the gradient sees only the shading of covered pixels: the
     # silhouette term is missing (all of it for the flat colour; measured about 20 % of the
     # x derivative for the shaded sphere at this size).
-    shading_only = np.asarray(SPHERE_SHADING_GRAD(params, target, material))[:3]
+    shading_only = np.asarray(SPHERE_SHADING_GRAD(params, target, material)[0])[:3]
     if shaded:
         assert abs(shading_only[0] - numeric[0]) > 0.1 * abs(numeric[0])
     else:
@@ -179,11 +201,10 @@ def test_sphere_moved_sideways_matches_finite_differences(shaded):
 
 
 def test_camera_eye_gradient_through_silhouettes():
-    target = jaxnorm.render(sphere(), sphere_camera((0.25, -0.1, 3.0)), LIGHT, SHADED,
-                            capacities=CAPS).image
+    target = sphere_image(np.r_[0.0, 0.0, 0.0, 0.25, -0.1, 3.0], SHADED)
     params = jnp.asarray(np.r_[0.0, 0.0, 0.0, EYE])
     assert_matches_finite_differences(
-        lambda p: SPHERE_VALUE_AND_GRAD(p, target, SHADED), params, np.eye(6)[3:]
+        sphere_value_and_grad(target, SHADED), params, np.eye(6)[3:]
     )
 
 

@@ -291,12 +291,13 @@ def test_capacities_refuse_a_render_beyond_the_memory_available(monkeypatch):
     import jaxnorm._memory
 
     mesh = jaxnorm.load_mesh("icosphere:1")
-    camera = jaxnorm.Camera([0, 0, 3], [0, 0, 0], width=64, height=64)
+    # The view of test_render.py's small scenes (the same counting programs).
+    camera = jaxnorm.Camera([0.4, 0.6, 3.2], [0, 0, 0], width=32, height=32, fov_y=40.0)
     # Pretend the machine has just less than the estimate (the compilation allowance plus at
-    # least the 4096 pixels' buffers): refused, with the estimate.
+    # least the 1024 pixels' buffers and the 1024 fragments' tables): refused, with it.
     available = jaxnorm._memory.COMPILE_BYTES + 64 * 1024
     monkeypatch.setattr(jaxnorm._memory, "available_memory", lambda: available)
-    with pytest.raises(ValueError, match=r"64x64 render of 80 faces .* needs about 128\.\d MiB"):
+    with pytest.raises(ValueError, match=r"32x32 render of 80 faces .* needs about 128\.\d MiB"):
         jaxnorm.capacities(mesh, camera)
     monkeypatch.setattr(jaxnorm._memory, "available_memory", lambda: 2**40)
     assert jaxnorm.capacities(mesh, camera).fragments > 0

@@ -1,6 +1,7 @@
 """Rasterization: coverage, top-left rule, depth order, clipping, enumeration, against the
 independent per-pixel reference in `render_reference.py`."""
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -203,17 +204,25 @@ def test_triangle_behind_the_eye_is_clipped_not_wrapped():
 def test_clip_near_keeps_unclipped_corners_bit_for_bit():
     clip = jnp.asarray(np.random.default_rng(3).uniform(0.5, 2.0, size=(4, 3, 5)))
     attributes = jnp.asarray(np.random.default_rng(4).normal(size=(2, 3, 5)))
-    out_clip, out_attributes, valid = _raster.clip_near(clip, attributes)
+    out_clip, out_attributes, valid = jax.jit(_raster.clip_near)(clip, attributes)
     assert np.asarray(valid).tolist() == [True, False] * 5
     np.testing.assert_array_equal(np.asarray(out_clip[:, :, 0::2]), np.asarray(clip))
     np.testing.assert_array_equal(np.asarray(out_attributes[:, :, 0::2]), np.asarray(attributes))
 
 
+# Every case padded with zero counts (which own no segment) to one length, with one capacity:
+# one compilation for all of them.
+ENUMERATE_LENGTH, ENUMERATE_CAPACITY = 5, 16
+enumerate_segments = jax.jit(_raster.enumerate_segments, static_argnums=1)
+
+
 @pytest.mark.parametrize("counts", [[0], [3], [2, 0, 0, 5, 1], [0, 0, 4, 0]])
 def test_enumerate_segments_against_a_loop(counts):
-    counts_array = jnp.asarray(counts, jnp.int32)
-    capacity = max(sum(counts), 1) + 3
-    owner, local, valid, total = _raster.enumerate_segments(counts_array, capacity)
+    padded_counts = counts + [0] * (ENUMERATE_LENGTH - len(counts))
+    counts_array = jnp.asarray(padded_counts, jnp.int32)
+    capacity = ENUMERATE_CAPACITY
+    assert capacity >= sum(counts) + 3  # padding slots beyond the segments
+    owner, local, valid, total = enumerate_segments(counts_array, capacity)
     expected = [(a, k) for a, c in enumerate(counts) for k in range(c)]
     assert int(total) == len(expected)
     assert np.asarray(valid).tolist() == [True] * len(expected) + [False] * (

@@ -25,8 +25,9 @@ LIGHTS = [((2.0, 1.5, 4.0), (1.0, 0.9, 0.8), False), ((-1.0, 2.0, 0.5), (0.3, 0.
 MATERIAL = (0.1, 0.7, 0.5, 12.0, (0.9, 0.6, 0.3))
 
 
-def padded(mesh, faces=80, vertices=48):
-    """Append zero-area faces and unused vertices so the small scenes share compilations."""
+def padded(mesh, faces=80, vertices=42):
+    """Append zero-area faces and unused vertices so the small scenes share compilations
+    (the shapes of icosphere:1, which other test files render at this size too)."""
     extra, unused = faces - mesh.num_faces, vertices - mesh.vertices.shape[0]
     assert extra >= 0 and unused >= 0, "the test scene is larger than the padding"
     return jaxnorm.Mesh(
@@ -146,16 +147,24 @@ method_of = jaxnorm.paper.variant
 
 
 @pytest.fixture(scope="module")
-def every_method(sphere_64):
-    """Each method's render of the sphere, from one compilation: all methods in a tuple and
-    `triangle_method` (a traced array) choosing one for every triangle."""
-    mesh, cam, caps, light, baseline = sphere_64
+def every_method_run(sphere_64):
+    """`triangle_method -> render` of the sphere with every method in one tuple (compiled
+    once, for `every_method` and the mixed choice of `test_method_tuple_with_triangle_choice`)."""
+    mesh, cam, caps, light, _ = sphere_64
     methods = tuple(method_of(spec) for spec in SPECS)
-    run = eqx.filter_jit(
+    return eqx.filter_jit(
         lambda choice: jaxnorm.render(mesh, cam, light, jaxnorm.Material(), methods,
                                       capacities=caps, triangle_method=choice)
     )
-    return {spec: run(jnp.full(mesh.num_faces, k, jnp.int32)) for k, spec in enumerate(SPECS)}
+
+
+@pytest.fixture(scope="module")
+def every_method(sphere_64, every_method_run):
+    """Each method's render of the sphere, from one compilation: all methods in a tuple and
+    `triangle_method` (a traced array) choosing one for every triangle."""
+    mesh = sphere_64[0]
+    return {spec: every_method_run(jnp.full(mesh.num_faces, k, jnp.int32))
+            for k, spec in enumerate(SPECS)}
 
 
 @pytest.mark.parametrize("spec", SPECS)
@@ -179,12 +188,14 @@ def test_each_method_is_close_to_linear_on_a_smooth_sphere(sphere_64, every_meth
     assert psnr > (80 if method_of(spec).z_domain is None else 30), (spec, psnr)
 
 
-def test_method_tuple_with_triangle_choice(sphere_64):
+def test_method_tuple_with_triangle_choice(sphere_64, every_method_run):
     mesh, cam, caps, light, baseline = sphere_64
     choice = np.arange(mesh.num_faces) % 2
     pair = (jaxnorm.Linear(), jaxnorm.Dichotomy())
-    mixed = jaxnorm.render(mesh, cam, light, jaxnorm.Material(), pair,
-                           capacities=caps, triangle_method=choice)
+    # The tuple of every method (one compilation with `every_method`), choosing linear or
+    # dichotomy per triangle.
+    index = np.array([SPECS.index(m.label) for m in pair])
+    mixed = every_method_run(jnp.asarray(index[choice], jnp.int32))
     other = jaxnorm.render(mesh, cam, light, jaxnorm.Material(), pair[1], capacities=caps)
     triangle = np.asarray(baseline.triangle)
     use_linear = (triangle >= 0) & (choice[np.maximum(triangle, 0)] == 0)
@@ -387,7 +398,8 @@ def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
     from jaxnorm._cli import main
 
     png, npy = tmp_path / "out.png", tmp_path / "out.npy"
-    common = ["render", "--builtin", "icosphere:1", "--width", "24", "--height", "24"]
+    # 8x8, as in test_cli_render_errors: the same capacities and programs.
+    common = ["render", "--builtin", "icosphere:1", "--width", "8", "--height", "8"]
     assert main(common + ["--method", "slerp", "-o", str(png), "--npy", str(npy),
                           "--bench", "1"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
@@ -396,11 +408,11 @@ def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
                             "peak_rss_mb"}
     assert timings["fragments"] > 0
     image = np.load(npy)
-    assert image.shape == (24, 24, 3) and image.max() > 0.2
+    assert image.shape == (8, 8, 3) and image.max() > 0.2
     from PIL import Image
 
     with Image.open(png) as opened:
-        assert opened.size == (24, 24)
+        assert opened.size == (8, 8)
     sheet = tmp_path / "sheet.png"
     assert main(common + ["--compare", "--methods", "linear,dichotomy:eq9",
                           "-o", str(sheet)]) == 0
@@ -410,13 +422,12 @@ def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
     assert main(common + ["--method", "nope"]) == 2
 
 
-def test_jit_with_closed_over_scene_computes_capacities():
+def test_jit_with_closed_over_scene_computes_capacities(smooth_sphere):
     # With the mesh and camera closed over (concrete), render inside jit can still run its
-    # capacity pre-pass; the result equals the eager render.
-    mesh = jaxnorm.load_mesh("icosphere:1")
-    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=16, height=16)
-    light = jaxnorm.Light([2.0, 2.0, 3.0])
-    jitted = jax.jit(lambda: jaxnorm.render(mesh, camera, light).image)()
-    eager = jaxnorm.render(mesh, camera, light).image
+    # capacity pre-pass; the result equals the eager render (the scene of
+    # test_automatic_capacities_are_enough_and_not_much_more: one compilation for both).
+    mesh, cam, light = smooth_sphere, camera(), lights()
+    jitted = jax.jit(lambda: jaxnorm.render(mesh, cam, light).image)()
+    eager = jaxnorm.render(mesh, cam, light).image
     assert np.asarray(eager).any()
     np.testing.assert_allclose(np.asarray(jitted), np.asarray(eager), rtol=1e-12, atol=1e-12)

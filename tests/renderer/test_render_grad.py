@@ -59,6 +59,9 @@ def make_loss(method_kind):
     return loss, loss_and_coverage
 
 
+# float64 leaves that are not weakly typed: finite differences replace one leaf at a time by
+# a strongly typed array, which would otherwise be a new signature (a new compilation) for
+# every scalar leaf.
 PARAMS = dict(
     light=jnp.array([2.0, 1.5, 3.0]),
     colour=jnp.array([1.0, 0.9, 0.8]),
@@ -73,6 +76,7 @@ PARAMS = dict(
     normal=jnp.zeros(3),
     coefficients=jnp.array([0.681, -0.119, 0.014]),  # eq. 9's printed coefficients
 )
+PARAMS = {k: jnp.asarray(np.asarray(v, np.float64)) for k, v in PARAMS.items()}
 
 
 # One method with trainable coefficients covers every parameter (light, material, camera,
@@ -173,8 +177,9 @@ def test_no_nan_gradients_from_padding_fragments(size):
         assert image.dtype == quadratic.dtype == jnp.float32
         return jnp.mean(image**2) + jnp.mean(quadratic**2)
 
-    grads = jax.grad(loss, argnums=(0, 1))(jnp.float32([2, 2, 3]),
-                                           jnp.float32([0.681, -0.119, 0.014]))
+    # One compiled program for both renders and their gradients.
+    grads = jax.jit(jax.grad(loss, argnums=(0, 1)))(jnp.float32([2, 2, 3]),
+                                                    jnp.float32([0.681, -0.119, 0.014]))
     for g in grads:
         assert np.all(np.isfinite(np.asarray(g))), grads
         assert np.any(np.asarray(g) != 0)
