@@ -15,9 +15,9 @@ import numpy as np
 
 from .._camera import Camera
 from .._io import Mesh
+from .._memory import check_memory, render_memory
 from .._numerics import cross, dot, norm, normalize_exact
 from . import _raster
-from .._memory import check_memory, render_memory
 from ._rasterize import NORMAL, exact_span_count, float_dtype, is_traced, round_up, setup
 
 
