@@ -145,6 +145,8 @@ def assert_matches_finite_differences(value_and_grad, x, directions, step=1e-6, 
 
 
 def sphere_loss(params, target, material, antialias=True):
+    # `sphere()` must have been built eagerly first (see `sphere_image`): a Mesh first built
+    # while tracing would be cached holding tracers.
     """Squared error against `target` of the sphere shifted by `params[:3]`, seen from
     `params[3:]`, and the image (aux); one compilation serves every sphere test (its image
     output renders the targets too)."""
@@ -163,12 +165,14 @@ SPHERE_SHADING_GRAD = jax.jit(
 
 def sphere_image(params, material):
     """The antialiased image of the sphere shifted by `params[:3]` seen from `params[3:]`."""
+    sphere()  # built eagerly, before any trace
     (_, image), _ = SPHERE_VALUE_AND_GRAD(jnp.asarray(params), jnp.zeros((SIZE, SIZE, 3)),
                                           material)
     return image
 
 
 def sphere_value_and_grad(target, material):
+    sphere()  # built eagerly, before any trace
     def value_and_grad(params):
         (value, _), gradient = SPHERE_VALUE_AND_GRAD(params, target, material)
         return value, gradient
