@@ -15,7 +15,9 @@ def test_counts_match_the_renderer():
     mesh = jaxnorm.load_mesh("icosphere:2")
     camera = jaxnorm.Camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], width=SIZE, height=SIZE)
     stats = jaxnorm.paper.span_statistics(mesh, camera)
-    result = jaxnorm.render(mesh, camera, jaxnorm.Light([2.0, 2.0, 3.0]))
+    # The render of test_antialias.py's composition test (the same compiled program).
+    result = jaxnorm.render(mesh, camera, jaxnorm.Light([2.0, 1.5, 3.0]), method=jaxnorm.Slerp(),
+                            shading=jaxnorm.BlinnPhong())
     assert stats.length.size > 0 and np.all(stats.length >= 1)
     assert stats.num_fragments == int(result.num_fragments) == int(stats.length.sum())
     assert stats.length.max() == int(result.longest_span)

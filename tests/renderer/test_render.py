@@ -133,7 +133,10 @@ def test_span_end_normalization_is_what_linear_means():
 def sphere_64():
     mesh = sphere(3, pad=False)
     cam = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=64, height=64, fov_y=45.0)
-    caps = jaxnorm.capacities(mesh, cam)
+    # Precomputed, with room (jaxnorm.capacities gives (4096, 5120, 8, False, 256) here; the
+    # automatic ones are tested below): a render that needed more would raise.
+    caps = jaxnorm.Capacities(spans=5120, fragments=6144, span_length=16, near_clipping=False,
+                              antialias_pairs=512)
     light = jaxnorm.Light([2.0, 2.0, 3.0])
     baseline = jaxnorm.render(
         mesh, cam, light, jaxnorm.Material(), jaxnorm.Linear(), capacities=caps
@@ -400,7 +403,8 @@ def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
     png, npy = tmp_path / "out.png", tmp_path / "out.npy"
     # 8x8, as in test_cli_render_errors: the same capacities and programs.
     common = ["render", "--builtin", "icosphere:1", "--width", "8", "--height", "8"]
-    assert main(common + ["--method", "slerp", "-o", str(png), "--npy", str(npy),
+    # dichotomy:eq9 is also on the comparison sheet below: one compilation for both renders.
+    assert main(common + ["--method", "dichotomy:eq9", "-o", str(png), "--npy", str(npy),
                           "--bench", "1"]) == 0
     lines = capsys.readouterr().out.strip().splitlines()
     timings = json.loads(lines[-1])
