@@ -45,6 +45,23 @@ CONFIGS = [
 ]
 IDS = [c[0] for c in CONFIGS]
 BY_ID = dict(CONFIGS)
+
+# Compiled once per (method, shapes) and shared by the tests below: eager op-by-op calls would
+# compile a tiny XLA program per primitive and shape.
+interpolate = eqx.filter_jit(lambda na, nb, t, method: jaxnorm.interpolate(na, nb, t, method))
+domain_violation = eqx.filter_jit(jaxnorm.domain_violation)
+
+
+@eqx.filter_jit
+def both_layouts(na, nb, t, method):
+    """`interpolate` ((..., 3) layout) and the method called component-first, one program."""
+    out = jaxnorm.interpolate(na, nb, t, method)
+    return out, method(jnp.moveaxis(na, -1, 0), jnp.moveaxis(nb, -1, 0), t)
+
+
+@eqx.filter_jit
+def along_span(method, na, nb, t0, dt, length: int):
+    return method.along_span(na, nb, t0, dt, length)
 EXACT_ARC = {"slerp", "spherical", "spherical_recurrence[m=8]", "dichotomy[renormalize]"}
 
 
@@ -75,7 +92,7 @@ def test_against_float64_slerp_sweep(cid, method):
     if method.recurrent:  # the sweep ran the scanline loop; the pointwise call too, at its pixels
         na, nb = (e[:, None] for e in end_normals_at(result.psi_deg))
         t = np.arange(method.m + 1) / method.m
-        out = jaxnorm.interpolate(na, nb, np.broadcast_to(t, (31, t.size)), method)
+        out = interpolate(na, nb, np.broadcast_to(t, (31, t.size)), method)
         error = angle_degrees(out, reference_slerp(na, nb, t))
         assert error.max() <= bound_90 and error[result.psi_deg <= 45].max() <= bound_45
 
@@ -85,7 +102,7 @@ def test_linear_error_closed_form():
     psi = np.radians(np.linspace(1, 170, 40))[:, None]
     t = np.linspace(0, 1, 21)[None]
     na, nb = end_normals_at(np.degrees(psi[:, 0]))
-    out = np.asarray(jaxnorm.interpolate(na[:, None], nb[:, None], np.broadcast_to(t, (40, 21))))
+    out = np.asarray(interpolate(na[:, None], nb[:, None], np.broadcast_to(t, (40, 21)), BY_ID["linear"]))
     expected = np.degrees(np.abs(np.arctan2(t * np.sin(psi), 1 - t + t * np.cos(psi)) - t * psi))
     np.testing.assert_allclose(
         angle_degrees(out, reference_slerp(na[:, None], nb[:, None], t)), expected, atol=1e-9
@@ -111,9 +128,7 @@ def test_c4_dichotomy_nodes_are_exact_bisectors():
     na, nb = end_normals_at(psi)
     t = np.arange(65) / 64  # dyadic points: binary nodes at depth 6
     out = np.asarray(
-        jaxnorm.interpolate(
-            na[:, None], nb[:, None], np.broadcast_to(t, (18, 65)), jaxnorm.Dichotomy()
-        )
+        interpolate(na[:, None], nb[:, None], np.broadcast_to(t, (18, 65)), jaxnorm.Dichotomy())
     )
     reference = reference_slerp(na[:, None], nb[:, None], t)
     np.testing.assert_allclose(out, reference, atol=1e-13)
@@ -132,8 +147,8 @@ def test_c9_cosine_identity_and_recurrence_reproduces_eq12():
     na_c, nb_c = jnp.asarray(na.T), jnp.asarray(nb.T)
     t0 = jnp.array([0.0, 0.1, 0.25])
     dt = jnp.array([1 / 16, 1 / 40, 0.03])
-    recurrence = jaxnorm.SphericalRecurrence().along_span(na_c, nb_c, t0, dt, 25)
-    direct = jaxnorm.Spherical().along_span(na_c, nb_c, t0, dt, 25)
+    recurrence = along_span(jaxnorm.SphericalRecurrence(), na_c, nb_c, t0, dt, 25)
+    direct = along_span(jaxnorm.Spherical(), na_c, nb_c, t0, dt, 25)
     assert recurrence.shape == (3, 25, 3)
     np.testing.assert_allclose(recurrence, direct, atol=1e-13)
 
@@ -144,8 +159,8 @@ def test_spherical_recurrence_float32_drift_is_bounded_and_grows():
     method = jaxnorm.SphericalRecurrence()
     errors = []
     for m in (16, 1024):
-        out = method.along_span(
-            na_c, nb_c, jnp.zeros(1, jnp.float32), jnp.full(1, 1 / m, jnp.float32), m + 1
+        out = along_span(
+            method, na_c, nb_c, jnp.zeros(1, jnp.float32), jnp.full(1, 1 / m, jnp.float32), m + 1
         )
         assert out.dtype == jnp.float32
         ref = reference_slerp(na, nb, np.arange(m + 1)[:, None] / m)
@@ -158,10 +173,10 @@ def test_quadratic_passes_through_its_three_points():
     na, nb = end_normals_at(np.array([20.0, 70.0, 150.0]))
     for t, expected in ((0.0, na), (1.0, nb)):
         np.testing.assert_allclose(
-            jaxnorm.interpolate(na, nb, t, jaxnorm.Quadratic()), expected, atol=1e-15
+            interpolate(na, nb, t, jaxnorm.Quadratic()), expected, atol=1e-15
         )
     bisector = (na + nb) / np.linalg.norm(na + nb, axis=-1, keepdims=True)
-    midpoint = jaxnorm.interpolate(na, nb, 0.5, jaxnorm.Quadratic())
+    midpoint = interpolate(na, nb, 0.5, jaxnorm.Quadratic())
     np.testing.assert_allclose(midpoint, bisector, atol=1e-15)
 
 
@@ -181,8 +196,9 @@ def test_eq8_eq9_errors_on_the_documented_domain():
     print(f"minimax line on Z_DOMAIN: {intercept:.4f} {slope:+.4f} z, rel. error {relative:.3%}")
     assert round(intercept, 2) == 0.64 and round(slope, 2) == -0.07
     assert 0.0011 < relative < 0.0013
-    eq8 = np.abs(np.asarray(horner(jnp.asarray(jaxnorm.EQ8.coefficients), z)) - exact).max()
-    eq9 = np.abs(np.asarray(horner(jnp.asarray(jaxnorm.EQ9.coefficients), z)) - exact).max()
+    jit_horner = jax.jit(horner)
+    eq8 = np.abs(np.asarray(jit_horner(jnp.asarray(jaxnorm.EQ8.coefficients), z)) - exact).max()
+    eq9 = np.abs(np.asarray(jit_horner(jnp.asarray(jaxnorm.EQ9.coefficients), z)) - exact).max()
     print(f"printed eq. 8 max abs error on Z_DOMAIN: {eq8:.3e}; eq. 9: {eq9:.3e}")
     # As printed (2-digit coefficients) neither meets its stated bound (5e-4, 2e-5) there:
     # eq. 8 errs 1.13e-3 near z = 1.65, eq. 9 1.0e-3 at z = 2. Recorded here; the fitting
@@ -198,11 +214,11 @@ def test_eq8_eq9_errors_on_the_documented_domain():
 )
 def test_out_of_domain_flags(method):
     na, nb = end_normals_at(np.array([0.0, 30.0, 45.0 - 1e-6, 46.0, 90.0, 180.0]))
-    flags = np.asarray(jaxnorm.domain_violation(na, nb, method))
+    flags = np.asarray(domain_violation(na, nb, method))
     np.testing.assert_array_equal(flags, [False, False, False, True, True, True])
-    nan = np.asarray(jaxnorm.domain_violation(np.array([np.nan, 0, 1.0]), nb[0], method))
+    nan = np.asarray(domain_violation(np.array([np.nan, 0, 1.0]), nb[0], method))
     assert nan.item()
-    exact = np.asarray(jaxnorm.domain_violation(na, nb, type(method)()))
+    exact = np.asarray(domain_violation(na, nb, type(method)()))
     assert exact.shape == (6,) and not exact.any()
 
 
@@ -220,7 +236,7 @@ def test_edge_cases(cid, method):
     nb = jnp.stack([b for _, b in pairs])[:, None]
     t = jnp.broadcast_to(jnp.array([0.0, 0.25, 0.5, 0.75, 1.0]), (6, 5))
     check = assert_finite_gradients(
-        lambda na, nb, t: jaxnorm.interpolate(na, nb, t, method), na, nb, t, jit=False
+        lambda na, nb, t: jaxnorm.interpolate(na, nb, t, method), na, nb, t
     )
     out = np.asarray(check.value)
     equal, opposite = out[0], out[1]
@@ -242,7 +258,7 @@ def test_edge_cases(cid, method):
         assert_unit_normals(opposite, atol=1e-12)
         np.testing.assert_allclose(opposite @ np.asarray(n), np.cos(np.pi * t[1]), atol=1e-12)
     # NaN input gives NaN output (no exception, no silent number).
-    nan = np.asarray(jaxnorm.interpolate(jnp.array([jnp.nan, 0.0, 1.0]), n, 0.3, method))
+    nan = np.asarray(interpolate(jnp.array([jnp.nan, 0.0, 1.0]), n, 0.3, method))
     assert np.isnan(nan).any()
 
 
@@ -250,34 +266,42 @@ def test_edge_cases(cid, method):
 
 
 @pytest.mark.parametrize("cid,method", CONFIGS, ids=IDS)
-def test_dtype_and_batch(cid, method, key):
+def test_dtype_and_batch(cid, method):
     # a scalar, several batch axes with a singleton, and float64 at the (3, 2) component-first
-    # shape of test_check_grads (whose op-by-op compilations it reuses)
+    # shape of test_check_grads; random ends from numpy (the property does not depend on them)
+    rng = np.random.default_rng(20061234)
     cases = [((), jnp.float32), ((3, 1, 2), jnp.float32), ((2,), jnp.float64)]
     for batch, dtype in cases:
-        k1, k2, k3 = jax.random.split(key, 3)
-        na = jaxnorm.normalize(jax.random.normal(k1, batch + (3,))).astype(dtype)
-        nb = jaxnorm.normalize(na + 0.5 * jax.random.normal(k2, batch + (3,))).astype(dtype)
-        t = jax.random.uniform(k3, batch).astype(dtype)
-        out = jaxnorm.interpolate(na, nb, t, method)
+        na = rng.normal(size=batch + (3,))
+        na /= np.linalg.norm(na, axis=-1, keepdims=True)
+        nb = na + 0.5 * rng.normal(size=batch + (3,))
+        nb /= np.linalg.norm(nb, axis=-1, keepdims=True)
+        na, nb = jnp.asarray(na, dtype), jnp.asarray(nb, dtype)
+        t = jnp.asarray(rng.uniform(size=batch), dtype)
+        out, component_first = both_layouts(na, nb, t, method)
         assert out.shape == batch + (3,) and out.dtype == dtype
-        component_first = method(jnp.moveaxis(na, -1, 0), jnp.moveaxis(nb, -1, 0), t)
         assert component_first.shape == (3,) + batch and component_first.dtype == dtype
         np.testing.assert_allclose(jnp.moveaxis(component_first, 0, -1), out, rtol=1e-5, atol=1e-6)
 
 
 @pytest.mark.parametrize("cid,method", CONFIGS, ids=IDS)
-def test_jit_vmap_and_renderer_layout(cid, method, key):
-    k1, k2, k3 = jax.random.split(key, 3)
-    # N = 2: the shapes of test_check_grads, whose op-by-op compilations the eager call reuses
-    na = jaxnorm.normalize(jax.random.normal(k1, (2, 3)))
-    nb = jaxnorm.normalize(na + 0.4 * jax.random.normal(k2, (2, 3)))
-    t = jax.random.uniform(k3, (2,))
+def test_jit_vmap_and_renderer_layout(cid, method):
+    rng = np.random.default_rng(20061234)
+    # N = 2: the shapes of test_check_grads
+    na = rng.normal(size=(2, 3))
+    na = jnp.asarray(na / np.linalg.norm(na, axis=-1, keepdims=True))
+    nb = np.asarray(na) + 0.4 * rng.normal(size=(2, 3))
+    nb = jnp.asarray(nb / np.linalg.norm(nb, axis=-1, keepdims=True))
+    t = jnp.asarray(rng.uniform(size=2))
     eager = method(na.T, nb.T, t)  # (3, N) arrays, t (N,): the renderer's layout
     assert eager.shape == (3, 2)
     np.testing.assert_allclose(eqx.filter_jit(method)(na.T, nb.T, t), eager, rtol=1e-13, atol=1e-15)
     vmapped = jax.vmap(method, in_axes=(1, 1, 0), out_axes=1)(na.T, nb.T, t)
     np.testing.assert_allclose(vmapped, eager, rtol=1e-13, atol=1e-15)
+
+
+def unit(v):
+    return jnp.asarray(v / np.linalg.norm(v, axis=-1, keepdims=True))
 
 
 # Every registered method (the dichotomy's eq. 8 and renormalized variants differ from these
@@ -287,10 +311,12 @@ GRAD_CONFIGS = [c for c in CONFIGS if c[0] not in ("dichotomy[eq8]", "dichotomy[
 
 @pytest.mark.parametrize("cid,method", GRAD_CONFIGS, ids=[c[0] for c in GRAD_CONFIGS])
 def test_check_grads(cid, method):
-    na = jaxnorm.normalize(jnp.array([[0.3, 0.5, 0.8], [0.1, -0.2, 0.95]]))
-    nb = jaxnorm.normalize(jnp.array([[0.6, 0.2, 0.7], [0.4, 0.1, 0.9]]))
+    na = unit(np.array([[0.3, 0.5, 0.8], [0.1, -0.2, 0.95]]))
+    nb = unit(np.array([[0.6, 0.2, 0.7], [0.4, 0.1, 0.9]]))
     # Away from the kinks: dichotomy's t = k/64 breakpoints, the recurrence's pixel rounding.
     t = jnp.array([0.3109, 0.7193])
+    # Eager on purpose: the second-order programs of check_grads compile far slower under jit
+    # (a few seconds each) than the op-by-op kernels, which the methods share.
     if method.recurrent:  # piecewise constant in t: differentiate with respect to the ends only
         f = lambda a, b: method(a, b, t)  # noqa: E731
         check_grads(f, (na.T, nb.T), order=2, modes=("fwd", "rev"))
@@ -301,7 +327,7 @@ def test_check_grads(cid, method):
 @pytest.mark.parametrize("method", [jaxnorm.Slerp(), jaxnorm.Spherical()], ids=lambda m: m.label)
 def test_check_grads_at_equal_ends(method):
     # The series branch makes values and first and second derivatives correct at psi = 0.
-    n = jaxnorm.normalize(jnp.array([0.3, 0.5, 0.8]))
+    n = unit(np.array([0.3, 0.5, 0.8]))
     pair = jnp.stack([n, n], axis=1)  # (3, 2): the shapes of test_check_grads (cached kernels)
     t = jnp.array([0.3, 0.3])
     check_grads(method, (pair, pair, t), order=2, modes=("fwd", "rev"), eps=1e-4)
@@ -323,7 +349,7 @@ def test_coefficients_are_differentiable(family):
         out = method(na, nb, jnp.array([0.37]))
         return jnp.sum((dot(out, out) - 1) ** 2)
 
-    grads = assert_finite_gradients(loss, method, modes="rev", jit=False).gradient[0]
+    grads = assert_finite_gradients(loss, method, modes="rev").gradient[0]
     assert grads.factor.coefficients.shape == (3,) and np.any(grads.factor.coefficients != 0)
 
 
