@@ -102,7 +102,8 @@ def test_linear_error_closed_form():
     psi = np.radians(np.linspace(1, 170, 40))[:, None]
     t = np.linspace(0, 1, 21)[None]
     na, nb = end_normals_at(np.degrees(psi[:, 0]))
-    out = np.asarray(interpolate(na[:, None], nb[:, None], np.broadcast_to(t, (40, 21)), BY_ID["linear"]))
+    t_grid = np.broadcast_to(t, (40, 21))
+    out = np.asarray(interpolate(na[:, None], nb[:, None], t_grid, BY_ID["linear"]))
     expected = np.degrees(np.abs(np.arctan2(t * np.sin(psi), 1 - t + t * np.cos(psi)) - t * psi))
     np.testing.assert_allclose(
         angle_degrees(out, reference_slerp(na[:, None], nb[:, None], t)), expected, atol=1e-9
