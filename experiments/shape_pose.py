@@ -160,6 +160,13 @@ def union_capacities(meshes, cameras, headroom: float = 1.6) -> jaxnorm.Capaciti
     return each[0]._replace(near_clipping=any(c.near_clipping for c in each), **sizes)
 
 
+def views_sharding() -> jax.sharding.NamedSharding:
+    """Replicated on the device mesh that `render_views` shards its views over (its default
+    devices, `jax.devices()`, on one axis named "views")."""
+    grid = jax.sharding.Mesh(np.asarray(jax.devices()), ("views",))
+    return jax.sharding.NamedSharding(grid, jax.sharding.PartitionSpec())
+
+
 def render_images(mesh, cameras, capacities, antialias: bool) -> jax.Array:
     """`(B, H, W, 3)` images of `mesh` from every camera."""
     return jaxnorm.render_views(
@@ -294,7 +301,13 @@ def adam_fit(loss, params, truth, learning_rate: float, steps: int, record, desc
 
     state = optimizer.init(params)
     shape = jax.eval_shape(lambda p: loss(p, jnp.zeros(()))[1], truth)  # traced, not compiled
-    target = step(truth, state, jnp.zeros(shape.shape, shape.dtype))[3]
+    # `render_views` returns arrays on its device mesh, so every output of `step` lives there;
+    # inputs placed there from the start keep one compiled step (a jit's cache key includes
+    # its arguments' shardings: uncommitted start values would compile it twice more).
+    params, state, truth, zeros = jax.device_put(
+        (params, state, truth, jnp.zeros(shape.shape, shape.dtype)), views_sharding()
+    )
+    target = step(truth, state, zeros)[3]
     history = []
     for k in tqdm(range(steps + 1), desc=desc, leave=False, disable=None):
         new_params, new_state, value, images, finite = step(params, state, target)

@@ -1,9 +1,12 @@
 """Start the experiment scripts' smoke runs in the background right after collection and move
 the smoke tests to the end of the session (see `smoke_runs`)."""
 
+import pytest
 from smoke_runs import SMOKE_FILE, start_smoke_runs, stop_smoke_runs
 
 
+# trylast: after `-k`/`-m` deselection, so that only the selected scripts start
+@pytest.hookimpl(trylast=True)
 def pytest_collection_modifyitems(session, config, items):
     smoke = [item for item in items if item.path.name == SMOKE_FILE]
     if not smoke:
