@@ -185,17 +185,24 @@ def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = Tr
     return prims, face, crossing
 
 
+# The counting pass runs first at a guessed span capacity, which depends only on the mesh's
+# face count and the image height: every view of a mesh at one image size shares that
+# program, and a second pass (at the exact capacity) is only needed when the guess is short.
+_SPAN_GUESS_LIMIT = 2**16
+
+
+def _span_guess(mesh: Mesh, camera: Camera) -> int:
+    """Two primitives per face (near clipping) of at most `height` rows each, capped."""
+    return max(min(2 * mesh.num_faces * camera.height, _SPAN_GUESS_LIMIT), 1)
+
+
 @eqx.filter_jit
-def _count_spans(mesh: Mesh, camera: Camera, cull: str) -> tuple[Array, Array]:
+def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
+    """`(spans, crossing, fragments, longest)`: `spans` (the total the scene needs) and
+    `crossing` are exact at any capacity; the fragment counts only when `spans` fits."""
     prims, _, crossing = setup(mesh, camera, cull, float_dtype(mesh, camera))
-    return jnp.sum(prims.num_rows), crossing
-
-
-@eqx.filter_jit
-def _count_fragments(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
-    prims, _, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
-    spans, _ = _raster.make_spans(prims, span_capacity, camera.width)
-    return jnp.sum(spans.num_columns), jnp.max(spans.num_columns)
+    spans, total = _raster.make_spans(prims, span_capacity, camera.width)
+    return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns)
 
 
 def round_up(n: int, minimum: int) -> int:
@@ -214,11 +221,15 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
     # Always in this context (which `capacities` needs inside an outer `jit`): a compiled
     # program is cached per context, so every caller then shares the same programs.
     with jax.ensure_compile_time_eval():
-        counted = np.max([_count_spans(mesh, c, cull) for c in views], axis=0)
-        spans, crossing = (int(v) for v in counted)
-        span_capacity = round_up(spans, 256)
-        counted = np.max([_count_fragments(mesh, c, cull, span_capacity) for c in views], 0)
-    fragments, longest = (int(v) for v in counted)
+        guess = _span_guess(mesh, camera)
+        counted = np.array([[int(v) for v in _count(mesh, c, cull, guess)] for c in views])
+        spans = int(counted[:, 0].max())
+        if spans > guess:  # the fragments of some view were not all counted
+            capacity = round_up(spans, 256)
+            counted = np.array(
+                [[int(v) for v in _count(mesh, c, cull, capacity)] for c in views]
+            )
+    spans, crossing, fragments, longest = (int(v) for v in counted.max(axis=0))
     return spans, fragments, longest, crossing
 
 
@@ -227,7 +238,7 @@ def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
     if mesh.num_faces == 0:
         return 0
     with jax.ensure_compile_time_eval():  # the context of `exact_counts`: the same program
-        return int(_count_spans(mesh, camera, cull)[0])
+        return int(_count(mesh, camera, cull, _span_guess(mesh, camera))[0])
 
 
 def camera_views(camera: Camera) -> list[Camera]:
