@@ -30,7 +30,10 @@ def test_fixtures_give_every_builtin_mesh_and_both_cameras(pytester):
             assert jaxnorm_mesh.num_faces == 12
         """
     )
-    result = pytester.runpytest_inprocess("-v", "-p", "no:cacheprovider")
+    # In a subprocess: the fixtures load meshes (trimesh, scipy, ...), and modules first imported
+    # by an in-process run are dropped from sys.modules afterwards; compiled extensions among
+    # them (numpy.fft's) cannot be imported a second time, which broke later tests.
+    result = pytester.runpytest_subprocess("-v", "-p", "no:cacheprovider")
     result.assert_outcomes(passed=len(BUILTIN_MESH_SPECS) + 2 + 1 + 1)
     result.stdout.fnmatch_lines([f"*test_mesh[[]{spec}[]] PASSED*" for spec in BUILTIN_MESH_SPECS])
     result.stdout.fnmatch_lines(["*test_camera[[]orthographic[]] PASSED*"])

@@ -5,8 +5,6 @@ shows."""
 import pathlib
 import re
 
-import jax
-
 README = pathlib.Path(__file__).resolve().parents[2] / "README.md"
 
 
@@ -20,24 +18,26 @@ def _blocks(section: str) -> list[str]:
     return re.findall(r"```(?:python)?\n(.*?)```", section, flags=re.S)
 
 
-def _run_as_a_newcomer(pytester, *args):
-    # A fresh session has x64 off (this suite's conftest turns it on).
-    with jax.enable_x64(False):
-        return pytester.runpytest_inprocess("-p", "no:cacheprovider", *args)
-
-
 def test_the_readme_example_passes_and_fails_as_described(pytester):
     example, failure = _blocks(_section())[:2]
     assert len(example.strip().splitlines()) == 10  # the issue's ten-line file to copy
-    pytester.makepyfile(test_my_approximation=example)
-    result = _run_as_a_newcomer(pytester)
-    result.assert_outcomes(passed=7)
-
     printed = example.replace("[0.680850, -0.118922, 0.0142535]", "[0.681, -0.119, 0.014]")
     assert printed != example
-    pytester.makepyfile(test_my_approximation=printed)
-    result = _run_as_a_newcomer(pytester, "-k", "not vertex")
-    result.assert_outcomes(failed=2, deselected=5)
+    # Both files in one fresh session, as a newcomer runs pytest (x64 off; a subprocess also
+    # keeps the modules it imports, such as compiled extensions, out of this process, where
+    # pytester would unload them after an in-process run).
+    pytester.makepyfile(test_my_approximation=example, test_printed_eq9=printed)
+    result = pytester.runpytest_subprocess(
+        "-p", "no:cacheprovider", "-v", "-k", "not (test_printed_eq9 and vertex)"
+    )
+    # as printed: all seven pass; with eq. 9 (vertex tests deselected) the first two fail
+    result.assert_outcomes(passed=7, failed=2, deselected=5)
+    outcomes = [line for line in result.outlines if line.endswith(("PASSED", "FAILED")) or
+                " PASSED " in line or " FAILED " in line]
+    passed = [line for line in outcomes if "PASSED" in line]
+    failed = [line for line in outcomes if "FAILED" in line]
+    assert len(passed) == 7 and all("test_my_approximation.py::" in line for line in passed)
+    assert len(failed) == 2 and all("test_printed_eq9.py::" in line for line in failed)
     shown = [line[1:].strip() for line in failure.splitlines() if line.startswith("E ")]
     output = [line[1:].strip() for line in result.outlines if line.startswith("E ")]
     assert shown and all(line in output for line in shown), (shown, output)
