@@ -10,8 +10,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from compiled_checks import check_grads, compiled
 from hypothesis import given, settings
-from jax.test_util import check_grads
 
 import jaxnorm
 from fitting import horner
@@ -316,8 +316,7 @@ def test_check_grads(cid, method):
     nb = unit(np.array([[0.6, 0.2, 0.7], [0.4, 0.1, 0.9]]))
     # Away from the kinks: dichotomy's t = k/64 breakpoints, the recurrence's pixel rounding.
     t = jnp.array([0.3109, 0.7193])
-    # Eager on purpose: the second-order programs of check_grads compile far slower under jit
-    # (a few seconds each) than the op-by-op kernels, which the methods share.
+    # check_grads of tests/compiled_checks.py: jax's, with each evaluated function compiled.
     if method.recurrent:  # piecewise constant in t: differentiate with respect to the ends only
         f = lambda a, b: method(a, b, t)  # noqa: E731
         check_grads(f, (na.T, nb.T), order=2, modes=("fwd", "rev"))
@@ -334,7 +333,7 @@ def test_check_grads_at_equal_ends(method):
     check_grads(method, (pair, pair, t), order=2, modes=("fwd", "rev"), eps=1e-4)
     # At na == nb, along the sphere (tangent plane P) both move like the lerp: d/dnb P = t P.
     # (Off the sphere they differ: eq. 12 removes the na component of nb.)
-    jac = jax.jacfwd(method, argnums=1)(n, n, jnp.array(0.3))
+    jac = compiled(jax.jacfwd(method, argnums=1))(n, n, jnp.array(0.3))
     tangent = np.eye(3) - np.outer(n, n)
     np.testing.assert_allclose(jac @ tangent, 0.3 * tangent, atol=1e-12)
 

@@ -4,7 +4,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from jax.test_util import check_grads
+from compiled_checks import check_grads
 
 import jaxnorm
 import jaxnorm.paper

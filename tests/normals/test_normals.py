@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import trimesh
-from jax.test_util import check_grads
+from compiled_checks import check_grads
 from trimesh.geometry import mean_vertex_normals
 
 import jaxnorm

@@ -1,0 +1,72 @@
+"""`check_grads` as `jax.test_util.check_grads` computes it (same directions, steps and
+tolerances), with every function it evaluates compiled once as a whole program.
+
+Called on eager functions, `check_grads` dispatches op by op and compiles one small XLA program
+per primitive and shape (hundreds for a second-order check); under a plain `jax.jit` its
+second-order programs take seconds each to optimise. Here each is compiled at the top level
+with XLA's cheap CPU options (no LLVM optimisation, the classic loop emitters), which compile
+several times faster and compute the same IEEE operations; an XLA without those options
+compiles them with its defaults.
+"""
+
+import functools
+
+import jax
+from jax.test_util import check_jvp, check_vjp
+
+FAST_COMPILE = {"xla_backend_optimization_level": 0, "xla_cpu_use_fusion_emitters": False}
+_UNKNOWN_OPTION = "No such compile option"
+_fallback = []  # set once an XLA refuses the options
+
+
+def compiled(f):
+    """`f` compiled once (per shapes) as a top-level program with `FAST_COMPILE`."""
+    def program(*args):  # a fresh function: `f` need not be hashable (a method object)
+        return f(*args)
+
+    fast = jax.jit(program, compiler_options=FAST_COMPILE)
+    plain = jax.jit(program)
+
+    def call(*args):
+        if not _fallback:
+            try:
+                return fast(*args)
+            except Exception as error:
+                if _UNKNOWN_OPTION not in str(error):
+                    raise
+                _fallback.append(True)
+        return plain(*args)
+
+    return call
+
+
+def check_grads(f, args, order, modes=("fwd", "rev"), atol=None, rtol=None, eps=None):
+    """`jax.test_util.check_grads(f, args, order, modes, atol, rtol, eps)`, compiled."""
+    args = tuple(args)
+    options = {"atol": atol, "rtol": rtol, **({"eps": eps} if eps else {})}
+
+    def check(f, args, order, err_msg=""):
+        if "fwd" in modes:
+            fwd_msg = f"JVP of {err_msg}" if err_msg else "JVP"
+            f_jvp = functools.partial(jax.jvp, f)
+            check_jvp(compiled(f), compiled(f_jvp), args, err_msg=fwd_msg, **options)
+            if order > 1:
+                check(f_jvp, (args, args), order - 1, fwd_msg)
+        if "rev" in modes:
+            rev_msg = f"VJP of {err_msg}" if err_msg else "VJP"
+            value = compiled(f)
+            pullback = compiled(lambda args, cotangent: jax.vjp(f, *args)[1](cotangent))
+
+            def f_vjp(*args):
+                return value(*args), lambda cotangent: pullback(args, cotangent)
+
+            check_vjp(value, f_vjp, args, err_msg=rev_msg, **options)
+            if order > 1:
+
+                def vjp_of_f(*args):
+                    out, vjp = jax.vjp(f, *args)
+                    return vjp(out)
+
+                check(vjp_of_f, args, order - 1, rev_msg)
+
+    check(f, args, order)
