@@ -11,6 +11,10 @@ PYTHON313 ?= $(shell command -v python3.13 >/dev/null && python3.13 -V >/dev/nul
 	&& echo python3.13 || PYENV_VERSION=$$(pyenv versions --bare 2>/dev/null | grep '^3\.13' \
 	| tail -1) pyenv which python3.13 2>/dev/null || echo python3.13)
 VENV313 := .venv313
+# The suite runs on every core (pytest-xdist), each test file in one worker so that its
+# module fixtures and compiled programs are made once; PYTEST_WORKERS=0 runs it in one process.
+PYTEST_WORKERS ?= auto
+PYTEST_PARALLEL := -n $(PYTEST_WORKERS) --dist loadfile
 PY313 := $(VENV313)/bin/python
 
 .PHONY: demo test test-py313 lint clean
@@ -31,7 +35,7 @@ demo: $(VENV)/.demo-installed
 	$(VENV)/bin/jaxnorm demo
 
 test: $(VENV)/.test-installed
-	$(PY) -m pytest
+	$(PY) -m pytest $(PYTEST_PARALLEL)
 
 $(PY313):
 	$(PYTHON313) -m venv $(VENV313)
@@ -49,7 +53,7 @@ PY313_SUBSET := --ignore=tests/experiments -k "not finite_differences and not th
 
 test-py313: $(VENV313)/.test-installed
 	$(PY313) -c "import jax, sys; print('Python', sys.version.split()[0], 'jax', jax.__version__)"
-	$(PY313) -m pytest $(PY313_SUBSET)
+	$(PY313) -m pytest $(PYTEST_PARALLEL) $(PY313_SUBSET)
 
 lint: $(VENV)/.test-installed
 	$(VENV)/bin/ruff check .

@@ -2,19 +2,26 @@
 
 Each script is compile-bound at smoke size and runs as a subprocess, as a user runs it. Right
 after collection, if any smoke test was selected, the scripts start one after another in a
-background thread (one at a time while the test process keeps the other core busy), and the
-smoke tests are moved to the end of the session; so the scripts run while the rest of the
-suite runs, and each smoke test only waits for its script's result. XLA's backend
-optimisation is turned down for them (smoke runs check plumbing and numbers, never speed).
+background thread, and the smoke tests are moved to the end of the session; so the scripts
+run while the rest of the suite runs, and each smoke test only waits for its script's result.
+XLA's backend optimisation is turned down for them (smoke runs check plumbing and numbers,
+never speed).
+
+The runs are shared by every process of one pytest run (the xdist workers included): each
+script is claimed by exactly one process (an atomic `mkdir` in a shared folder), which runs it
+and writes its result there; a smoke test in any process waits for that result file. The
+shared folder is the run's folder from the environment (`SHARED_ENV`, set by the main pytest
+process before any worker starts: tests/conftest.py); without it, a private folder is made.
 """
 
-import concurrent.futures
+import json
 import os
 import pathlib
 import subprocess
 import sys
 import tempfile
 import threading
+import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"
@@ -39,20 +46,65 @@ SMOKE_ENV = {
     ).strip(),
 }
 SMOKE_FILE = "test_experiments_smoke.py"
+SHARED_ENV = "JAXNORM_TEST_RUN_DIR"
+TIMEOUT_S = 900
 
 _state: dict = {}
 _lock = threading.Lock()
 
 
-def _run(script: str, out: pathlib.Path) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, str(EXPERIMENTS / script), "--smoke", "--out", str(out)],
-        cwd=ROOT,
-        env=SMOKE_ENV,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+class SmokeResult:
+    """A finished script: its exit status and the tails of its output."""
+
+    def __init__(self, returncode: int, stdout: str, stderr: str):
+        self.returncode, self.stdout, self.stderr = returncode, stdout, stderr
+
+
+def shared_folder() -> pathlib.Path:
+    """The folder the processes of this pytest run share (made on first use if unset)."""
+    if SHARED_ENV not in os.environ:
+        os.environ[SHARED_ENV] = tempfile.mkdtemp(prefix="jaxnorm-tests-")
+    folder = pathlib.Path(os.environ[SHARED_ENV]) / "smoke"
+    folder.mkdir(exist_ok=True)
+    return folder
+
+
+def output_folder(script: str) -> pathlib.Path:
+    return shared_folder() / script.removesuffix(".py")
+
+
+def _result_file(script: str) -> pathlib.Path:
+    return shared_folder() / f"{script}.result.json"
+
+
+def _claim(script: str) -> bool:
+    """True for exactly one process of the run: the one that then runs `script`."""
+    try:
+        os.mkdir(shared_folder() / f"{script}.claimed")
+    except FileExistsError:
+        return False
+    return True
+
+
+def _run(script: str) -> None:
+    out = output_folder(script)
+    try:
+        proc = subprocess.run(
+            [sys.executable, str(EXPERIMENTS / script), "--smoke", "--out", str(out)],
+            cwd=ROOT,
+            env=SMOKE_ENV,
+            capture_output=True,
+            text=True,
+            timeout=TIMEOUT_S,
+        )
+        result = {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+    except Exception as error:  # handed to the waiting test, which reports it
+        result = {"returncode": -1, "stdout": "", "stderr": f"{type(error).__name__}: {error}"}
+    result = {k: v[-6000:] if isinstance(v, str) else v for k, v in result.items()}
+    path = _result_file(script)
+    partial = path.with_suffix(".partial")
+    partial.write_text(json.dumps(result))
+    os.replace(partial, path)  # atomic: a waiting process never reads half a file
 
 
 def _worker() -> None:
@@ -60,54 +112,46 @@ def _worker() -> None:
         with _lock:
             if not _state.get("queue"):
                 return
-            script, future, out = _state["queue"].pop(0)
-        if not future.set_running_or_notify_cancel():
-            continue
-        try:
-            future.set_result(_run(script, out))
-        except Exception as error:  # handed to the waiting test, which reports it
-            future.set_exception(error)
+            script = _state["queue"].pop(0)
+        if _claim(script):
+            _run(script)
 
 
-def _add_worker() -> None:
-    thread = threading.Thread(target=_worker, daemon=True)
-    thread.start()
-    _state["threads"].append(thread)
-
-
-def start_smoke_runs(scripts=SCRIPTS, *, workers: int = 1) -> dict:
-    """{script: (future of its finished process, its output directory)}: `scripts` queued on
-    the first call, run by `workers` background threads (more join when a later call asks for
-    more: one while the suite's other tests run, two once only smoke tests are left)."""
+def start_smoke_runs(scripts=SCRIPTS, *, workers: int = 1) -> None:
+    """Queue `scripts` (on the first call) and run them in `workers` background threads of
+    this process (more join when a later call asks for more: one while the suite's other tests
+    run, two once only smoke tests are left). Scripts another process has claimed are
+    skipped here; their results are read from the shared folder."""
     with _lock:
-        if "runs" not in _state:
-            root = pathlib.Path(tempfile.mkdtemp(prefix="jaxnorm-smoke-"))
-            runs = {}
-            for script in (s for s in SCRIPTS if s in scripts):
-                runs[script] = (concurrent.futures.Future(), root / script.removesuffix(".py"))
-            _state.update(
-                runs=runs,
-                root=root,
-                threads=[],
-                queue=[(script, future, out) for script, (future, out) in runs.items()],
-            )
+        if "queue" not in _state:
+            _state.update(queue=[s for s in SCRIPTS if s in set(scripts)], threads=[])
         missing = workers - len(_state["threads"])
     for _ in range(max(missing, 0)):
-        _add_worker()
-    return _state["runs"]
+        thread = threading.Thread(target=_worker, daemon=True)
+        thread.start()
+        _state["threads"].append(thread)
+
+
+def smoke_result(script: str) -> tuple[SmokeResult, pathlib.Path]:
+    """Wait for `script`'s run (by whichever process claimed it; this one if none did):
+    `(result, its output folder)`."""
+    if _claim(script):
+        _run(script)
+    path = _result_file(script)
+    deadline = time.monotonic() + 2 * TIMEOUT_S
+    while not path.exists():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"no result from the smoke run of {script}")
+        time.sleep(0.2)
+    return SmokeResult(**json.loads(path.read_text())), output_folder(script)
 
 
 def stop_smoke_runs() -> None:
-    """Drop the runs not yet started, wait for the others, remove their output folders."""
-    import shutil
-
+    """Drop the runs not yet started here and wait for those this process is running."""
     with _lock:
-        if "runs" not in _state:
+        if "queue" not in _state:
             return
-        for _, future, _ in _state["queue"]:
-            future.cancel()
         _state["queue"].clear()
     for thread in _state["threads"]:
         thread.join()
-    shutil.rmtree(_state["root"], ignore_errors=True)
     _state.clear()

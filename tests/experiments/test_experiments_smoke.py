@@ -8,10 +8,11 @@ real PNGs.
 
 import json
 import math
+import os
 import pathlib
 
 import pytest
-from smoke_runs import start_smoke_runs
+from smoke_runs import smoke_result, start_smoke_runs
 
 import jaxnorm.paper
 
@@ -20,11 +21,12 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture
 def smoke():
-    runs = start_smoke_runs(workers=2)  # only smoke tests are left: both cores
+    # Only smoke tests are left in this process: its cores go to the runs (under xdist the
+    # other workers keep theirs busy, and the waiting test runs its own script if unclaimed).
+    start_smoke_runs(workers=1 if os.environ.get("PYTEST_XDIST_WORKER") else 2)
 
     def finished(script: str) -> pathlib.Path:
-        future, out = runs[script]
-        proc = future.result()
+        proc, out = smoke_result(script)
         assert proc.returncode == 0, (
             f"{script} failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
         )
