@@ -8,6 +8,7 @@ off by about `8.5e-5` (2.1e-4 relative) from the exact `(-1, -2, 1)/sqrt(6)`, an
 vector has length `sqrt(96)/9.8 = 0.99979`, not 1.
 """
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -26,6 +27,15 @@ def worked_example_surface(s, t):
     return jnp.stack([2 * s, t**2, 4 + 2 * s * t])
 
 
+@jax.jit  # one program, not one per operation
+def _figures(s, t):
+    return (
+        worked_example_surface(s, t),
+        surface_normal(worked_example_surface, s, t, unit=False),
+        surface_normal(worked_example_surface, s, t),
+    )
+
+
 def worked_example() -> dict[str, dict]:
     """The example's figures computed in float64 beside the printed ones.
 
@@ -37,9 +47,7 @@ def worked_example() -> dict[str, dict]:
     """
     s = jnp.asarray(2.0, jnp.float64)
     t = jnp.asarray(1.0, jnp.float64)
-    point = np.asarray(worked_example_surface(s, t), np.float64)
-    normal = np.asarray(surface_normal(worked_example_surface, s, t, unit=False), np.float64)
-    unit = np.asarray(surface_normal(worked_example_surface, s, t), np.float64)
+    point, normal, unit = (np.asarray(x, np.float64) for x in _figures(s, t))
     computed = {
         "point": tuple(point.tolist()),
         "normal": tuple(normal.tolist()),

@@ -16,6 +16,11 @@ def _row(id, statement, paper, measured, verdict, evidence):
     return ClaimRow(id, statement, paper, measured, Verdict(verdict), evidence, this_machine())
 
 
+def _compiled(function):
+    """`function` as one compiled program (called eagerly, each operation would compile)."""
+    return jax.jit(function)
+
+
 def _float_dtype():
     return jnp.float64 if jax.config.jax_enable_x64 else jnp.float32
 
@@ -100,7 +105,7 @@ def _c3() -> dict:
     for name, method in (("newton (eq. 4 corrected)", Newton()),
                          ("newton_printed (eq. 4 as printed)", NewtonPrinted()),
                          ("taylor (eq. 5)", Taylor())):
-        err = np.abs(np.asarray(norm(method(v)), np.float64) - 1)
+        err = np.abs(np.asarray(_compiled(lambda v, m=method: norm(m(v)))(v), np.float64) - 1)
         bad = np.flatnonzero(err > limit)
         usable = float(psis[-1] if bad.size == 0 else (psis[bad[0] - 1] if bad[0] else 0.0))
         table[name] = {
@@ -142,9 +147,10 @@ def _c4() -> dict:
     na = jnp.asarray(np.stack([np.ones_like(psi), 0 * psi, 0 * psi]), dtype)
     nb = jnp.asarray(np.stack([np.cos(psi), np.sin(psi), 0 * psi]), dtype)
     worst = 0.0
+    difference = _compiled(lambda na, nb, t: Dichotomy(depth=6)(na, nb, t) - Slerp()(na, nb, t))
     for k in range(1, 7):
         t = jnp.full(psi.shape, 2.0**-k, dtype)
-        d = np.asarray(Dichotomy(depth=6)(na, nb, t) - Slerp()(na, nb, t))
+        d = np.asarray(difference(na, nb, t))
         worst = max(worst, float(np.max(np.abs(d))))
     # Six levels of rounding, ill-conditioned near psi = 180 deg (the bisector of nearly
     # opposite normals): a few hundred eps is rounding, not a failed identity.
@@ -178,8 +184,10 @@ def _c9_identity() -> dict:
     nb = jnp.asarray(np.stack([np.cos(psi), np.sin(psi), 0 * psi]), dtype)
     t0 = jnp.zeros(psi.shape, dtype)
     dt = jnp.full(psi.shape, 1.0 / m, dtype)
-    rec = np.asarray(SphericalRecurrence().along_span(na, nb, t0, dt, m + 1))
-    direct = np.asarray(Spherical().along_span(na, nb, t0, dt, m + 1))
+    rec, direct = (
+        np.asarray(_compiled(lambda *a, f=method: f.along_span(*a, m + 1))(na, nb, t0, dt))
+        for method in (SphericalRecurrence(), Spherical())
+    )
     err = float(np.max(np.abs(rec - direct)))
     # the trigonometric identity itself: N(k+1) + N(k-1) = 2 cos(phi) N(k)
     phi = psi / m
