@@ -10,7 +10,6 @@ and contribute nothing to any vertex or corner normal, with finite gradients. A 
 by degenerate faces, or by no face, gets the zero normal; so do the corners of a degenerate face.
 """
 
-import functools
 from collections.abc import Callable
 from typing import Literal
 
@@ -109,7 +108,7 @@ def _mesh_arrays(vertices, faces) -> tuple[Array, np.ndarray]:
     return vertices, faces
 
 
-def _face_cross(vertices: Array, faces) -> Float[Array, "3 F"]:
+def _face_cross(vertices: Array, faces: np.ndarray) -> Float[Array, "3 F"]:
     """Unnormalized eq. 3 normals `(v1 - v2) x (v2 - v3)`, component-first; length = 2 area
     times one power of two common to the mesh.
 
@@ -143,30 +142,10 @@ def face_normals(vertices, faces=None) -> Float[Array, "F 3"]:
     `(F, 3)` unit normals in the dtype of `vertices`; degenerate faces give the zero vector.
     """
     vertices, faces = _mesh_arrays(vertices, faces)
-    return _compiled_unless_traced(_face_normals, vertices, faces)
-
-
-def _compiled_unless_traced(function, *args, static=()):
-    """`function(*args, *static)`, compiled once per (mesh size, dtype, options) when no
-    argument is traced: called on concrete arrays the operations would otherwise run op by op,
-    compiling one small XLA program per operation and shape. Under a transformation (`jit`,
-    `grad`, `vmap`) the function is traced inline, as it is written."""
-    if any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves(args)):
-        return function(*args, *static)
-    return _jitted(function, len(static))(*args, *static)
-
-
-@functools.cache
-def _jitted(function, num_static: int):
-    total = function.__code__.co_argcount
-    return jax.jit(function, static_argnums=tuple(range(total - num_static, total)))
-
-
-def _face_normals(vertices: Array, faces) -> Float[Array, "F 3"]:
     return normalize_exact(_face_cross(vertices, faces)).T
 
 
-def _corner_angles(vertices: Array, faces) -> Float[Array, "F 3"]:
+def _corner_angles(vertices: Array, faces: np.ndarray) -> Float[Array, "F 3"]:
     """Interior angle at each corner, `atan2(|e1 x e2|, e1.e2)`, 0 (finite gradient) where an
     edge has zero length."""
     corners = vertices.T[:, faces]  # (3, F, 3)
@@ -219,12 +198,6 @@ def vertex_normals(vertices, faces=None, weighting: Weighting = "angle") -> Floa
     non-degenerate face.
     """
     vertices, faces = _mesh_arrays(vertices, faces)
-    if weighting not in _WEIGHTINGS:
-        raise ValueError(f"Unknown weighting {weighting!r}; use one of {_WEIGHTINGS}.")
-    return _compiled_unless_traced(_vertex_normals, vertices, faces, static=(weighting,))
-
-
-def _vertex_normals(vertices: Array, faces, weighting: str) -> Float[Array, "V 3"]:
     contribution = _corner_weighted_normals(vertices, faces, weighting)  # (3, F, 3)
     summed = jnp.zeros((3, vertices.shape[0]), vertices.dtype)
     summed = summed.at[:, faces.reshape(-1)].add(contribution.reshape(3, -1))
@@ -273,38 +246,19 @@ def corner_normals(
     normal buffer plus a normal index buffer.
     """
     vertices, faces = _mesh_arrays(vertices, faces)
-    if weighting not in _WEIGHTINGS:
-        raise ValueError(f"Unknown weighting {weighting!r}; use one of {_WEIGHTINGS}.")
     num_faces = faces.shape[0]
+    contribution = _corner_weighted_normals(vertices, faces, weighting).reshape(3, -1)  # (3, 3F)
+    unit = normalize_exact(_face_cross(vertices, faces))  # (3, F)
     table = _vertex_corner_table(faces, vertices.shape[0])  # (V, K)
     neighbours = table[faces.reshape(-1)]  # (3F, K) corner ids around each corner's vertex
     valid = neighbours >= 0
     safe = np.where(valid, neighbours, 0)
     own_face = np.repeat(np.arange(num_faces), 3)  # (3F,)
-    return _compiled_unless_traced(
-        _corner_normals,
-        vertices,
-        faces,
-        valid,
-        safe,
-        safe // 3,
-        own_face,
-        crease_angle_degrees,
-        static=(weighting,),
-    )
-
-
-def _corner_normals(
-    vertices, faces, valid, safe, safe_face, own_face, crease_angle_degrees, weighting: str
-) -> Float[Array, "F 3 3"]:
-    num_faces = faces.shape[0]
-    contribution = _corner_weighted_normals(vertices, faces, weighting).reshape(3, -1)  # (3, 3F)
-    unit = normalize_exact(_face_cross(vertices, faces))  # (3, F)
-    cosine = dot(unit[:, own_face][:, :, None], unit[:, safe_face])  # (3F, K)
+    cosine = dot(unit[:, own_face][:, :, None], unit[:, safe // 3])  # (3F, K)
     threshold = jnp.cos(jnp.deg2rad(jnp.asarray(crease_angle_degrees, vertices.dtype)))
     # A tolerance of a few ulps keeps exactly-coplanar neighbours together at crease 0.
     eps = 8 * float(jnp.finfo(vertices.dtype).eps)
-    smooth = valid & (cosine >= threshold - eps)
+    smooth = jnp.asarray(valid) & (cosine >= threshold - eps)
     summed = jnp.sum(jnp.where(smooth[None], contribution[:, safe], 0), axis=-1)  # (3, 3F)
     # A degenerate own face has the zero normal: its corners stay zero.
     own_nonzero = dot(unit, unit)[own_face] > 0.5
