@@ -153,11 +153,9 @@ def test_vertex_normals_do_not_depend_on_the_mesh_scale(weighting):
 
     sphere = trimesh.creation.icosphere(subdivisions=1)
     vertices = np.asarray(sphere.vertices, np.float32)
-    # One compiled function for the four scales (eagerly, every op would compile alone).
-    normals = jax.jit(lambda v: jaxnorm.vertex_normals(v, sphere.faces, weighting))
-    reference = np.asarray(normals(vertices))
+    reference = np.asarray(jaxnorm.vertex_normals(vertices, sphere.faces, weighting))
     for scale in (1e-20, 1e19, 1e30):
-        scaled = normals(vertices * np.float32(scale))
+        scaled = jaxnorm.vertex_normals(vertices * np.float32(scale), sphere.faces, weighting)
         np.testing.assert_allclose(np.asarray(scaled), reference, atol=1e-6)
 
 
