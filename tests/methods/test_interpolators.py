@@ -236,8 +236,9 @@ def test_edge_cases(cid, method):
     na = jnp.stack([a for a, _ in pairs])[:, None]  # (6, 1, 3)
     nb = jnp.stack([b for _, b in pairs])[:, None]
     t = jnp.broadcast_to(jnp.array([0.0, 0.25, 0.5, 0.75, 1.0]), (6, 5))
+    # eager (jit=False): these derivative programs compile slower than the op-by-op kernels
     check = assert_finite_gradients(
-        lambda na, nb, t: jaxnorm.interpolate(na, nb, t, method), na, nb, t
+        lambda na, nb, t: jaxnorm.interpolate(na, nb, t, method), na, nb, t, jit=False
     )
     out = np.asarray(check.value)
     equal, opposite = out[0], out[1]
