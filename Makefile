@@ -46,14 +46,15 @@ $(VENV313)/.test-installed: pyproject.toml | $(PY313)
 	$(PY313) -m pip install --quiet --upgrade -e ".[test]"
 	touch $@
 
-# On Python 3.13 every package's tests run; left to the full run on the default python3: the
+# On Python 3.13 every package's tests run, compiled with XLA's default options (make test uses
+# its cheap compile options: tests/conftest.py); left to the full run on the default python3: the
 # experiment scripts' smoke runs and the float64 finite-difference checks through silhouettes,
 # the slowest compilations of the suite.
 PY313_SUBSET := --ignore=tests/experiments -k "not finite_differences and not through_silhouettes"
 
 test-py313: $(VENV313)/.test-installed
 	$(PY313) -c "import jax, sys; print('Python', sys.version.split()[0], 'jax', jax.__version__)"
-	$(PY313) -m pytest $(PYTEST_PARALLEL) $(PY313_SUBSET)
+	JAXNORM_TEST_XLA_DEFAULTS=1 $(PY313) -m pytest $(PYTEST_PARALLEL) $(PY313_SUBSET)
 
 lint: $(VENV)/.test-installed
 	$(VENV)/bin/ruff check .

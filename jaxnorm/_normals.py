@@ -119,7 +119,14 @@ def _face_cross(vertices: Array, faces: np.ndarray) -> Float[Array, "3 F"]:
     v1, v2, v3 = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
     a, b = v1 - v2, v2 - v3
     scale = _edge_scale(a, b)
-    return cross(a * scale, b * scale)
+    # A face repeating a vertex index (1, 0, 1) has b = -a, whose cross product cancels
+    # exactly only when nothing contracts it into a fused multiply-add (XLA does under jit):
+    # such faces are known from the static connectivity, so they are zeroed outright.
+    faces = np.asarray(faces)
+    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
+    repeated = repeated | (faces[:, 0] == faces[:, 2])
+    normal = cross(a * scale, b * scale)
+    return normal if not repeated.any() else jnp.where(repeated[None], 0, normal)
 
 
 def _edge_scale(*edges: Array) -> Array:

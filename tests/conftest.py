@@ -1,5 +1,13 @@
 """Strict test configuration: float64 available, no silent rank promotion, seeded keys.
 
+**XLA compiles the suite's programs with its cheap CPU options** (no LLVM optimisation, the
+classic loop emitters where this XLA has them): most of the suite's time is XLA compiling
+small programs, which these options make about 3-4x faster, while the programs compute the
+same operations in IEEE arithmetic (rounding may differ where the optimiser would contract a
+multiply-add or reorder a reduction). `JAXNORM_TEST_XLA_DEFAULTS=1` runs the suite with XLA's
+defaults instead, as CI's second run (`make test-py313`) does, so that the numerics users get
+by default are checked too.
+
 The main pytest process (xdist's controller when the suite runs in parallel) makes one folder
 shared by every process of the run, before any worker starts, and removes it at the end: its
 path is in the environment variable `JAXNORM_TEST_RUN_DIR` (the experiment smoke runs use it;
@@ -7,10 +15,34 @@ see tests/experiments/smoke_runs.py)."""
 
 import os
 import shutil
+import subprocess
+import sys
 import tempfile
 
-import jax
-import pytest
+FAST_COMPILE_FLAGS = ("--xla_backend_optimization_level=0", "--xla_cpu_use_fusion_emitters=false")
+_FLAGS_CHOSEN = "JAXNORM_TEST_XLA_FLAGS_CHOSEN"
+
+
+def _accepted(flags: list[str]) -> bool:
+    """This XLA knows every one of `flags` (an unknown flag in XLA_FLAGS aborts the process:
+    probe them in a child process)."""
+    probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
+    env = {**os.environ, "XLA_FLAGS": " ".join(flags), "JAX_PLATFORMS": "cpu"}
+    child = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True)
+    return child.returncode == 0
+
+
+# Before jax makes its backend; chosen once by the main process, inherited by xdist's workers
+# and by the subprocesses tests start.
+if os.environ.get("JAXNORM_TEST_XLA_DEFAULTS") != "1" and _FLAGS_CHOSEN not in os.environ:
+    flags = list(FAST_COMPILE_FLAGS)
+    if not _accepted(flags):
+        flags = [f for f in flags if _accepted([f])]
+    os.environ["XLA_FLAGS"] = " ".join([os.environ.get("XLA_FLAGS", ""), *flags]).strip()
+    os.environ[_FLAGS_CHOSEN] = "1"
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")

@@ -171,6 +171,21 @@ def test_degenerate_faces_contribute_nothing_and_stay_finite():
     np.testing.assert_array_equal(n[-2:], 0)
 
 
+def test_repeated_index_faces_give_zero_normals_under_jit():
+    # (1, 0, 1) has edges a and -a: their cross product cancels exactly only when no
+    # multiply-add is fused, and XLA fuses them under jit (the normal came out unit-length in
+    # 200 of 200 random cases before these faces were zeroed from the connectivity).
+    bumpy = trimesh.creation.icosahedron()
+    vertices = jnp.asarray(np.random.default_rng(3).normal(size=bumpy.vertices.shape))
+    faces = np.concatenate([bumpy.faces, [[1, 0, 1], [2, 5, 2], [4, 4, 7]]])
+    normals = jax.jit(lambda v: jaxnorm.face_normals(v, faces))(vertices)
+    np.testing.assert_array_equal(np.asarray(normals)[-3:], 0)
+    for weighting in ("uniform", "area", "angle"):
+        smooth = jax.jit(lambda v, w=weighting: jaxnorm.vertex_normals(v, faces, weighting=w))
+        without = jaxnorm.vertex_normals(vertices, bumpy.faces, weighting=weighting)
+        np.testing.assert_allclose(smooth(vertices), without, atol=1e-12)
+
+
 def test_mesh_gradients_check_grads():
     tetra = jnp.array([[0.0, 0, 0], [1.0, 0.1, 0], [0.2, 1.0, 0.1], [0.3, 0.2, 1.0]])
     faces = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])
