@@ -110,7 +110,10 @@ def test_chebyshev_basis_prints_an_accurate_form(capsys):
     q = np.polynomial.chebyshev.Chebyshev(data["chebyshev_coefficients"], domain=[40, 41])
     dense = np.max(np.abs(np.expm1(z) - q(z)))
     assert data["max_abs_error"] == pytest.approx(dense, rel=1e-6)
-    assert data["max_abs_error"] == pytest.approx(data["fit_max_error"], rel=1e-9)
+    # The printed form's error and the fit's own agree to the rounding of `f - p`, where f
+    # reaches expm1(41) ~ 6.4e17 (an ulp of 128): XLA's compile options move them by ~10 ulps.
+    noise = 32 * np.spacing(np.expm1(41.0))
+    assert data["max_abs_error"] == pytest.approx(data["fit_max_error"], rel=0, abs=noise)
 
 
 # Class 14: --json is strict JSON: null plus a reason instead of Infinity / NaN.

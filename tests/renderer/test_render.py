@@ -204,12 +204,16 @@ def test_method_tuple_with_triangle_choice(sphere_64, every_method_run):
     use_linear = (triangle >= 0) & (choice[np.maximum(triangle, 0)] == 0)
     use_other = (triangle >= 0) & (choice[np.maximum(triangle, 0)] == 1)
     assert use_linear.any() and use_other.any()
-    np.testing.assert_array_equal(
-        np.asarray(mixed.normal)[use_linear], np.asarray(baseline.normal)[use_linear]
+    # Equal to the single-method renders up to the last bits: the tuple is another program,
+    # which XLA may round differently (its cheap compile options do, by up to 1.4e-15); the two
+    # methods themselves differ by far more on these pixels, so the choice is what is checked.
+    mixed_normal, linear_normal = np.asarray(mixed.normal), np.asarray(baseline.normal)
+    other_normal = np.asarray(other.normal)
+    assert np.abs(other_normal - linear_normal)[use_other].max() > 1e-9
+    np.testing.assert_allclose(
+        mixed_normal[use_linear], linear_normal[use_linear], rtol=0, atol=1e-13
     )
-    np.testing.assert_array_equal(
-        np.asarray(mixed.normal)[use_other], np.asarray(other.normal)[use_other]
-    )
+    np.testing.assert_allclose(mixed_normal[use_other], other_normal[use_other], rtol=0, atol=1e-13)
     with pytest.raises(ValueError, match="triangle_method"):
         jaxnorm.render(mesh, cam, light, None, (jaxnorm.Linear(), jaxnorm.Slerp()),
                        capacities=caps)
