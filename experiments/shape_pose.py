@@ -160,13 +160,6 @@ def union_capacities(meshes, cameras, headroom: float = 1.6) -> jaxnorm.Capaciti
     return each[0]._replace(near_clipping=any(c.near_clipping for c in each), **sizes)
 
 
-def views_sharding() -> jax.sharding.NamedSharding:
-    """Replicated on the device mesh that `render_views` shards its views over (its default
-    devices, `jax.devices()`, on one axis named "views")."""
-    grid = jax.sharding.Mesh(np.asarray(jax.devices()), ("views",))
-    return jax.sharding.NamedSharding(grid, jax.sharding.PartitionSpec())
-
-
 def render_images(mesh, cameras, capacities, antialias: bool) -> jax.Array:
     """`(B, H, W, 3)` images of `mesh` from every camera."""
     return jaxnorm.render_views(
@@ -305,7 +298,8 @@ def adam_fit(loss, params, truth, learning_rate: float, steps: int, record, desc
     # inputs placed there from the start keep one compiled step (a jit's cache key includes
     # its arguments' shardings: uncommitted start values would compile it twice more).
     params, state, truth, zeros = jax.device_put(
-        (params, state, truth, jnp.zeros(shape.shape, shape.dtype)), views_sharding()
+        (params, state, truth, jnp.zeros(shape.shape, shape.dtype)),
+        jax.sharding.NamedSharding(jaxnorm.renderer.views_mesh(), jax.sharding.PartitionSpec()),
     )
     target = step(truth, state, zeros)[3]
     history = []

@@ -48,6 +48,7 @@ jax.config.update("jax_enable_x64", True)
 jax.config.update("jax_numpy_rank_promotion", "raise")
 
 RUN_DIR_ENV = "JAXNORM_TEST_RUN_DIR"
+_made_run_dir = pytest.StashKey[str]()
 
 
 def pytest_configure(config):
@@ -61,9 +62,6 @@ def pytest_unconfigure(config):
     if made is not None:
         shutil.rmtree(made, ignore_errors=True)
         del os.environ[RUN_DIR_ENV]
-
-
-_made_run_dir = pytest.StashKey[str]()
 
 
 @pytest.fixture

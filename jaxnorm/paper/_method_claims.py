@@ -16,11 +16,6 @@ def _row(id, statement, paper, measured, verdict, evidence):
     return ClaimRow(id, statement, paper, measured, Verdict(verdict), evidence, this_machine())
 
 
-def _compiled(function):
-    """`function` as one compiled program (called eagerly, each operation would compile)."""
-    return jax.jit(function)
-
-
 def _float_dtype():
     return jnp.float64 if jax.config.jax_enable_x64 else jnp.float32
 
@@ -105,7 +100,8 @@ def _c3() -> dict:
     for name, method in (("newton (eq. 4 corrected)", Newton()),
                          ("newton_printed (eq. 4 as printed)", NewtonPrinted()),
                          ("taylor (eq. 5)", Taylor())):
-        err = np.abs(np.asarray(_compiled(lambda v, m=method: norm(m(v)))(v), np.float64) - 1)
+        # one compiled program per method (eagerly, every operation would compile on its own)
+        err = np.abs(np.asarray(jax.jit(lambda v, m=method: norm(m(v)))(v), np.float64) - 1)
         bad = np.flatnonzero(err > limit)
         usable = float(psis[-1] if bad.size == 0 else (psis[bad[0] - 1] if bad[0] else 0.0))
         table[name] = {
@@ -147,7 +143,7 @@ def _c4() -> dict:
     na = jnp.asarray(np.stack([np.ones_like(psi), 0 * psi, 0 * psi]), dtype)
     nb = jnp.asarray(np.stack([np.cos(psi), np.sin(psi), 0 * psi]), dtype)
     worst = 0.0
-    difference = _compiled(lambda na, nb, t: Dichotomy(depth=6)(na, nb, t) - Slerp()(na, nb, t))
+    difference = jax.jit(lambda na, nb, t: Dichotomy(depth=6)(na, nb, t) - Slerp()(na, nb, t))
     for k in range(1, 7):
         t = jnp.full(psi.shape, 2.0**-k, dtype)
         d = np.asarray(difference(na, nb, t))
@@ -185,7 +181,7 @@ def _c9_identity() -> dict:
     t0 = jnp.zeros(psi.shape, dtype)
     dt = jnp.full(psi.shape, 1.0 / m, dtype)
     rec, direct = (
-        np.asarray(_compiled(lambda *a, f=method: f.along_span(*a, m + 1))(na, nb, t0, dt))
+        np.asarray(jax.jit(lambda *a, f=method: f.along_span(*a, m + 1))(na, nb, t0, dt))
         for method in (SphericalRecurrence(), Spherical())
     )
     err = float(np.max(np.abs(rec - direct)))

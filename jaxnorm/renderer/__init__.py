@@ -29,6 +29,7 @@ from ._rasterize import rasterize as rasterize
 from ._render import RenderResult as RenderResult
 from ._render import render as render
 from ._render import render_views as render_views
+from ._render import views_mesh as views_mesh
 from ._shade import AbstractShadingModel as AbstractShadingModel
 from ._shade import BlinnPhong as BlinnPhong
 from ._shade import Light as Light

@@ -218,17 +218,19 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
     if mesh.num_faces == 0:
         return 0, 0, 0, 0
     views = camera_views(camera)
+
+    def count_views(span_capacity: int) -> np.ndarray:
+        """`(views, 4)` the counts of every view at `span_capacity`."""
+        return np.array([[int(v) for v in _count(mesh, c, cull, span_capacity)] for c in views])
+
     # Always in this context (which `capacities` needs inside an outer `jit`): a compiled
     # program is cached per context, so every caller then shares the same programs.
     with jax.ensure_compile_time_eval():
         guess = _span_guess(mesh, camera)
-        counted = np.array([[int(v) for v in _count(mesh, c, cull, guess)] for c in views])
+        counted = count_views(guess)
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
-            capacity = round_up(spans, 256)
-            counted = np.array(
-                [[int(v) for v in _count(mesh, c, cull, capacity)] for c in views]
-            )
+            counted = count_views(round_up(spans, 256))
     spans, crossing, fragments, longest = (int(v) for v in counted.max(axis=0))
     return spans, fragments, longest, crossing
 

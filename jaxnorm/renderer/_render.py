@@ -341,25 +341,37 @@ def render_views(
         raise ValueError(
             "`cameras` must be a Camera with a leading batch axis on its leaves (eye (B, 3))."
         )
-    devices = list(jax.devices() if devices is None else devices)
-    if not devices:
-        raise ValueError("`devices` is empty.")
+    grid = views_mesh(devices)
     batch = cameras.eye.shape[0]
     cull = options.get("cull", "none")
     if capacities is None:
         capacities = automatic_capacities(mesh, cameras, cull=cull)
-    padded = -(-batch // len(devices)) * len(devices)
+    padded = -(-batch // grid.size) * grid.size
 
     def pad(v):
         extra = jnp.broadcast_to(v[-1:], (padded - batch,) + v.shape[1:])
         return jnp.concatenate([v, extra]) if padded > batch else v
 
     cameras = jax.tree_util.tree_map(pad, cameras)
-    grid = jax.sharding.Mesh(np.asarray(devices), ("views",))
     sharding = jax.sharding.NamedSharding(grid, jax.sharding.PartitionSpec("views"))
     cameras = jax.device_put(cameras, sharding)
     result = _render_batch(mesh, cameras, lights, material, method, capacities, options)
     return jax.tree_util.tree_map(lambda v: v[:batch], result)
+
+
+def views_mesh(devices: Sequence[jax.Device] | None = None) -> jax.sharding.Mesh:
+    """The one-axis device mesh, axis `"views"`, that `render_views` shards its views over.
+
+    Its results live on this mesh; a jitted step fed both them and fresh arrays compiles once
+    per combination of shardings, so place the fresh ones there too, e.g.
+    `jax.device_put(x, NamedSharding(views_mesh(), PartitionSpec()))` (replicated).
+
+    **Arguments:** `devices`: default `jax.devices()`, as for `render_views`.
+    """
+    devices = list(jax.devices() if devices is None else devices)
+    if not devices:
+        raise ValueError("`devices` is empty.")
+    return jax.sharding.Mesh(np.asarray(devices), ("views",))
 
 
 @eqx.filter_jit

@@ -22,5 +22,6 @@ def pytest_collection_modifyitems(session, config, items):
         scripts = {item.originalname.removeprefix("test_") + ".py" for item in smoke}
         start_smoke_runs(scripts, workers=1 if first else 0)
 
+
 def pytest_unconfigure(config):
     stop_smoke_runs()

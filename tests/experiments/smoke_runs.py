@@ -10,8 +10,8 @@ never speed).
 The runs are shared by every process of one pytest run (the xdist workers included): each
 script is claimed by exactly one process (an atomic `mkdir` in a shared folder), which runs it
 and writes its result there; a smoke test in any process waits for that result file. The
-shared folder is the run's folder from the environment (`SHARED_ENV`, set by the main pytest
-process before any worker starts: tests/conftest.py); without it, a private folder is made.
+shared folder is in the run's folder from the environment (`SHARED_ENV`, set by the main
+pytest process before any worker starts: tests/conftest.py).
 """
 
 import json
@@ -19,7 +19,6 @@ import os
 import pathlib
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -46,7 +45,7 @@ SMOKE_ENV = {
     ).strip(),
 }
 SMOKE_FILE = "test_experiments_smoke.py"
-SHARED_ENV = "JAXNORM_TEST_RUN_DIR"
+SHARED_ENV = "JAXNORM_TEST_RUN_DIR"  # made and removed by tests/conftest.py (RUN_DIR_ENV)
 TIMEOUT_S = 900
 
 _state: dict = {}
@@ -61,9 +60,8 @@ class SmokeResult:
 
 
 def shared_folder() -> pathlib.Path:
-    """The folder the processes of this pytest run share (made on first use if unset)."""
-    if SHARED_ENV not in os.environ:
-        os.environ[SHARED_ENV] = tempfile.mkdtemp(prefix="jaxnorm-tests-")
+    """The folder the processes of this pytest run share (the main process made the run's
+    folder before any worker started and removes it at the end)."""
     folder = pathlib.Path(os.environ[SHARED_ENV]) / "smoke"
     folder.mkdir(exist_ok=True)
     return folder

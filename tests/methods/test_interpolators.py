@@ -62,6 +62,11 @@ def both_layouts(na, nb, t, method):
 @eqx.filter_jit
 def along_span(method, na, nb, t0, dt, length: int):
     return method.along_span(na, nb, t0, dt, length)
+def unit(v):
+    """numpy vectors `(..., 3)` to unit length, as a jax array (no eager jax op)."""
+    return jnp.asarray(v / np.linalg.norm(v, axis=-1, keepdims=True))
+
+
 EXACT_ARC = {"slerp", "spherical", "spherical_recurrence[m=8]", "dichotomy[renormalize]"}
 
 
@@ -274,11 +279,9 @@ def test_dtype_and_batch(cid, method):
     rng = np.random.default_rng(20061234)
     cases = [((), jnp.float32), ((3, 1, 2), jnp.float32), ((2,), jnp.float64)]
     for batch, dtype in cases:
-        na = rng.normal(size=batch + (3,))
-        na /= np.linalg.norm(na, axis=-1, keepdims=True)
-        nb = na + 0.5 * rng.normal(size=batch + (3,))
-        nb /= np.linalg.norm(nb, axis=-1, keepdims=True)
-        na, nb = jnp.asarray(na, dtype), jnp.asarray(nb, dtype)
+        na = unit(rng.normal(size=batch + (3,)))
+        nb = unit(np.asarray(na) + 0.5 * rng.normal(size=batch + (3,)))
+        na, nb = na.astype(dtype), nb.astype(dtype)
         t = jnp.asarray(rng.uniform(size=batch), dtype)
         out, component_first = both_layouts(na, nb, t, method)
         assert out.shape == batch + (3,) and out.dtype == dtype
@@ -290,20 +293,14 @@ def test_dtype_and_batch(cid, method):
 def test_jit_vmap_and_renderer_layout(cid, method):
     rng = np.random.default_rng(20061234)
     # N = 2: the shapes of test_check_grads
-    na = rng.normal(size=(2, 3))
-    na = jnp.asarray(na / np.linalg.norm(na, axis=-1, keepdims=True))
-    nb = np.asarray(na) + 0.4 * rng.normal(size=(2, 3))
-    nb = jnp.asarray(nb / np.linalg.norm(nb, axis=-1, keepdims=True))
+    na = unit(rng.normal(size=(2, 3)))
+    nb = unit(np.asarray(na) + 0.4 * rng.normal(size=(2, 3)))
     t = jnp.asarray(rng.uniform(size=2))
     eager = method(na.T, nb.T, t)  # (3, N) arrays, t (N,): the renderer's layout
     assert eager.shape == (3, 2)
     np.testing.assert_allclose(eqx.filter_jit(method)(na.T, nb.T, t), eager, rtol=1e-13, atol=1e-15)
     vmapped = jax.vmap(method, in_axes=(1, 1, 0), out_axes=1)(na.T, nb.T, t)
     np.testing.assert_allclose(vmapped, eager, rtol=1e-13, atol=1e-15)
-
-
-def unit(v):
-    return jnp.asarray(v / np.linalg.norm(v, axis=-1, keepdims=True))
 
 
 # Every registered method (the dichotomy's eq. 8 and renormalized variants differ from these

@@ -145,11 +145,11 @@ def assert_matches_finite_differences(value_and_grad, x, directions, step=1e-6, 
 
 
 def sphere_loss(params, target, material, antialias=True):
-    # `sphere()` must have been built eagerly first (see `sphere_image`): a Mesh first built
-    # while tracing would be cached holding tracers.
     """Squared error against `target` of the sphere shifted by `params[:3]`, seen from
     `params[3:]`, and the image (aux); one compilation serves every sphere test (its image
     output renders the targets too)."""
+    # `sphere()` must have been built eagerly first (see `sphere_image`): a Mesh first built
+    # while tracing would be cached holding tracers.
     mesh = sphere()
     moved = mesh.with_vertices(mesh.vertices + params[None, :3])
     image = jaxnorm.render(moved, sphere_camera(params[3:]), LIGHT, material, capacities=CAPS,
