@@ -19,8 +19,17 @@ _UNKNOWN_OPTION = "No such compile option"
 _fallback = []  # set once an XLA refuses the options
 
 
-def compiled(f):
-    """`f` compiled once (per shapes) as a top-level program with `FAST_COMPILE`."""
+_programs: dict = {}  # derivation key -> compiled program, for check_grads
+
+
+def compiled(f, key=None):
+    """`f` compiled once (per shapes) as a top-level program with `FAST_COMPILE`.
+
+    Calls with equal hashable `key`s return one compiled program (and so share its compiled
+    executables per shapes): the key must name the computation `f` does."""
+    if key is not None and key in _programs:
+        return _programs[key]
+
     def program(*args):  # a fresh function: `f` need not be hashable (a method object)
         return f(*args)
 
@@ -37,7 +46,19 @@ def compiled(f):
                 _fallback.append(True)
         return plain(*args)
 
+    if key is not None:
+        _programs[key] = call
     return call
+
+
+def _root_key(f):
+    """A key naming `f`'s computation: `f` itself where it is hashable (equal method objects
+    compute the same function), else a token of this one check."""
+    try:
+        hash(f)
+    except TypeError:
+        return object()
+    return ("function", type(f), f)
 
 
 def check_grads(f, args, order, modes=("fwd", "rev"), atol=None, rtol=None, eps=None):
@@ -45,17 +66,23 @@ def check_grads(f, args, order, modes=("fwd", "rev"), atol=None, rtol=None, eps=
     args = tuple(args)
     options = {"atol": atol, "rtol": rtol, **({"eps": eps} if eps else {})}
 
-    def check(f, args, order, err_msg=""):
+    # Each derived function is keyed by its derivation from `f`, so that a function the check
+    # evaluates more than once (`f` in both modes, `f_jvp` at both orders), or that another
+    # check of an equal function evaluated, is compiled once.
+    def check(f, key, args, order, err_msg=""):
         if "fwd" in modes:
             fwd_msg = f"JVP of {err_msg}" if err_msg else "JVP"
             f_jvp = functools.partial(jax.jvp, f)
-            check_jvp(compiled(f), compiled(f_jvp), args, err_msg=fwd_msg, **options)
+            jvp_key = ("jvp", key)
+            check_jvp(compiled(f, key), compiled(f_jvp, jvp_key), args, err_msg=fwd_msg,
+                      **options)
             if order > 1:
-                check(f_jvp, (args, args), order - 1, fwd_msg)
+                check(f_jvp, jvp_key, (args, args), order - 1, fwd_msg)
         if "rev" in modes:
             rev_msg = f"VJP of {err_msg}" if err_msg else "VJP"
-            value = compiled(f)
-            pullback = compiled(lambda args, cotangent: jax.vjp(f, *args)[1](cotangent))
+            value = compiled(f, key)
+            pullback = compiled(lambda args, cotangent: jax.vjp(f, *args)[1](cotangent),
+                                ("pullback", key))
 
             def f_vjp(*args):
                 return value(*args), lambda cotangent: pullback(args, cotangent)
@@ -67,6 +94,6 @@ def check_grads(f, args, order, modes=("fwd", "rev"), atol=None, rtol=None, eps=
                     out, vjp = jax.vjp(f, *args)
                     return vjp(out)
 
-                check(vjp_of_f, args, order - 1, rev_msg)
+                check(vjp_of_f, ("vjp of itself", key), args, order - 1, rev_msg)
 
-    check(f, args, order)
+    check(f, _root_key(f), args, order)
