@@ -3,13 +3,17 @@ per-corner (split at creases) normals.
 
 Mesh functions take `vertices: (V, 3) float` and `faces: (F, 3) int` (counter-clockwise seen
 from outside), or a `trimesh.Trimesh` as `vertices` with `faces=None`. Vertex positions are
-traced (differentiable); face indices are static connectivity (numpy on the host).
+traced (differentiable); face indices are static connectivity (numpy on the host). What the
+connectivity alone decides (faces repeating a vertex index, the corners around each vertex) is
+worked out on the host; the arithmetic then runs as one compiled program per mesh shape (called
+outside `jit`, op-by-op dispatch would compile every small operation separately).
 
 **Degenerate faces** (zero area, including repeated vertex indices) have the zero face normal
 and contribute nothing to any vertex or corner normal, with finite gradients. A vertex used only
 by degenerate faces, or by no face, gets the zero normal; so do the corners of a degenerate face.
 """
 
+import functools
 from collections.abc import Callable
 from typing import Literal
 
@@ -108,9 +112,21 @@ def _mesh_arrays(vertices, faces) -> tuple[Array, np.ndarray]:
     return vertices, faces
 
 
-def _face_cross(vertices: Array, faces: np.ndarray) -> Float[Array, "3 F"]:
+def _repeated_index_faces(faces: np.ndarray) -> np.ndarray | None:
+    """`(F,) bool`: the faces repeating a vertex index, or `None` when there are none.
+
+    Such a face (1, 0, 1) has edges a and -a, whose cross product cancels exactly only when
+    nothing contracts it into a fused multiply-add (XLA does under jit): they are known from
+    the static connectivity, so their normals are zeroed outright."""
+    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
+    repeated = repeated | (faces[:, 0] == faces[:, 2])
+    return repeated if repeated.any() else None
+
+
+def _face_cross(vertices: Array, faces: Array, repeated: Array | None) -> Float[Array, "3 F"]:
     """Unnormalized eq. 3 normals `(v1 - v2) x (v2 - v3)`, component-first; length = 2 area
-    times one power of two common to the mesh.
+    times one power of two common to the mesh; zero for the `repeated` faces
+    (`_repeated_index_faces`).
 
     The edges are scaled by that power of two (exact, no gradient) so that the products can
     neither overflow (a mesh at 1e19 in float32) nor underflow (at 1e-20); every use of the
@@ -119,14 +135,8 @@ def _face_cross(vertices: Array, faces: np.ndarray) -> Float[Array, "3 F"]:
     v1, v2, v3 = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
     a, b = v1 - v2, v2 - v3
     scale = _edge_scale(a, b)
-    # A face repeating a vertex index (1, 0, 1) has b = -a, whose cross product cancels
-    # exactly only when nothing contracts it into a fused multiply-add (XLA does under jit):
-    # such faces are known from the static connectivity, so they are zeroed outright.
-    faces = np.asarray(faces)
-    repeated = (faces[:, 0] == faces[:, 1]) | (faces[:, 1] == faces[:, 2])
-    repeated = repeated | (faces[:, 0] == faces[:, 2])
     normal = cross(a * scale, b * scale)
-    return normal if not repeated.any() else jnp.where(repeated[None], 0, normal)
+    return normal if repeated is None else jnp.where(repeated[None], 0, normal)
 
 
 def _edge_scale(*edges: Array) -> Array:
@@ -149,10 +159,15 @@ def face_normals(vertices, faces=None) -> Float[Array, "F 3"]:
     `(F, 3)` unit normals in the dtype of `vertices`; degenerate faces give the zero vector.
     """
     vertices, faces = _mesh_arrays(vertices, faces)
-    return normalize_exact(_face_cross(vertices, faces)).T
+    return _face_normals(vertices, faces, _repeated_index_faces(faces))
 
 
-def _corner_angles(vertices: Array, faces: np.ndarray) -> Float[Array, "F 3"]:
+@jax.jit
+def _face_normals(vertices, faces, repeated):
+    return normalize_exact(_face_cross(vertices, faces, repeated)).T
+
+
+def _corner_angles(vertices: Array, faces: Array) -> Float[Array, "F 3"]:
     """Interior angle at each corner, `atan2(|e1 x e2|, e1.e2)`, 0 (finite gradient) where an
     edge has zero length."""
     corners = vertices.T[:, faces]  # (3, F, 3)
@@ -171,11 +186,14 @@ def _corner_angles(vertices: Array, faces: np.ndarray) -> Float[Array, "F 3"]:
     return jnp.stack(angles, axis=1)
 
 
-def _corner_weighted_normals(vertices, faces, weighting: str) -> Float[Array, "3 F 3"]:
-    """Each face's contribution to each of its corners' normals, `(3, F, 3 corners)`."""
+def _check_weighting(weighting: str) -> None:
     if weighting not in _WEIGHTINGS:
         raise ValueError(f"Unknown weighting {weighting!r}; use one of {_WEIGHTINGS}.")
-    raw = _face_cross(vertices, faces)  # (3, F)
+
+
+def _corner_weighted_normals(vertices, faces, repeated, weighting: str) -> Float[Array, "3 F 3"]:
+    """Each face's contribution to each of its corners' normals, `(3, F, 3 corners)`."""
+    raw = _face_cross(vertices, faces, repeated)  # (3, F)
     unit = normalize_exact(raw)
     if weighting == "uniform":
         contribution = jnp.broadcast_to(unit[:, :, None], unit.shape + (3,))
@@ -205,7 +223,13 @@ def vertex_normals(vertices, faces=None, weighting: Weighting = "angle") -> Floa
     non-degenerate face.
     """
     vertices, faces = _mesh_arrays(vertices, faces)
-    contribution = _corner_weighted_normals(vertices, faces, weighting)  # (3, F, 3)
+    _check_weighting(weighting)
+    return _vertex_normals(vertices, faces, _repeated_index_faces(faces), weighting)
+
+
+@functools.partial(jax.jit, static_argnames="weighting")
+def _vertex_normals(vertices, faces, repeated, weighting):
+    contribution = _corner_weighted_normals(vertices, faces, repeated, weighting)  # (3, F, 3)
     summed = jnp.zeros((3, vertices.shape[0]), vertices.dtype)
     summed = summed.at[:, faces.reshape(-1)].add(contribution.reshape(3, -1))
     return normalize_exact(summed).T
@@ -253,20 +277,32 @@ def corner_normals(
     normal buffer plus a normal index buffer.
     """
     vertices, faces = _mesh_arrays(vertices, faces)
-    num_faces = faces.shape[0]
-    contribution = _corner_weighted_normals(vertices, faces, weighting).reshape(3, -1)  # (3, 3F)
-    unit = normalize_exact(_face_cross(vertices, faces))  # (3, F)
+    _check_weighting(weighting)
     table = _vertex_corner_table(faces, vertices.shape[0])  # (V, K)
     neighbours = table[faces.reshape(-1)]  # (3F, K) corner ids around each corner's vertex
     valid = neighbours >= 0
-    safe = np.where(valid, neighbours, 0)
-    own_face = np.repeat(np.arange(num_faces), 3)  # (3F,)
-    cosine = dot(unit[:, own_face][:, :, None], unit[:, safe // 3])  # (3F, K)
-    threshold = jnp.cos(jnp.deg2rad(jnp.asarray(crease_angle_degrees, vertices.dtype)))
+    crease = jnp.asarray(crease_angle_degrees, vertices.dtype)
+    return _corner_normals(
+        vertices, faces, _repeated_index_faces(faces), np.where(valid, neighbours, 0), valid,
+        crease, weighting
+    )
+
+
+@functools.partial(jax.jit, static_argnames="weighting")
+def _corner_normals(vertices, faces, repeated, neighbours, valid, crease_angle_degrees, weighting):
+    """`corner_normals` of `neighbours` `(3F, K)`: the corner ids around each corner's vertex
+    where `valid`, 0 elsewhere."""
+    num_faces = faces.shape[0]
+    contribution = _corner_weighted_normals(vertices, faces, repeated, weighting)
+    contribution = contribution.reshape(3, -1)  # (3, 3F)
+    unit = normalize_exact(_face_cross(vertices, faces, repeated))  # (3, F)
+    own_face = jnp.repeat(jnp.arange(num_faces), 3)  # (3F,)
+    cosine = dot(unit[:, own_face][:, :, None], unit[:, neighbours // 3])  # (3F, K)
+    threshold = jnp.cos(jnp.deg2rad(crease_angle_degrees))
     # A tolerance of a few ulps keeps exactly-coplanar neighbours together at crease 0.
     eps = 8 * float(jnp.finfo(vertices.dtype).eps)
-    smooth = jnp.asarray(valid) & (cosine >= threshold - eps)
-    summed = jnp.sum(jnp.where(smooth[None], contribution[:, safe], 0), axis=-1)  # (3, 3F)
+    smooth = valid & (cosine >= threshold - eps)
+    summed = jnp.sum(jnp.where(smooth[None], contribution[:, neighbours], 0), axis=-1)
     # A degenerate own face has the zero normal: its corners stay zero.
     own_nonzero = dot(unit, unit)[own_face] > 0.5
     summed = jnp.where(own_nonzero[None], summed, 0)
