@@ -113,16 +113,20 @@ def test_span_end_normalization_is_what_linear_means():
     per_pixel = []
     expected = reference(mesh, camera())
     np.testing.assert_allclose(np.asarray(result.normal), expected["normal"], atol=1e-10)
+    # on the host: the loop indexes plain numpy arrays (a jax array would dispatch per pixel)
+    triangle = np.asarray(result.triangle)
+    vertices, faces = np.asarray(mesh.vertices), np.asarray(mesh.faces)
+    corner_normals, matrix = np.asarray(mesh.normals), np.asarray(camera().matrix())
     for i, j in zip(*np.nonzero(covered)):
-        f = int(result.triangle[i, j])
+        f = int(triangle[i, j])
         assert f < 20
         # barycentric normal of the pixel, normalized once
-        corners = np.asarray(mesh.vertices)[np.asarray(mesh.faces)[f]]
-        clip = np.concatenate([corners, np.ones((3, 1))], 1) @ np.asarray(camera().matrix()).T
+        corners = vertices[faces[f]]
+        clip = np.concatenate([corners, np.ones((3, 1))], 1) @ matrix.T
         xy = np.stack([(clip[:, 0] / clip[:, 3] + 1) * 16, (1 - clip[:, 1] / clip[:, 3]) * 16], 1)
         m = np.array([[xy[0, 0], xy[1, 0], xy[2, 0]], [xy[0, 1], xy[1, 1], xy[2, 1]], [1, 1, 1]])
         weights = np.linalg.solve(m, [j + 0.5, i + 0.5, 1])
-        n = weights @ np.asarray(mesh.normals)[f]
+        n = weights @ corner_normals[f]
         per_pixel.append(n / np.linalg.norm(n))
     difference = np.linalg.norm(np.asarray(result.normal)[covered] - np.array(per_pixel), axis=1)
     # Measured: up to 0.039 (2.2 degrees) on this 20-face sphere, whose spans are ~60 degrees.
