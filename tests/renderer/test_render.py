@@ -355,9 +355,13 @@ def test_vmap_over_lights_materials_and_cameras(smooth_sphere):
 
 
 def test_views_sharded_over_four_host_devices():
+    # float64: the per-view agreement is then checked at float64 rounding (in float32 the
+    # batched and the single-view programs may round transcendental functions differently,
+    # a few 1e-6 on these specular images under XLA's cheap compile options).
     script = textwrap.dedent(
         """
         import jax, jax.numpy as jnp, numpy as np, jaxnorm
+        jax.config.update("jax_enable_x64", True)
         assert len(jax.devices()) == 4, jax.devices()
         mesh = jaxnorm.load_mesh("icosphere:1")
         cams = [jaxnorm.Camera([3 * np.sin(a), 0.5, 3 * np.cos(a)], [0.0, 0, 0], width=24,
@@ -365,20 +369,19 @@ def test_views_sharded_over_four_host_devices():
         stacked = jax.tree.map(lambda *v: jnp.stack(v), *cams)
         light = jaxnorm.Light([2.0, 2.0, 3.0])
         out = jaxnorm.render_views(mesh, stacked, light, method=jaxnorm.Slerp())
-        assert out.image.shape == (6, 24, 24, 3)
+        assert out.image.shape == (6, 24, 24, 3) and out.image.dtype == jnp.float64
         assert len(out.image.sharding.device_set) == 4, out.image.sharding
         caps = jaxnorm.capacities(mesh, stacked)
         for k, cam in enumerate(cams):
             one = jaxnorm.render(mesh, cam, light, method=jaxnorm.Slerp(), capacities=caps)
-            assert np.allclose(np.asarray(out.image[k]), np.asarray(one.image), atol=1e-6)
+            np.testing.assert_allclose(np.asarray(out.image[k]), np.asarray(one.image),
+                                       rtol=0, atol=1e-12)
         print("ok")
         """
     )
-    # XLA's backend optimisation turned down (as for the experiment smoke runs): sharding and
-    # the per-view agreement do not depend on it, the compilation time does.
-    flags = ("--xla_force_host_platform_device_count=4 --xla_backend_optimization_level=0 "
-             "--xla_llvm_disable_expensive_passes=true")
-    env = dict(os.environ, XLA_FLAGS=flags, JAX_PLATFORMS="cpu")
+    # The compile options of this run (tests/conftest.py), on four host devices.
+    flags = os.environ.get("XLA_FLAGS", "") + " --xla_force_host_platform_device_count=4"
+    env = dict(os.environ, XLA_FLAGS=flags.strip(), JAX_PLATFORMS="cpu")
     done = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0 and done.stdout.strip().endswith("ok"), done.stderr[-3000:]
