@@ -1,6 +1,8 @@
 """Background smoke runs of the experiment scripts (used by this folder's conftest.py and tests).
 
-Each script is compile-bound at smoke size and runs as a subprocess, as a user runs it. Right
+Each script is compile-bound at smoke size and runs as `python SCRIPT --smoke`, as a user runs
+it: in a child forked from one helper process that has imported the scripts' dependencies once
+(`smoke_host.py`), or else as a fresh subprocess. Right
 after collection, if any smoke test was selected, the scripts start one after another in a
 background thread, and the smoke tests are moved to the end of the session; so the scripts
 run while the rest of the suite runs, and each smoke test only waits for its script's result.
@@ -24,6 +26,7 @@ import time
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 EXPERIMENTS = ROOT / "experiments"
+HOST = pathlib.Path(__file__).with_name("smoke_host.py")
 SCRIPTS = (
     "accuracy.py",
     "speed.py",
@@ -84,18 +87,67 @@ def _claim(script: str) -> bool:
     return True
 
 
+class _Host:
+    """This process's `smoke_host.py` (started on first use): one request at a time."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.process: subprocess.Popen | None = None
+
+    def run(self, script: str, args: list[str]) -> dict | None:
+        """`script`'s result as `_run` makes it, or `None` when the host is busy, refuses
+        or has died (the caller then starts a fresh interpreter)."""
+        if not self.lock.acquire(blocking=False):
+            return None
+        try:
+            if self.process is None:
+                self.process = subprocess.Popen(
+                    [sys.executable, str(HOST)], cwd=ROOT, env=SMOKE_ENV, text=True,
+                    stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                )
+            files = {name: shared_folder() / f"{script}.{name}" for name in ("stdout", "stderr")}
+            request = {"script": str(EXPERIMENTS / script), "args": args, "timeout_s": TIMEOUT_S,
+                       **{name: str(path) for name, path in files.items()}}
+            self.process.stdin.write(json.dumps(request) + "\n")
+            self.process.stdin.flush()
+            reply = self.process.stdout.readline()
+            returncode = json.loads(reply)["returncode"] if reply else None
+            if returncode is None:
+                return None
+            output = {name: path.read_text(errors="replace") for name, path in files.items()}
+            return {"returncode": returncode, **output}
+        except (OSError, ValueError):  # the host died: run without it
+            return None
+        finally:
+            self.lock.release()
+
+    def close(self) -> None:
+        with self.lock:
+            if self.process is not None:
+                self.process.stdin.close()
+                self.process.wait()
+                self.process.stdout.close()
+                self.process = None
+
+
+_host = _Host()
+
+
 def _run(script: str) -> None:
     out = output_folder(script)
+    args = ["--smoke", "--out", str(out)]
     try:
-        proc = subprocess.run(
-            [sys.executable, str(EXPERIMENTS / script), "--smoke", "--out", str(out)],
-            cwd=ROOT,
-            env=SMOKE_ENV,
-            capture_output=True,
-            text=True,
-            timeout=TIMEOUT_S,
-        )
-        result = {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
+        result = _host.run(script, args)
+        if result is None:
+            proc = subprocess.run(
+                [sys.executable, str(EXPERIMENTS / script), *args],
+                cwd=ROOT,
+                env=SMOKE_ENV,
+                capture_output=True,
+                text=True,
+                timeout=TIMEOUT_S,
+            )
+            result = {"returncode": proc.returncode, "stdout": proc.stdout, "stderr": proc.stderr}
     except Exception as error:  # handed to the waiting test, which reports it
         result = {"returncode": -1, "stdout": "", "stderr": f"{type(error).__name__}: {error}"}
     result = {k: v[-6000:] if isinstance(v, str) else v for k, v in result.items()}
@@ -147,9 +199,11 @@ def smoke_result(script: str) -> tuple[SmokeResult, pathlib.Path]:
 def stop_smoke_runs() -> None:
     """Drop the runs not yet started here and wait for those this process is running."""
     with _lock:
-        if "queue" not in _state:
-            return
-        _state["queue"].clear()
-    for thread in _state["threads"]:
-        thread.join()
-    _state.clear()
+        queued = "queue" in _state
+        if queued:
+            _state["queue"].clear()
+    if queued:
+        for thread in _state["threads"]:
+            thread.join()
+        _state.clear()
+    _host.close()
