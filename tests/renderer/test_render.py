@@ -321,35 +321,27 @@ def test_empty_mesh_gives_the_background():
 
 
 def test_vmap_over_lights_materials_and_cameras(smooth_sphere):
+    # Lights, materials and cameras batched together: one compilation for the batch and one
+    # for the views one by one.
     positions = jnp.array([[2.0, 1.5, 4.0], [-2.0, 0.0, 3.0], [0.0, 3.0, 1.0]])
-    material = jaxnorm.Material(*MATERIAL)
-    (_, colour, _), (direction, sky, _) = LIGHTS
-
-    def by_light(p):  # the same light structure as `lights()`: one compilation for the loop
-        scene_lights = [jaxnorm.Light(p, colour), jaxnorm.Light(direction, sky, directional=True)]
-        return jaxnorm.render(smooth_sphere, camera(), scene_lights, material,
-                              capacities=CAPS).image
-
-    batched = jax.vmap(by_light)(positions)
-    for k in range(3):
-        np.testing.assert_allclose(np.asarray(batched[k]), np.asarray(by_light(positions[k])),
-                                   atol=1e-12)
-    kd = jnp.array([0.2, 0.9])
-
-    def by_material(kd):
-        m = jaxnorm.Material(0.1, kd, 0.3, 10.0, (1.0, 1.0, 1.0))
-        return jaxnorm.render(smooth_sphere, camera(), lights(), m, capacities=CAPS).image
-
-    batched = jax.vmap(by_material)(kd)
-    np.testing.assert_allclose(np.asarray(batched[1]), np.asarray(by_material(kd[1])), atol=1e-12)
-    cams = [camera(), camera(eye=(-2.0, 1.0, 2.5))]
+    kd = jnp.array([0.2, 0.9, 0.5])
+    cams = [camera(), camera(eye=(-2.0, 1.0, 2.5)), camera(eye=(1.0, -0.5, 3.0))]
     stacked = jax.tree.map(lambda *v: jnp.stack(v), *cams)
     caps = jaxnorm.capacities(smooth_sphere, stacked)
-    assert caps.fragments <= CAPS.fragments
-    batched = jax.vmap(lambda c: render(smooth_sphere, c).image)(stacked)
-    for k, cam in enumerate(cams):
-        np.testing.assert_allclose(np.asarray(batched[k]),
-                                   np.asarray(render(smooth_sphere, cam).image), atol=1e-12)
+    assert caps.spans <= CAPS.spans and caps.fragments <= CAPS.fragments
+    assert caps.span_length <= CAPS.span_length
+    (_, colour, _), (direction, sky, _) = LIGHTS
+
+    def view(p, kd, cam):
+        scene_lights = [jaxnorm.Light(p, colour), jaxnorm.Light(direction, sky, directional=True)]
+        m = jaxnorm.Material(0.1, kd, 0.3, 10.0, (1.0, 1.0, 1.0))
+        return jaxnorm.render(smooth_sphere, cam, scene_lights, m, capacities=CAPS).image
+
+    batched = jax.vmap(view)(positions, kd, stacked)
+    for k in range(3):
+        one = view(positions[k], kd[k], jax.tree.map(lambda v, k=k: v[k], stacked))
+        np.testing.assert_allclose(np.asarray(batched[k]), np.asarray(one), atol=1e-12)
+    assert not np.allclose(np.asarray(batched[0]), np.asarray(batched[1]))
     with pytest.raises(ValueError, match="traced"):
         jax.vmap(lambda c: jaxnorm.render(smooth_sphere, c, lights()).image)(stacked)
 
