@@ -13,6 +13,7 @@ shared by every process of the run, before any worker starts, and removes it at 
 path is in the environment variable `JAXNORM_TEST_RUN_DIR` (the experiment smoke runs use it;
 see tests/experiments/smoke_runs.py)."""
 
+import importlib.metadata
 import os
 import shutil
 import subprocess
@@ -25,7 +26,9 @@ _FLAGS_CHOSEN = "JAXNORM_TEST_XLA_FLAGS_CHOSEN"
 
 def _accepted(flags: list[str]) -> bool:
     """This XLA knows every one of `flags` (an unknown flag in XLA_FLAGS aborts the process:
-    probe them in a child process)."""
+    probe them in a child process, unless this is jaxlib 0.10, which has them all)."""
+    if importlib.metadata.version("jaxlib").startswith("0.10."):
+        return set(flags) <= set(FAST_COMPILE_FLAGS)
     probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
     env = {**os.environ, "XLA_FLAGS": " ".join(flags), "JAX_PLATFORMS": "cpu"}
     child = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True)
@@ -52,6 +55,8 @@ _made_run_dir = pytest.StashKey[str]()
 
 
 def pytest_configure(config):
+    if config.pluginmanager.hasplugin("xdist") and not hasattr(config, "workerinput"):
+        config.pluginmanager.register(_SharedProgramsScheduling(), "jaxnorm-shared-programs")
     if not hasattr(config, "workerinput") and RUN_DIR_ENV not in os.environ:
         os.environ[RUN_DIR_ENV] = tempfile.mkdtemp(prefix="jaxnorm-tests-")
         config.stash[_made_run_dir] = os.environ[RUN_DIR_ENV]
@@ -62,6 +67,40 @@ def pytest_unconfigure(config):
     if made is not None:
         shutil.rmtree(made, ignore_errors=True)
         del os.environ[RUN_DIR_ENV]
+
+
+# Test files that compile the same fitting programs (`fitting.remez` compiles per function
+# and degree): under `--dist loadfile` they run in one xdist worker as one unit, so that the
+# programs are compiled once (see `_SharedProgramsScheduling`).
+SHARED_PROGRAM_FILES = {
+    "fitting programs": (
+        "tests/fitting/",
+        "tests/cli/test_cli_fit.py",
+        "tests/cli/test_cli_formats.py",
+        "tests/cli/test_fit_bad_input.py",
+        "tests/testing/test_error_bound.py",
+    ),
+}
+
+
+class _SharedProgramsScheduling:
+    """An xdist plugin: `--dist loadfile`, with each group of `SHARED_PROGRAM_FILES` one unit."""
+
+    @staticmethod
+    def pytest_xdist_make_scheduler(config, log):
+        if config.getvalue("dist") != "loadfile":
+            return None
+        from xdist.scheduler import LoadFileScheduling
+
+        class Scheduling(LoadFileScheduling):
+            def _split_scope(self, nodeid: str) -> str:
+                path = nodeid.split("::", 1)[0]
+                for group, files in SHARED_PROGRAM_FILES.items():
+                    if path.startswith(files):
+                        return group
+                return super()._split_scope(nodeid)
+
+        return Scheduling(config, log)
 
 
 @pytest.fixture
