@@ -281,10 +281,9 @@ def corner_normals(
     table = _vertex_corner_table(faces, vertices.shape[0])  # (V, K)
     neighbours = table[faces.reshape(-1)]  # (3F, K) corner ids around each corner's vertex
     valid = neighbours >= 0
-    crease = jnp.asarray(crease_angle_degrees, vertices.dtype)
     return _corner_normals(
         vertices, faces, _repeated_index_faces(faces), np.where(valid, neighbours, 0), valid,
-        crease, weighting
+        crease_angle_degrees, weighting
     )
 
 
@@ -298,7 +297,7 @@ def _corner_normals(vertices, faces, repeated, neighbours, valid, crease_angle_d
     unit = normalize_exact(_face_cross(vertices, faces, repeated))  # (3, F)
     own_face = jnp.repeat(jnp.arange(num_faces), 3)  # (3F,)
     cosine = dot(unit[:, own_face][:, :, None], unit[:, neighbours // 3])  # (3F, K)
-    threshold = jnp.cos(jnp.deg2rad(crease_angle_degrees))
+    threshold = jnp.cos(jnp.deg2rad(jnp.asarray(crease_angle_degrees, vertices.dtype)))
     # A tolerance of a few ulps keeps exactly-coplanar neighbours together at crease 0.
     eps = 8 * float(jnp.finfo(vertices.dtype).eps)
     smooth = valid & (cosine >= threshold - eps)

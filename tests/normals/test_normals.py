@@ -186,6 +186,23 @@ def test_repeated_index_faces_give_zero_normals_under_jit():
         np.testing.assert_allclose(smooth(vertices), without, atol=1e-12)
 
 
+def test_mesh_normals_compile_one_program_per_call_on_a_new_mesh_shape(caplog):
+    # Called outside jit, each is one compiled program (op-by-op dispatch compiled about 40).
+    source = trimesh.creation.uv_sphere(count=[5, 7])  # a mesh shape no other test uses
+    vertices, faces = jnp.asarray(source.vertices), source.faces
+    calls = {
+        "face_normals": lambda: jaxnorm.face_normals(vertices, faces),
+        "vertex_normals": lambda: jaxnorm.vertex_normals(vertices, faces, weighting="area"),
+        "corner_normals": lambda: jaxnorm.corner_normals(vertices, faces, 25.0),
+    }
+    for name, call in calls.items():
+        caplog.clear()
+        with jax.log_compiles(), caplog.at_level("WARNING"):
+            jax.block_until_ready(call())
+        compiled = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage()]
+        assert len(compiled) == 1, (name, compiled)
+
+
 def test_mesh_gradients_check_grads():
     tetra = jnp.array([[0.0, 0, 0], [1.0, 0.1, 0], [0.2, 1.0, 0.1], [0.3, 0.2, 1.0]])
     faces = np.array([[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])
