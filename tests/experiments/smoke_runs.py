@@ -122,9 +122,13 @@ class _Host:
             self.lock.release()
 
     def close(self) -> None:
+        """End the host (the end of its input ends it)."""
         with self.lock:
             if self.process is not None:
-                self.process.stdin.close()
+                try:
+                    self.process.stdin.close()
+                except OSError:  # it died with a request unread
+                    pass
                 self.process.wait()
                 self.process.stdout.close()
                 self.process = None
