@@ -61,10 +61,12 @@ def _child(request: dict) -> None:
     """Become `python SCRIPT ARGS` (never returns)."""
     status = 1
     try:
-        null = os.open(os.devnull, os.O_RDONLY)
-        os.dup2(null, 0)
+        opened = [(os.open(os.devnull, os.O_RDONLY), 0)]
         for fd, path in ((1, request["stdout"]), (2, request["stderr"])):
-            os.dup2(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd)
+            opened.append((os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644), fd))
+        for source, fd in opened:
+            os.dup2(source, fd)
+            os.close(source)
         signal.alarm(int(request["timeout_s"]))  # the default action ends the child
         script = os.path.abspath(request["script"])
         sys.argv = [script, *request["args"]]

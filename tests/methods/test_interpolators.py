@@ -62,6 +62,8 @@ def both_layouts(na, nb, t, method):
 @eqx.filter_jit
 def along_span(method, na, nb, t0, dt, length: int):
     return method.along_span(na, nb, t0, dt, length)
+
+
 def unit(v):
     """numpy vectors `(..., 3)` to unit length, as a jax array (no eager jax op)."""
     return jnp.asarray(v / np.linalg.norm(v, axis=-1, keepdims=True))

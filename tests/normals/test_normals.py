@@ -187,7 +187,7 @@ def test_repeated_index_faces_give_zero_normals_under_jit():
 
 
 def test_mesh_normals_compile_one_program_per_call_on_a_new_mesh_shape(caplog):
-    # Called outside jit, each is one compiled program (op-by-op dispatch compiled about 40).
+    # Called outside jit, each is one compiled program (op by op, a new shape compiled 13-53).
     source = trimesh.creation.uv_sphere(count=[5, 7])  # a mesh shape no other test uses
     vertices, faces = jnp.asarray(source.vertices), source.faces
     calls = {
