@@ -13,6 +13,7 @@ shared by every process of the run, before any worker starts, and removes it at 
 path is in the environment variable `JAXNORM_TEST_RUN_DIR` (the experiment smoke runs use it;
 see tests/experiments/smoke_runs.py)."""
 
+import gc
 import importlib.metadata
 import os
 import shutil
@@ -83,6 +84,16 @@ SHARED_PROGRAM_FILES = {
 }
 
 
+def scheduling_unit(nodeid: str) -> str:
+    """The unit a test runs in under `--dist loadfile`: its group of `SHARED_PROGRAM_FILES`,
+    else its file."""
+    path = nodeid.split("::", 1)[0]
+    for group, files in SHARED_PROGRAM_FILES.items():
+        if path.startswith(files):
+            return group
+    return path
+
+
 class _SharedProgramsScheduling:
     """An xdist plugin: `--dist loadfile`, with each group of `SHARED_PROGRAM_FILES` one unit."""
 
@@ -94,13 +105,36 @@ class _SharedProgramsScheduling:
 
         class Scheduling(LoadFileScheduling):
             def _split_scope(self, nodeid: str) -> str:
-                path = nodeid.split("::", 1)[0]
-                for group, files in SHARED_PROGRAM_FILES.items():
-                    if path.startswith(files):
-                        return group
-                return super()._split_scope(nodeid)
+                return scheduling_unit(nodeid)
 
         return Scheduling(config, log)
+
+
+# A process that keeps every compiled program of the units it ran grows to 3-4 GB over the
+# suite, and on this project's CI machines (virtual machines whose host backs guest memory on
+# first touch) the page faults of that growth cost more than recompiling: measured side by
+# side on the 2-core CI machine, dropping the programs past this size took the suite's system
+# time from 75 to 36 s and its wall time from 260 to 221 s.
+DROP_PROGRAMS_ABOVE_BYTES = 3 * 2**29  # 1.5 GiB resident
+
+
+def _resident_bytes() -> int | None:
+    """This process's resident memory, where the system reports it (Linux)."""
+    try:
+        with open("/proc/self/statm") as statm:
+            return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def pytest_runtest_teardown(item, nextitem):
+    # Between units only, so that the programs a unit shares are compiled once.
+    if nextitem is not None and scheduling_unit(nextitem.nodeid) == scheduling_unit(item.nodeid):
+        return
+    resident = _resident_bytes()
+    if resident is not None and resident > DROP_PROGRAMS_ABOVE_BYTES:
+        jax.clear_caches()
+        gc.collect()
 
 
 @pytest.fixture

@@ -14,11 +14,14 @@ from ._rasterize import (
     is_traced,
     rasterize_unchecked,
     round_up,
+    span_guess,
 )
 
 # Antialias pairs get twice the count (they are cheap per pair): silhouettes that move
 # during an optimisation change their pair count more than their fragment count.
 _PAIR_HEADROOM = 2
+# Covered pixels before the depth test, per pixel, that the pair count's shared program holds.
+_FRAGMENTS_PER_PIXEL = 4
 
 
 def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
@@ -72,9 +75,26 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "lower the image size or use a coarser mesh",
         )
         if mesh.opposite is not None and mesh.num_faces > 0:
-            pairs = max(int(_count_pairs(mesh, c, caps, cull)) for c in camera_views(camera))
+            counting = _pair_count_capacities(mesh, camera, caps)
+            pairs = max(int(_count_pairs(mesh, c, counting, cull)) for c in camera_views(camera))
             caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * pairs, 256))
     return caps
+
+
+def _pair_count_capacities(mesh: Mesh, camera: Camera, caps: Capacities) -> Capacities:
+    """Work lists for the rasterisation that counts the antialias pairs (any capacities at
+    least `caps` give the same G-buffer), sized so that most scenes of one mesh at one image
+    size share that program: the counting pass's span guess, four fragments per pixel and a
+    span across the image, or the next power of two of what the scene needs beyond them."""
+
+    def at_least(needed: int, shared: int) -> int:
+        return shared if needed <= shared else 1 << (int(needed) - 1).bit_length()
+
+    return caps._replace(
+        spans=at_least(caps.spans, span_guess(mesh, camera)),
+        fragments=at_least(caps.fragments, _FRAGMENTS_PER_PIXEL * camera.width * camera.height),
+        span_length=at_least(caps.span_length, camera.width),
+    )
 
 
 @eqx.filter_jit

@@ -191,7 +191,7 @@ def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = Tr
 _SPAN_GUESS_LIMIT = 2**16
 
 
-def _span_guess(mesh: Mesh, camera: Camera) -> int:
+def span_guess(mesh: Mesh, camera: Camera) -> int:
     """Two primitives per face (near clipping) of at most `height` rows each, capped."""
     return max(min(2 * mesh.num_faces * camera.height, _SPAN_GUESS_LIMIT), 1)
 
@@ -226,7 +226,7 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
     # Always in this context (which `capacities` needs inside an outer `jit`): a compiled
     # program is cached per context, so every caller then shares the same programs.
     with jax.ensure_compile_time_eval():
-        guess = _span_guess(mesh, camera)
+        guess = span_guess(mesh, camera)
         counted = count_views(guess)
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
@@ -240,7 +240,7 @@ def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
     if mesh.num_faces == 0:
         return 0
     with jax.ensure_compile_time_eval():  # the context of `exact_counts`: the same program
-        return int(_count(mesh, camera, cull, _span_guess(mesh, camera))[0])
+        return int(_count(mesh, camera, cull, span_guess(mesh, camera))[0])
 
 
 def camera_views(camera: Camera) -> list[Camera]:

@@ -267,6 +267,24 @@ def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
     assert int(result.num_spans) <= caps.spans
 
 
+def test_capacities_of_other_views_reuse_the_counting_programs(caplog):
+    # The pre-pass compiles per mesh shape and image size, not per view: an optimisation
+    # that moves the camera or the mesh gets its capacities without compiling again.
+    source = trimesh.creation.uv_sphere(count=[6, 9])  # a mesh shape no other test uses
+    mesh = jaxnorm.Mesh(source.vertices, source.faces)
+    eyes = [(0.4, 0.6, 3.2), (2.5, 0.3, 1.5), (-0.2, -2.8, 1.0), (0.0, 0.0, 6.0)]
+    light = lights()
+    for k, eye in enumerate(eyes):
+        cam = camera(eye)
+        caplog.clear()
+        with jax.log_compiles(), caplog.at_level("WARNING"):
+            caps = jaxnorm.capacities(mesh, cam)
+        compiled = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage()]
+        assert (len(compiled) > 0) == (k == 0), (eye, compiled)
+        result = jaxnorm.render(mesh, cam, light, capacities=caps)  # raises on an overflow
+        assert 0 < int(result.num_antialias_pairs) <= caps.antialias_pairs
+
+
 def test_bad_input():
     vertices = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]])
     with pytest.raises(ValueError, match="finite"):
