@@ -14,6 +14,7 @@ Protocol, one JSON object a line: requests on standard input
 `{"returncode"}` (`null`: refused). End of input ends the host.
 """
 
+import gc
 import json
 import os
 import runpy
@@ -89,6 +90,9 @@ def _child(request: dict) -> None:
 
 def main() -> None:
     safe = _fork_safe()
+    # The imports above stay alive in every child: out of the collector's reach there, its
+    # passes do not write to (and so copy) the pages that hold them.
+    gc.freeze()
     for line in sys.stdin:
         request = json.loads(line)
         returncode = None
