@@ -20,8 +20,10 @@ from ._rasterize import (
 # Antialias pairs get twice the count (they are cheap per pair): silhouettes that move
 # during an optimisation change their pair count more than their fragment count.
 _PAIR_HEADROOM = 2
-# Covered pixels before the depth test, per pixel, that the pair count's shared program holds.
+# Covered pixels before the depth test that the pair count's shared program holds: per pixel
+# of the image, and at most (about 25 MB of fragment tables).
 _FRAGMENTS_PER_PIXEL = 4
+_SHARED_FRAGMENTS_LIMIT = 2**18
 
 
 def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
@@ -83,17 +85,15 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
 def _pair_count_capacities(mesh: Mesh, camera: Camera, caps: Capacities) -> Capacities:
     """Work lists for the rasterisation that counts the antialias pairs (any capacities at
-    least `caps` give the same G-buffer), sized so that most scenes of one mesh at one image
-    size share that program: the counting pass's span guess, four fragments per pixel and a
-    span across the image, or the next power of two of what the scene needs beyond them."""
-
-    def at_least(needed: int, shared: int) -> int:
-        return shared if needed <= shared else 1 << (int(needed) - 1).bit_length()
-
+    least `caps` give the same G-buffer), sized so that the scenes of one mesh at one image
+    size share that program: the counting pass's span guess, four fragments per pixel (at most
+    `_SHARED_FRAGMENTS_LIMIT`) and a span across the image; `caps` itself where the scene
+    needs more (so the pre-pass needs at most about 30 MB more than the render)."""
+    fragments = min(_FRAGMENTS_PER_PIXEL * camera.width * camera.height, _SHARED_FRAGMENTS_LIMIT)
     return caps._replace(
-        spans=at_least(caps.spans, span_guess(mesh, camera)),
-        fragments=at_least(caps.fragments, _FRAGMENTS_PER_PIXEL * camera.width * camera.height),
-        span_length=at_least(caps.span_length, camera.width),
+        spans=max(caps.spans, span_guess(mesh, camera)),
+        fragments=max(caps.fragments, fragments),
+        span_length=max(caps.span_length, camera.width),
     )
 
 
