@@ -127,6 +127,7 @@ def _resident_bytes() -> int | None:
         return None
 
 
+@pytest.hookimpl(trylast=True)  # after pytest's teardown, so the unit's fixtures are freed too
 def pytest_runtest_teardown(item, nextitem):
     # Between units only, so that the programs a unit shares are compiled once.
     if nextitem is not None and scheduling_unit(nextitem.nodeid) == scheduling_unit(item.nodeid):
