@@ -7,9 +7,13 @@ second-order programs take seconds each to optimise. Here each is compiled at th
 with XLA's cheap CPU options (no LLVM optimisation, the classic loop emitters), which compile
 several times faster and compute the same IEEE operations; an XLA without those options
 compiles them with its defaults.
+
+`compiles_recorded()` lists the programs jax compiles inside a block, for tests that count them.
 """
 
+import contextlib
 import functools
+import logging
 
 import jax
 from jax.test_util import check_jvp, check_vjp
@@ -49,6 +53,28 @@ def compiled(f, key=None):
     if key is not None:
         _programs[key] = call
     return call
+
+
+@contextlib.contextmanager
+def compiles_recorded():
+    """Within the block, the list it yields collects jax's "Compiling ..." log message of
+    every program compiled (`jax.log_compiles`)."""
+    messages: list[str] = []
+
+    class Recorder(logging.Handler):
+        def emit(self, record):
+            message = record.getMessage()
+            if "Compiling" in message:
+                messages.append(message)
+
+    recorder = Recorder(logging.WARNING)
+    logger = logging.getLogger("jax")
+    logger.addHandler(recorder)
+    try:
+        with jax.log_compiles():
+            yield messages
+    finally:
+        logger.removeHandler(recorder)
 
 
 def _root_key(f):

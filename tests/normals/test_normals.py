@@ -6,7 +6,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import trimesh
-from compiled_checks import check_grads
+from compiled_checks import check_grads, compiles_recorded
 from trimesh.geometry import mean_vertex_normals
 
 import jaxnorm
@@ -186,7 +186,7 @@ def test_repeated_index_faces_give_zero_normals_under_jit():
         np.testing.assert_allclose(smooth(vertices), without, atol=1e-12)
 
 
-def test_mesh_normals_compile_one_program_per_call_on_a_new_mesh_shape(caplog):
+def test_mesh_normals_compile_one_program_per_call_on_a_new_mesh_shape():
     # Called outside jit, each is one compiled program (op by op, a new shape compiled 13-53).
     source = trimesh.creation.uv_sphere(count=[5, 7])  # a mesh shape no other test uses
     vertices, faces = jnp.asarray(source.vertices), source.faces
@@ -196,10 +196,8 @@ def test_mesh_normals_compile_one_program_per_call_on_a_new_mesh_shape(caplog):
         "corner_normals": lambda: jaxnorm.corner_normals(vertices, faces, 25.0),
     }
     for name, call in calls.items():
-        caplog.clear()
-        with jax.log_compiles(), caplog.at_level("WARNING"):
+        with compiles_recorded() as compiled:
             jax.block_until_ready(call())
-        compiled = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage()]
         assert len(compiled) == 1, (name, compiled)
 
 

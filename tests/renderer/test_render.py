@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 import render_reference as ref
 import trimesh
+from compiled_checks import compiles_recorded
 
 import jaxnorm
 import jaxnorm.paper
@@ -267,7 +268,7 @@ def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
     assert int(result.num_spans) <= caps.spans
 
 
-def test_capacities_of_other_views_reuse_the_counting_programs(caplog):
+def test_capacities_of_other_views_reuse_the_counting_programs():
     # The pre-pass compiles per mesh shape and image size, not per view: an optimisation
     # that moves the camera or the mesh gets its capacities without compiling again.
     source = trimesh.creation.uv_sphere(count=[6, 9])  # a mesh shape no other test uses
@@ -276,10 +277,8 @@ def test_capacities_of_other_views_reuse_the_counting_programs(caplog):
     light = lights()
     for k, eye in enumerate(eyes):
         cam = camera(eye)
-        caplog.clear()
-        with jax.log_compiles(), caplog.at_level("WARNING"):
+        with compiles_recorded() as compiled:
             caps = jaxnorm.capacities(mesh, cam)
-        compiled = [r.getMessage() for r in caplog.records if "Compiling" in r.getMessage()]
         assert (len(compiled) > 0) == (k == 0), (eye, compiled)
         result = jaxnorm.render(mesh, cam, light, capacities=caps)  # raises on an overflow
         assert 0 < int(result.num_antialias_pairs) <= caps.antialias_pairs
