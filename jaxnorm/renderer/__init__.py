@@ -19,7 +19,11 @@ from .._camera import orthographic as orthographic
 from .._camera import perspective as perspective
 from .._camera import viewport as viewport
 from .._io import opposite_vertices as opposite_vertices
+from ._antialias import AbstractSilhouetteRule as AbstractSilhouetteRule
+from ._antialias import CentreTriangle as CentreTriangle
+from ._antialias import SilhouetteWalk as SilhouetteWalk
 from ._antialias import antialias as antialias
+from ._antialias import count_crossings as count_crossings
 from ._capacities import capacities as capacities
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities

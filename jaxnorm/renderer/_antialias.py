@@ -1,53 +1,107 @@
-"""The antialiasing stage: analytic silhouette antialiasing after Laine et al. 2020
-("Modular Primitives for High-Performance Differentiable Rendering", sec. 3.4, nvdiffrast's
-`antialias`).
+"""The antialiasing stage: analytic silhouette antialiasing (after Laine et al. 2020,
+"Modular Primitives for High-Performance Differentiable Rendering", sec. 3.4, nvdiffrast's
+`antialias`), with the silhouette found from the silhouette edges themselves.
 
 A rasterized image is a step function of the geometry: moving a silhouette changes pixels
 only when it crosses a pixel centre, so the image has no gradient with respect to it. This
-stage replaces the step by an approximate coverage that moves continuously with the edge:
+stage replaces the step by an approximate coverage that moves continuously with the edge.
 
-1. For every pair of horizontally or vertically adjacent pixels whose triangles differ
-   (a triangle against another or against the background), take the nearer one (the only
-   covered one, or the smaller depth).
-2. Among that triangle's edges that cross the segment between the two pixel centres, take
-   the one crossing farthest towards the other pixel. It counts only when it is a
-   **silhouette edge**: no neighbour face shares it, or the neighbour's opposite vertex lies
-   on the same side of the edge in screen space as the triangle itself (the surface folds
-   away behind it). Interior edges between two visible triangles are left alone. The edge
-   must also be more vertical than horizontal for a horizontal pair (more horizontal for a
-   vertical pair), so each edge is handled by the pairs it crosses most squarely.
-3. With `dc` the crossing's distance from the near triangle's pixel centre towards the other
-   centre (in pixels, clamped to `[0, 1]`), the blend weight is `alpha = 1/2 - dc`: if the
-   edge crosses before the midpoint (`alpha > 0`) the near triangle's pixel is partly
-   covered by the far side and gets `alpha (c_far - c_near)` added; otherwise the far pixel
-   gets `|alpha| (c_near - c_far)` added.
+**The blend (both rules).** A silhouette edge crosses the segment between the centres of
+two horizontally (or vertically) adjacent pixels: the *inner* pixel `I` on the side of the
+edge's own face, the *outer* pixel `O` on the side where the surface has folded away (or
+ends) and shows what lies behind. With `dc` the crossing's distance from `I`'s centre towards
+`O`'s (pixels, clamped to `[0, 1]`), the blend weight is `alpha = 1/2 - dc`: an edge crossing
+before the midpoint (`alpha > 0`) leaves part of `I`'s pixel to the far side, and `I` gets
+`alpha (c_O - c_I)` added; otherwise `O` gets `|alpha| (c_I - c_O)` added. Along a straight
+edge this is each pixel's exact box-filter coverage. `dc` follows from the edge's vertices
+through the perspective divide and the viewport, and is differentiated: gradients reach the
+vertex positions and the camera through silhouettes. The discrete choices (which pairs and
+edges) carry no gradient; `alpha` is constant where `dc` is clamped.
 
-`dc` is computed from the edge's clip-space vertex positions through the perspective divide
-and the viewport, and differentiated: gradients reach vertex positions and the camera
-through silhouettes. The discrete choices (which pairs, triangle and edge) carry no gradient;
-`alpha` is constant where `dc` is clamped. Edges with a vertex in front of the near plane
-(`z_clip + w_clip < 0`), whose projection does not exist, are never silhouettes here, so
-triangles crossing the near plane are not antialiased at those edges (finite, no gradient).
+**Silhouette edges** are the face edges with no neighbour face (boundary, and non-manifold
+edges), and the edges whose neighbour's opposite vertex lies on the same side of the edge in
+screen space as the face's own (the surface folds away behind it: a front-facing face next to
+a back-facing one). An edge is handled by the pairs it crosses most squarely: horizontal
+pairs for an edge more vertical than horizontal, vertical pairs otherwise. Edges with a
+vertex in front of the near plane (`z_clip + w_clip < 0`), whose projection does not exist,
+are never silhouettes here (finite, no gradient).
 
-The edge topology (`Mesh.opposite`) is built once per mesh on the host. Work: a few
-operations per pixel to find the candidate pairs, then the geometry only for the pairs
-whose near triangle has a silhouette edge (enumerated into `capacities.antialias_pairs`).
+**Which edges blend: two rules** (`AbstractSilhouetteRule`).
+
+- `SilhouetteWalk` (the default) walks every silhouette edge across the pixel grid, as a
+  line rasterizer does: one crossing per row (or column) centre line that the edge spans.
+  A crossing forms the outline when the outer pixel shows something no nearer than the edge
+  there (the G-buffer depth of `O` at least the edge's window depth, or background);
+  several crossings of one pair keep the nearest edge. Window depth is affine along a
+  projected edge, so the edge's depth at a crossing is exact. Work: one test per face edge,
+  then per crossing: O(faces + outline pixels), the crossings enumerated into
+  `capacities.antialias_pairs`. On a smooth or dense mesh the contour's faces are sub-pixel
+  slivers seen edge-on, and the pixel next to the outline is covered by an inner face whose
+  edges are not silhouettes: only this rule blends there.
+- `CentreTriangle` is nvdiffrast's rule: for every pair of adjacent pixels whose triangles
+  differ, the triangle covering the nearer pixel centre blends if one of its own edges is a
+  silhouette crossing the segment between the centres (the one crossing farthest towards
+  the other pixel). Kept as the reference the default is measured against
+  (`experiments/silhouette_gradients.py`); it examines every candidate pair of the image.
+
+Not handled by either rule: intersections of two surfaces (no mesh edge lies there), and a
+silhouette narrower than a pixel between two centres that both see the background.
+
+The edge topology (`Mesh.opposite`) is built once per mesh on the host.
 """
+
+import abc
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Float, Int
+from jaxtyping import Array, Bool, Float, Int
 
-from .._camera import Camera
+from .._camera import Camera, viewport
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._rasterize import GBuffer
+from ._rasterize import GBuffer, float_dtype, is_traced, round_up
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
 _CROSSING_SLACK = 1.0 / 16.0
+
+
+class AbstractSilhouetteRule(eqx.Module):
+    """How `antialias` finds the silhouette edge that blends each pixel pair (see the
+    module notes of `jaxnorm.renderer._antialias`). Options, no parameters."""
+
+    @abc.abstractmethod
+    def needs_capacity(self) -> bool:
+        """The rule's work list is sized by `capacities.antialias_pairs`."""
+
+
+class SilhouetteWalk(AbstractSilhouetteRule):
+    """Walk every silhouette edge across the pixel grid and blend each pixel pair it crosses
+    where its outer side shows something no nearer than the edge (the default).
+
+    The edge that blends a pair is the one that really forms the outline there, wherever the
+    triangle covering the pixel centre is: silhouettes of smooth, dense and scanned meshes
+    (whose contour faces are sub-pixel slivers) get their gradient. Work is one test per face
+    edge plus one per crossing of a silhouette edge with a row or column centre line,
+    enumerated into the static `capacities.antialias_pairs`."""
+
+    def needs_capacity(self) -> bool:
+        return True
+
+
+class CentreTriangle(AbstractSilhouetteRule):
+    """nvdiffrast's rule (Laine et al. 2020, sec. 3.4): a pair of adjacent pixels with
+    different triangles blends only when the triangle covering the nearer pixel centre owns
+    a silhouette edge crossing between the two centres.
+
+    Exact for large triangles; on meshes whose contour faces are sub-pixel slivers it misses
+    most of the outline (they rarely cover a pixel centre). Examines every candidate pair of
+    the image (no capacity)."""
+
+    def needs_capacity(self) -> bool:
+        return False
 
 
 def check_topology(mesh: Mesh) -> None:
@@ -61,6 +115,18 @@ def check_topology(mesh: Mesh) -> None:
         )
 
 
+def check_rule(rule) -> AbstractSilhouetteRule:
+    """`rule` as a silhouette rule: `True` is the default `SilhouetteWalk()`."""
+    if rule is True:
+        return SilhouetteWalk()
+    if not isinstance(rule, AbstractSilhouetteRule):
+        raise ValueError(
+            "`antialias` must be True, False or a silhouette rule (jaxnorm.renderer."
+            f"SilhouetteWalk(), jaxnorm.renderer.CentreTriangle()); got {rule!r}."
+        )
+    return rule
+
+
 def _same_sign(a: Array, b: Array) -> Array:
     """Sign bits equal (so +0 and -0 differ, as nvdiffrast's `same_sign`)."""
     return jnp.signbit(a) == jnp.signbit(b)
@@ -71,28 +137,42 @@ def _orientation(ax, ay, bx, by, cx, cy):
     return (bx - ax) * (cy - ay) - (cx - ax) * (by - ay)
 
 
-def _window_vertices(mesh: Mesh, camera: Camera, dtype):
-    """Window `x`, `y` of every vertex `(V,)` and whether it lies inside the near plane."""
+class _WindowVertices(eqx.Module):
+    """Every vertex in window coordinates (`(V,)` each) and whether it projects."""
+
+    x: Float[Array, " V"]
+    y: Float[Array, " V"]
+    depth: Float[Array, " V"]
+    inside: Bool[Array, " V"]
+
+
+def _window_vertices(mesh: Mesh, camera: Camera, dtype) -> _WindowVertices:
+    """The vertices through the camera matrix, the perspective divide and the viewport;
+    `inside`: in front of the near plane with `w > 0` and finite (else x = y = 0)."""
     matrix = camera.matrix().astype(dtype)
     vertices = mesh.vertices.astype(dtype).T  # (3, V)
     clip = matrix[:, :3] @ vertices + matrix[:, 3:]  # (4, V)
     inside = clip[2] + clip[3] >= 0
     inside = inside & (clip[3] > 0) & jnp.all(jnp.isfinite(clip), axis=0)
     inverse_w = jnp.where(inside, 1 / jnp.where(inside, clip[3], 1), 0)
-    x = (clip[0] * inverse_w + 1) * (camera.width / 2)
-    y = (1 - clip[1] * inverse_w) * (camera.height / 2)
-    return x, y, inside
+    x, y, depth = viewport(clip[:3] * inverse_w[None], camera.width, camera.height)
+    return _WindowVertices(x, y, jax.lax.stop_gradient(depth), inside)
 
 
-def _silhouette_edges(mesh: Mesh, x, y, inside):
+def _silhouette_edges(mesh: Mesh, window: _WindowVertices) -> Bool[Array, "3 F"]:
     """`(3, F)` bool: edge `k` (opposite corner `k`) of each face is a silhouette edge."""
-    x, y = jax.lax.stop_gradient((x, y))
+    x, y = jax.lax.stop_gradient((window.x, window.y))
+    inside = window.inside
     corners = mesh.faces.T  # (3, F), component-first: one 1-D gather per corner
     opposite = mesh.opposite.T
     cx = [jnp.take(x, corners[k]) for k in range(3)]
     cy = [jnp.take(y, corners[k]) for k in range(3)]
     corners_inside = inside[corners[0]] & inside[corners[1]] & inside[corners[2]]
     own = _orientation(cx[0], cy[0], cx[1], cy[1], cx[2], cy[2])
+    # A face repeating a vertex has no area and no outline of its own.
+    distinct = (
+        (corners[0] != corners[1]) & (corners[1] != corners[2]) & (corners[2] != corners[0])
+    )
     edges = []
     for k in range(3):
         b, c = (k + 1) % 3, (k + 2) % 3
@@ -100,10 +180,159 @@ def _silhouette_edges(mesh: Mesh, x, y, inside):
         neighbour = jnp.maximum(opposite[k], 0)
         ox = jnp.where(has_neighbour, jnp.take(x, neighbour), cx[k])
         oy = jnp.where(has_neighbour, jnp.take(y, neighbour), cy[k])
-        usable = corners_inside & jnp.where(has_neighbour, inside[neighbour], True)
+        usable = corners_inside & distinct & jnp.where(has_neighbour, inside[neighbour], True)
         wing = _orientation(ox, oy, cx[b], cy[b], cx[c], cy[c])
         edges.append(usable & _same_sign(wing, own))
     return jnp.stack(edges)
+
+
+class _Blends(eqx.Module):
+    """Pixel pairs to blend, one per slot: `inner`, `outer` flat pixel indices `(N,)`, the
+    weight `alpha` (`1/2 - dc`, differentiable), and `usable` (slots that blend)."""
+
+    inner: Int[Array, " N"]
+    outer: Int[Array, " N"]
+    alpha: Float[Array, " N"]
+    usable: Bool[Array, " N"]
+
+
+def _apply_blends(colour: Float[Array, "C H W"], blends: _Blends) -> Float[Array, "C H W"]:
+    """Add `alpha (c_O - c_I)` to `I` where `alpha > 0`, else to `O` (see the module notes)."""
+    channels, height, width = colour.shape
+    flat = colour.reshape(channels, -1)
+    c_inner, c_outer = _raster.gather(flat, blends.inner), _raster.gather(flat, blends.outer)
+    alpha = jnp.where(blends.usable, blends.alpha, 0)
+    target = jnp.where(jax.lax.stop_gradient(alpha) > 0, blends.inner, blends.outer)
+    target = jnp.where(blends.usable, target, height * width)  # dropped: out of bounds
+    out = flat.at[:, target].add(alpha[None] * (c_outer - c_inner), mode="drop")
+    return out.reshape(channels, height, width)
+
+
+# ----------------------------------------------------------------------------------------
+# SilhouetteWalk: the crossings of every silhouette edge with the pixel grid.
+
+
+class _EdgeCrossings(eqx.Module):
+    """Per face edge `(3F,)` (edge `k` of face `f` at `k F + f`), the crossings it makes:
+    `first` the first row (steep edges) or column (shallow ones) centre line it crosses,
+    `count` how many, `steep` which of the two."""
+
+    first: Int[Array, " E"]
+    count: Int[Array, " E"]
+    steep: Bool[Array, " E"]
+
+
+def _edge_endpoints(mesh: Mesh) -> tuple[Int[Array, " E"], Int[Array, " E"], Int[Array, " E"]]:
+    """`(start, end, own)` vertex of each face edge `(3F,)`: the endpoints in increasing index
+    order (both faces of an edge then compute its crossings identically, to the bit) and the
+    face's own corner opposite the edge."""
+    corners = mesh.faces.T
+    b = jnp.concatenate([corners[1], corners[2], corners[0]])
+    c = jnp.concatenate([corners[2], corners[0], corners[1]])
+    own = jnp.concatenate([corners[0], corners[1], corners[2]])
+    return jnp.minimum(b, c), jnp.maximum(b, c), own
+
+
+def _edge_crossings(mesh: Mesh, window: _WindowVertices, height: int, width: int):
+    """The crossings of every silhouette edge with the row (or column) centre lines."""
+    silhouette = _silhouette_edges(mesh, window).reshape(-1)  # (3F,), edge-major
+    start, end, _ = _edge_endpoints(mesh)
+    x, y = jax.lax.stop_gradient((window.x, window.y))
+    x0, y0, x1, y1 = x[start], y[start], x[end], y[end]
+    steep = jnp.abs(y1 - y0) >= jnp.abs(x1 - x0)
+    low = jnp.where(steep, jnp.minimum(y0, y1), jnp.minimum(x0, x1))
+    high = jnp.where(steep, jnp.maximum(y0, y1), jnp.maximum(x0, x1))
+    lines = jnp.where(steep, height, width)
+    # Centre lines `i + 1/2` in [low, high): half-open, so two edges meeting at a vertex
+    # never both cross the same line there.
+    first = jnp.clip(jnp.ceil(low - 0.5), 0, lines).astype(jnp.int32)
+    stop = jnp.clip(jnp.ceil(high - 0.5), 0, lines).astype(jnp.int32)
+    finite = jnp.isfinite(low) & jnp.isfinite(high)
+    count = jnp.where(silhouette & finite, jnp.maximum(stop - first, 0), 0)
+    return _EdgeCrossings(first, count, steep)
+
+
+def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
+    """The crossings of silhouette edges with pixel centre lines in this view: the work list
+    `SilhouetteWalk` needs (what `capacities.antialias_pairs` sizes)."""
+    check_topology(mesh)
+    window = _window_vertices(mesh, camera, float_dtype(mesh, camera))
+    crossings = _edge_crossings(mesh, window, camera.height, camera.width)
+    return jnp.sum(crossings.count).astype(jnp.int32)
+
+
+def _walk_blends(
+    gbuffer: GBuffer, mesh: Mesh, window: _WindowVertices, capacity: int
+) -> tuple[_Blends, Int[Array, ""]]:
+    """`SilhouetteWalk`: the pairs crossed by silhouette edges where the edge forms the
+    outline, and the number of crossings (above `capacity`, some were left out)."""
+    height, width = gbuffer.triangle.shape
+    dtype = window.x.dtype
+    crossings = _edge_crossings(mesh, window, height, width)
+    total = jnp.sum(crossings.count).astype(jnp.int32)
+    # The crossings in order, by binary search in the running count (a scatter of every
+    # edge, as jnp.nonzero does, would cost more).
+    running = jnp.cumsum(crossings.count)
+    slot = jnp.arange(capacity, dtype=jnp.int32)
+    edge = jnp.minimum(jnp.searchsorted(running, slot, side="right"), running.shape[0] - 1)
+    valid = slot < total
+    line = crossings.first[edge] + slot - (running[edge] - crossings.count[edge])
+    steep = crossings.steep[edge]
+
+    start, end, own = _edge_endpoints(mesh)
+    a, b, k = start[edge], end[edge], own[edge]
+    # Along: the axis the centre line fixes (y for a steep edge); across: the pair's axis.
+    along0 = jnp.where(steep, window.y[a], window.x[a])
+    along1 = jnp.where(steep, window.y[b], window.x[b])
+    across0 = jnp.where(steep, window.x[a], window.y[a])
+    across1 = jnp.where(steep, window.x[b], window.y[b])
+    centre = line.astype(dtype) + 0.5
+    u = safe_divide(centre - along0, along1 - along0)
+    crossing = across0 + u * (across1 - across0)
+    # The inner side: where the face's own corner lies, across the edge from the line.
+    own_along = jnp.where(steep, window.y[k], window.x[k])
+    own_across = jnp.where(steep, window.x[k], window.y[k])
+    u_own = safe_divide(own_along - along0, along1 - along0)
+    inner_high = jax.lax.stop_gradient(own_across > across0 + u_own * (across1 - across0))
+
+    stopped = jax.lax.stop_gradient(crossing)
+    low_column = jnp.floor(stopped - 0.5).astype(jnp.int32)  # the pair's lower pixel
+    extent = jnp.where(steep, width, height)
+    in_image = valid & (low_column >= 0) & (low_column + 1 < extent) & jnp.isfinite(stopped)
+    low_column = jnp.clip(low_column, 0, jnp.maximum(extent - 2, 0))
+    line = jnp.clip(line, 0, jnp.where(steep, height, width) - 1)
+    inner_index = low_column + inner_high.astype(jnp.int32)
+    outer_index = low_column + 1 - inner_high.astype(jnp.int32)
+
+    def flat(index):
+        return jnp.where(steep, line * width + index, index * width + line)
+
+    inner, outer = flat(inner_index), flat(outer_index)
+    # Distance from the inner centre towards the outer one.
+    dc = jnp.where(inner_high, inner_index.astype(dtype) + 0.5 - crossing,
+                   crossing - (inner_index.astype(dtype) + 0.5))
+    # Visibility: the outer pixel shows the background or something no nearer than the
+    # edge (window depth is affine along the projected edge).
+    edge_depth = window.depth[a] + jax.lax.stop_gradient(u) * (window.depth[b] - window.depth[a])
+    depth = jax.lax.stop_gradient(gbuffer.depth).reshape(-1)
+    uncovered = gbuffer.triangle.reshape(-1)[outer] < 0
+    tolerance = 8 * jnp.finfo(dtype).eps
+    outline = in_image & (uncovered | (depth[outer] >= edge_depth - tolerance))
+    # One blend per pair: the nearest edge (ties, as from the two faces of one edge, are
+    # the same crossing to the bit: the first is kept).
+    pair = jnp.where(outline, 2 * (jnp.minimum(inner, outer)) + steep.astype(jnp.int32),
+                     2 * height * width)
+    order_pair, _, order = jax.lax.sort(
+        (pair, jnp.where(outline, edge_depth, jnp.inf), slot), num_keys=2
+    )
+    first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
+    keep = jnp.zeros(capacity, bool).at[order].set(first)
+    blends = _Blends(inner, outer, 0.5 - jnp.clip(dc, 0, 1), outline & keep)
+    return blends, total
+
+
+# ----------------------------------------------------------------------------------------
+# CentreTriangle: nvdiffrast's rule, from the triangle covering the nearer pixel centre.
 
 
 def _candidate_pairs(gbuffer: GBuffer, has_silhouette):
@@ -129,40 +358,21 @@ def _candidate_pairs(gbuffer: GBuffer, has_silhouette):
     return right, down
 
 
-def count_pairs(gbuffer: GBuffer, mesh: Mesh, camera: Camera) -> Int[Array, ""]:
-    """Pixel pairs `antialias` examines for this G-buffer (what `capacities` sizes)."""
-    check_topology(mesh)
-    x, y, inside = _window_vertices(mesh, camera, gbuffer.depth.dtype)
-    has_silhouette = jnp.any(_silhouette_edges(mesh, x, y, inside), axis=0)
-    right, down = _candidate_pairs(gbuffer, has_silhouette)
-    return (jnp.sum(right) + jnp.sum(down)).astype(jnp.int32)
-
-
-def antialias_colour(
-    colour: Float[Array, "C H W"],
-    gbuffer: GBuffer,
-    mesh: Mesh,
-    camera: Camera,
-    capacity: int | None,
-) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
-    """`antialias` without argument checks; also returns the number of candidate pairs (a
-    capacity below it leaves pairs out: the caller reports the overflow)."""
-    channels, height, width = colour.shape
-    dtype = colour.dtype
-    x, y, inside = _window_vertices(mesh, camera, dtype)
-    silhouette = _silhouette_edges(mesh, x, y, inside)  # (3, F)
+def _centre_triangle_blends(
+    gbuffer: GBuffer, mesh: Mesh, window: _WindowVertices
+) -> tuple[_Blends, Int[Array, ""]]:
+    """`CentreTriangle`: every flagged pair of the image and its blend, and their count."""
+    height, width = gbuffer.triangle.shape
+    dtype = window.x.dtype
+    silhouette = _silhouette_edges(mesh, window)  # (3, F)
     right, down = _candidate_pairs(gbuffer, jnp.any(silhouette, axis=0))
     num_right = height * (width - 1)
     flags = jnp.concatenate([right.reshape(-1), down.reshape(-1)])
     total = flags.shape[0]
     count = jnp.sum(flags).astype(jnp.int32)
-    if total == 0:
-        return colour, count
-    capacity = total if capacity is None else min(int(capacity), total)
-    # The flagged pairs in order, by binary search in the running count (a scatter of every
-    # pair, as jnp.nonzero does, costs more than the rest of this stage).
+    # The flagged pairs in order, by binary search in the running count.
     running = jax.lax.associative_scan(jnp.add, flags.astype(jnp.int32))  # 3x jnp.cumsum
-    slot = jnp.arange(1, capacity + 1, dtype=jnp.int32)
+    slot = jnp.arange(1, total + 1, dtype=jnp.int32)
     pair = jnp.minimum(jnp.searchsorted(running, slot, side="left"), total - 1).astype(jnp.int32)
     valid = slot <= count
 
@@ -187,8 +397,8 @@ def antialias_colour(
     near_row = row + jnp.where(first_near, 0, jnp.where(is_down, 1, 0))
     near_column = column + jnp.where(first_near, 0, jnp.where(is_down, 0, 1))
     corners = mesh.faces[face]  # (N, 3)
-    px = x[corners] - (near_column.astype(dtype) + 0.5)[:, None]
-    py = y[corners] - (near_row.astype(dtype) + 0.5)[:, None]
+    px = window.x[corners] - (near_column.astype(dtype) + 0.5)[:, None]
+    py = window.y[corners] - (near_row.astype(dtype) + 0.5)[:, None]
     down_pair = is_down[:, None]
     along, across = jnp.where(down_pair, py, px), jnp.where(down_pair, px, py)
 
@@ -216,15 +426,37 @@ def antialias_colour(
     usable = (
         valid & usable & (stopped > -_CROSSING_SLACK) & (stopped < 1 + _CROSSING_SLACK)
     )
-    alpha = sign * (0.5 - jnp.clip(chosen, 0, 1))
-    alpha = jnp.where(usable, alpha, 0)
+    near = jnp.where(first_near, pixel0, pixel1)
+    far = jnp.where(first_near, pixel1, pixel0)
+    return _Blends(near, far, 0.5 - jnp.clip(chosen, 0, 1), usable), count
 
-    flat = colour.reshape(channels, -1)
-    c0, c1 = _raster.gather(flat, pixel0), _raster.gather(flat, pixel1)
-    target = jnp.where(jax.lax.stop_gradient(alpha) > 0, pixel0, pixel1)
-    target = jnp.where(usable, target, height * width)  # dropped: out of bounds
-    out = flat.at[:, target].add(alpha[None] * (c1 - c0), mode="drop")
-    return out.reshape(channels, height, width), count
+
+def walk_capacity(capacity: int | None, height: int, width: int) -> int:
+    """The crossings `SilhouetteWalk` examines: `capacity`, or for `None` four per pixel
+    (an outline crossing every pair of the image twice, with hidden contours)."""
+    return max(int(capacity), 1) if capacity is not None else 4 * height * width
+
+
+def antialias_colour(
+    colour: Float[Array, "C H W"],
+    gbuffer: GBuffer,
+    mesh: Mesh,
+    camera: Camera,
+    capacity: int | None,
+    rule: AbstractSilhouetteRule = SilhouetteWalk(),
+) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
+    """`antialias` without argument checks; also returns the size of the rule's work list
+    (`SilhouetteWalk`: the crossings; a capacity below it leaves crossings out: the caller
+    reports the overflow)."""
+    _, height, width = colour.shape
+    if height * width < 2:
+        return colour, jnp.zeros((), jnp.int32)
+    window = _window_vertices(mesh, camera, colour.dtype)
+    if isinstance(rule, CentreTriangle):
+        blends, count = _centre_triangle_blends(gbuffer, mesh, window)
+    else:
+        blends, count = _walk_blends(gbuffer, mesh, window, walk_capacity(capacity, height, width))
+    return _apply_blends(colour, blends), count
 
 
 def antialias(
@@ -234,8 +466,10 @@ def antialias(
     camera: Camera,
     *,
     capacity: int | None = None,
+    rule: AbstractSilhouetteRule | None = None,
 ) -> Float[Array, "C H W"]:
-    """Analytic silhouette antialiasing of a rendered image (Laine et al. 2020, sec. 3.4).
+    """Analytic silhouette antialiasing of a rendered image (after Laine et al. 2020,
+    sec. 3.4), the blend of each pixel pair taken from the silhouette edge that crosses it.
 
     Pixel pairs straddling a silhouette edge are blended by the edge's approximate coverage;
     the blend is differentiable with respect to the edge's clip-space vertex positions, so
@@ -249,13 +483,16 @@ def antialias(
     - `gbuffer`: the `rasterize` output the colour was computed from.
     - `mesh`, `camera`: those given to `rasterize`; the mesh needs its edge topology
       (`Mesh.opposite`, built when the Mesh is made from concrete faces).
-    - `capacity`: static number of candidate pixel pairs to examine (`Capacities
-      .antialias_pairs`, sized by `jaxnorm.capacities`); `None` examines every pair.
+    - `capacity`: static number of silhouette crossings to examine (`Capacities
+      .antialias_pairs`, sized by `jaxnorm.capacities`); `None`: counted now when `mesh`
+      and `camera` are concrete, else four per pixel. Ignored by `CentreTriangle`.
+    - `rule`: `jaxnorm.renderer.SilhouetteWalk()` (default) or
+      `jaxnorm.renderer.CentreTriangle()` (nvdiffrast's rule).
 
     **Returns:**
 
-    The antialiased `(C, H, W)` image. A capacity below the pairs the image needs raises an
-    error (an equinox runtime error under `jit`).
+    The antialiased `(C, H, W)` image. A capacity below the crossings the image needs raises
+    an error (an equinox runtime error under `jit`).
 
     **Example:**
 
@@ -264,13 +501,14 @@ def antialias(
     colour = jaxnorm.shade(jaxnorm.pixel_normals(gbuffer), gbuffer.position, camera.eye, light,
                            jaxnorm.Material())
     colour = jnp.where(gbuffer.coverage, colour, 0)
-    image = jaxnorm.antialias(colour, gbuffer, mesh, camera)
+    image = jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=caps.antialias_pairs)
     ```
     """
     if not isinstance(gbuffer, GBuffer):
         raise ValueError(f"`gbuffer` must be a jaxnorm.GBuffer; got {type(gbuffer).__name__}.")
     if not isinstance(mesh, Mesh) or not isinstance(camera, Camera):
         raise ValueError("antialias needs the jaxnorm.Mesh and jaxnorm.Camera of the G-buffer.")
+    rule = check_rule(True if rule is None else rule)
     colour = jnp.asarray(colour)
     expected = gbuffer.triangle.shape
     size = (camera.height, camera.width)
@@ -285,17 +523,26 @@ def antialias(
     check_topology(mesh)
     if capacity is not None and int(capacity) < 1:
         raise ValueError(f"`capacity` must be positive or None; got {capacity}.")
-    return _antialias(colour, gbuffer, mesh, camera, capacity)
+    if not rule.needs_capacity():
+        capacity = None
+    elif capacity is None and not is_traced((mesh, camera)):
+        with jax.ensure_compile_time_eval():
+            capacity = round_up(int(_count_crossings(mesh, camera)), 256)
+    return _antialias(colour, gbuffer, mesh, camera, capacity, rule)
+
+
+_count_crossings = eqx.filter_jit(count_crossings)
 
 
 @eqx.filter_jit
-def _antialias(colour, gbuffer, mesh, camera, capacity):
-    out, count = antialias_colour(colour, gbuffer, mesh, camera, capacity)
-    if capacity is None:
+def _antialias(colour, gbuffer, mesh, camera, capacity, rule):
+    out, count = antialias_colour(colour, gbuffer, mesh, camera, capacity, rule)
+    if not rule.needs_capacity():
         return out
+    _, height, width = colour.shape
     return eqx.error_if(
         out,
-        count > capacity,
-        "antialias: the image has more candidate pixel pairs than `capacity`; pass a larger "
+        count > walk_capacity(capacity, height, width),
+        "antialias: the image has more silhouette crossings than `capacity`; pass a larger "
         "capacity (jaxnorm.capacities sizes it) or None.",
     )

@@ -6,24 +6,18 @@ import jax
 from .._camera import Camera
 from .._io import Mesh
 from .._memory import check_memory, render_memory
-from ._antialias import count_pairs
+from ._antialias import count_crossings
 from ._rasterize import (
     Capacities,
     camera_views,
     exact_counts,
     is_traced,
-    rasterize_unchecked,
     round_up,
-    span_guess,
 )
 
-# Antialias pairs get twice the count (they are cheap per pair): silhouettes that move
-# during an optimisation change their pair count more than their fragment count.
+# Silhouette crossings get twice the count (they are cheap each): silhouettes that move
+# during an optimisation change their crossing count more than their fragment count.
 _PAIR_HEADROOM = 2
-# Covered pixels before the depth test that the pair count's shared program holds: per pixel
-# of the image, and at most (about 25 MB of fragment tables).
-_FRAGMENTS_PER_PIXEL = 4
-_SHARED_FRAGMENTS_LIMIT = 2**18
 
 
 def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
@@ -39,9 +33,9 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     `Capacities`, rounded up (by at most 12.5 %) so that similar scenes reuse the
     compilation, with `near_clipping` on only if some triangle crosses the near plane.
-    `antialias_pairs` is twice the pixel pairs that antialiasing examines in this view (an
-    optimisation that moves the silhouettes keeps working), or `None` when the mesh has no
-    edge topology.
+    `antialias_pairs` is twice the crossings of silhouette edges with pixel centre lines
+    that antialiasing examines in this view (an optimisation that moves the silhouettes
+    keeps working), or `None` when the mesh has no edge topology.
 
     **Errors:** a `ValueError` with the estimate when the render these capacities describe
     would need more memory than the machine has available (an estimate from measured bytes
@@ -77,26 +71,11 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "lower the image size or use a coarser mesh",
         )
         if mesh.opposite is not None and mesh.num_faces > 0:
-            counting = _pair_count_capacities(mesh, camera, caps)
-            pairs = max(int(_count_pairs(mesh, c, counting, cull)) for c in camera_views(camera))
-            caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * pairs, 256))
+            crossings = max(int(_count_crossings(mesh, c)) for c in camera_views(camera))
+            caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * crossings, 256))
     return caps
 
 
-def _pair_count_capacities(mesh: Mesh, camera: Camera, caps: Capacities) -> Capacities:
-    """Work lists for the rasterisation that counts the antialias pairs (any capacities at
-    least `caps` give the same G-buffer), sized so that the scenes of one mesh at one image
-    size share that program: the counting pass's span guess, four fragments per pixel (at most
-    `_SHARED_FRAGMENTS_LIMIT`) and a span across the image; `caps` itself where the scene
-    needs more (so the pre-pass needs at most about 30 MB more than the render)."""
-    fragments = min(_FRAGMENTS_PER_PIXEL * camera.width * camera.height, _SHARED_FRAGMENTS_LIMIT)
-    return caps._replace(
-        spans=max(caps.spans, span_guess(mesh, camera)),
-        fragments=max(caps.fragments, fragments),
-        span_length=max(caps.span_length, camera.width),
-    )
-
-
-@eqx.filter_jit
-def _count_pairs(mesh: Mesh, camera: Camera, caps: Capacities, cull: str):
-    return count_pairs(rasterize_unchecked(mesh, camera, caps, cull), mesh, camera)
+# The crossing count needs the geometry only (no rasterisation): one small program per
+# mesh shape and image size.
+_count_crossings = eqx.filter_jit(count_crossings)

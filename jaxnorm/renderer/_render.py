@@ -24,7 +24,13 @@ from .._io import Mesh
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
 from . import _raster
-from ._antialias import antialias_colour, check_topology
+from ._antialias import (
+    AbstractSilhouetteRule,
+    antialias_colour,
+    check_rule,
+    check_topology,
+    walk_capacity,
+)
 from ._capacities import capacities as automatic_capacities
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
@@ -95,7 +101,7 @@ def _render(
     shading: AbstractShadingModel,
     cull: str,
     caps: Capacities,
-    antialias: bool,
+    antialias: AbstractSilhouetteRule | None,
     check: bool,
 ) -> RenderResult:
     dtype = float_dtype(mesh, camera, lights, material)
@@ -107,11 +113,13 @@ def _render(
     covered = gbuffer.coverage
     colour = shade(normal, position, camera.eye.astype(dtype), lights, material, shading)
     colour = jnp.where(covered[None], colour, 0).astype(dtype)
-    if antialias:
+    if antialias is not None:
         # One materialized image for the blend to read and update (else XLA may recompute
         # the shading for each of its readers).
         colour = _raster.materialize(colour)
-        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, camera, caps.antialias_pairs)
+        colour, num_pairs = antialias_colour(
+            colour, gbuffer, mesh, camera, caps.antialias_pairs, antialias
+        )
     else:
         num_pairs = jnp.zeros((), jnp.int32)
 
@@ -123,8 +131,9 @@ def _render(
         overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
         if any(m.recurrent for m in methods):
             overflow = overflow | (gbuffer.longest_span > caps.span_length)
-        if antialias and caps.antialias_pairs is not None:
-            overflow = overflow | (num_pairs > caps.antialias_pairs)
+        if antialias is not None and antialias.needs_capacity():
+            pairs = walk_capacity(caps.antialias_pairs, camera.height, camera.width)
+            overflow = overflow | (num_pairs > pairs)
         crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
         problem = jnp.stack([out_of_range, overflow, crossing])
         flag = eqx.branched_error_if(
@@ -168,7 +177,7 @@ def render(
     capacities: Capacities | None = None,
     triangle_method: Int[Array, " F"] | None = None,
     fallback: MethodLike | None = None,
-    antialias: bool = True,
+    antialias: bool | AbstractSilhouetteRule = True,
 ) -> RenderResult:
     """Render a Phong-shaded image, the pixels' normals given by one of the paper's methods.
 
@@ -200,9 +209,11 @@ def render(
       single `method` (`method.out_of_domain`), e.g. `fallback=jaxnorm.Linear()` for a polynomial
       method used on wide spans.
     - `antialias`: analytic silhouette antialiasing (`jaxnorm.antialias`, after Laine et al.
-      2020), default on. It blends pixels next to silhouette edges by their approximate
-      coverage and is what makes gradients flow through visibility. With `False` the image is
-      the aliased one, equal to OpenGL's and to a per-pixel reference for `"linear"`.
+      2020), default on (`True`: the `jaxnorm.renderer.SilhouetteWalk()` rule; or pass a
+      rule object, e.g. `jaxnorm.renderer.CentreTriangle()`, nvdiffrast's). It blends pixels
+      next to silhouette edges by their approximate coverage and is what makes gradients
+      flow through visibility. With `False` the image is the aliased one, equal to OpenGL's
+      and to a per-pixel reference for `"linear"`.
 
     **Returns:**
 
@@ -250,12 +261,11 @@ def render(
             f"got {shading!r}."
         )
     check_cull(cull)
-    if not isinstance(antialias, bool):
-        raise ValueError(f"`antialias` must be True or False; got {antialias!r}.")
+    rule = None if antialias is False else check_rule(antialias)
     methods, triangle_method = resolve_methods(method, triangle_method, fallback, mesh.num_faces)
     if mesh.num_faces == 0:
         return _empty_result(camera, float_dtype(mesh, camera, lights, material))
-    if antialias:
+    if rule is not None:
         check_topology(mesh)
     if capacities is None:
         if is_traced((mesh, camera)):
@@ -270,14 +280,14 @@ def render(
     traced = is_traced((mesh, camera, lights, material, methods, triangle_method))
     result = _render(
         mesh, camera, lights, material, methods, triangle_method, shading, cull, capacities,
-        antialias, traced,
+        rule, traced,
     )
     if not traced:
-        _raise_on_overflow(result, capacities, methods, mesh, camera, cull, antialias)
+        _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule)
     return result
 
 
-def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, antialias) -> None:
+def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule) -> None:
     if not capacities.near_clipping and int(result.num_crossing) > 0:
         raise ValueError(
             f"{int(result.num_crossing)} triangles cross the near plane but "
@@ -300,11 +310,14 @@ def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, antialia
             "(computed automatically)."
         )
     pairs = int(result.num_antialias_pairs)
-    if antialias and capacities.antialias_pairs is not None and pairs > capacities.antialias_pairs:
-        raise ValueError(
-            f"Antialiasing needs {pairs} pixel pairs, more than capacities.antialias_pairs = "
-            f"{capacities.antialias_pairs}; pass a larger value, or None (every pair)."
-        )
+    if rule is not None and rule.needs_capacity():
+        available = walk_capacity(capacities.antialias_pairs, camera.height, camera.width)
+        if pairs > available:
+            raise ValueError(
+                f"Antialiasing needs {pairs} silhouette crossings, more than "
+                f"capacities.antialias_pairs = {available}; pass a larger value (or leave "
+                "the capacities None: jaxnorm.capacities counts them)."
+            )
 
 
 
