@@ -32,9 +32,10 @@ class Mesh(eqx.Module):
     - `opposite`: `(F, 3)` edge topology for silhouette antialiasing: entry `[f, k]` is the
       vertex of the neighbouring face across the edge opposite corner `k` of face `f`, or -1
       where no single neighbour shares that edge (a boundary or non-manifold edge, always a
-      silhouette). Default: built once on the host from `faces` by `opposite_vertices`
-      (edges are shared by vertex index: weld duplicated vertices first, e.g. with trimesh's
-      `merge_vertices`, or every seam counts as a boundary). When `faces` is traced it
+      silhouette). Default: built once on the host from `faces` by `opposite_vertices`, edges
+      matched by vertex position when `vertices` are concrete (so the seams of a file whose
+      vertices are split by texture coordinates or normals are not boundaries), else by
+      vertex index. When `faces` is traced it
       cannot be built: give it, or keep a mesh built outside and replace its vertices with
       `mesh.with_vertices(...)`.
 
@@ -93,6 +94,7 @@ class Mesh(eqx.Module):
         # Kept on the host for the edge topology: under jit the int32 cast below is staged and
         # gives a tracer even for concrete faces.
         host_faces = None if is_traced(faces) else np.asarray(faces)
+        host_vertices = None if is_traced(vertices) else np.asarray(vertices)
         vertices = jnp.asarray(vertices).astype(dtype)
         faces = jnp.asarray(faces).astype(jnp.int32)
         num_faces = faces.shape[0]
@@ -120,7 +122,7 @@ class Mesh(eqx.Module):
                 )
             opposite = opposite.astype(jnp.int32)
         elif host_faces is not None:
-            opposite = jnp.asarray(opposite_vertices(host_faces))
+            opposite = jnp.asarray(opposite_vertices(host_faces, host_vertices))
         self.vertices = vertices
         self.faces = faces
         self.normals = normals
@@ -187,19 +189,25 @@ class Mesh(eqx.Module):
         return cls(vertices, faces, corner)
 
 
-def opposite_vertices(faces: Int[np.ndarray, "F 3"]) -> Int[np.ndarray, "F 3"]:
+def opposite_vertices(
+    faces: Int[np.ndarray, "F 3"], vertices: Float[np.ndarray, "V 3"] | None = None
+) -> Int[np.ndarray, "F 3"]:
     """For each face corner, the vertex across the opposite edge in the neighbouring face.
 
     **Arguments:**
 
     - `faces`: `(F, 3)` integer vertex indices (numpy, host).
+    - `vertices`: `(V, 3)` positions (numpy, host), optional: vertices at exactly the same
+      position count as one for matching edges (files split vertices along texture and
+      normal seams; those seams are not boundaries of the surface). The entries returned
+      are still indices into `vertices`.
 
     **Returns:**
 
     `(F, 3)` int32: entry `[f, k]` is the third vertex of the other face sharing the edge
     `(faces[f, k+1], faces[f, k+2])` (indices mod 3), or -1 when no other face or more than
-    one other face shares it, or when face `f` repeats a vertex. Edges match by vertex index,
-    in either direction. This is nvdiffrast's edge-to-opposite-vertex table (Laine et al.
+    one other face shares it, or when face `f` repeats a vertex. Edges match by vertex index
+    (by position with `vertices`), in either direction. This is nvdiffrast's edge-to-opposite-vertex table (Laine et al.
     2020, built there in a hash on the GPU), made by sorting on the host.
     """
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
@@ -207,13 +215,18 @@ def opposite_vertices(faces: Int[np.ndarray, "F 3"]) -> Int[np.ndarray, "F 3"]:
     out = np.full((num_faces, 3), -1, dtype=np.int32)
     if num_faces == 0:
         return out
-    a = faces[:, [1, 2, 0]]
-    b = faces[:, [2, 0, 1]]
-    proper = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (
-        faces[:, 2] != faces[:, 0]
+    welded = faces
+    if vertices is not None:
+        positions = np.asarray(vertices).reshape(-1, 3)
+        _, canonical = np.unique(positions, axis=0, return_inverse=True)
+        welded = canonical.reshape(-1)[faces]
+    a = welded[:, [1, 2, 0]]
+    b = welded[:, [2, 0, 1]]
+    proper = (welded[:, 0] != welded[:, 1]) & (welded[:, 1] != welded[:, 2]) & (
+        welded[:, 2] != welded[:, 0]
     )
     low, high = np.minimum(a, b), np.maximum(a, b)
-    key = (low * (int(faces.max()) + 1) + high).reshape(-1)
+    key = (low * (int(welded.max()) + 1) + high).reshape(-1)
     slot = np.arange(3 * num_faces)
     keep = np.repeat(proper, 3)
     key, slot = key[keep], slot[keep]

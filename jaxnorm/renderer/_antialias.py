@@ -169,10 +169,10 @@ def _silhouette_edges(mesh: Mesh, window: _WindowVertices) -> Bool[Array, "3 F"]
     cy = [jnp.take(y, corners[k]) for k in range(3)]
     corners_inside = inside[corners[0]] & inside[corners[1]] & inside[corners[2]]
     own = _orientation(cx[0], cy[0], cx[1], cy[1], cx[2], cy[2])
-    # A face repeating a vertex has no area and no outline of its own.
+    # A face repeating a vertex, or of no area on screen, has no outline of its own.
     distinct = (
         (corners[0] != corners[1]) & (corners[1] != corners[2]) & (corners[2] != corners[0])
-    )
+    ) & (own != 0)
     edges = []
     for k in range(3):
         b, c = (k + 1) % 3, (k + 2) % 3

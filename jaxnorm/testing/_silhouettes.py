@@ -1,0 +1,191 @@
+"""Silhouette gradients against the truth an optimiser needs: what the image really does
+over a pixel of motion, measured by supersampled coverage.
+
+A gradient check with a tiny finite-difference step only checks the derivative of the
+antialiasing blend formula. This one compares `jax.grad` of the antialiased render with the
+change of the same loss on a supersampled, aliased render (the box-filtered coverage) over
+a motion of about one pixel:
+
+- the scene is flat-coloured (ambient only), so only coverage changes the image;
+- the loss is `sum(weights * image)` with `weights` a ramp across the image (so the
+  changes on opposite sides of an object do not cancel);
+- truth: `(L_ss(theta + step d) - L_ss(theta)) / step` with `L_ss` the loss of the render
+  at `supersample` times the resolution, antialiasing off, box-downsampled;
+- measured: the mean over the motion of `d . grad L(theta + s step d)` at `samples`
+  midpoints `s` in `(0, 1)`, `L` the loss of the antialiased render at the base resolution.
+
+`theta` is one parameter vector of the scene (a pose, a scale, a camera position): every
+motion of one scene shares the compiled programs.
+"""
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .._camera import Camera
+from .._io import Mesh
+from ..renderer import AbstractSilhouetteRule, Capacities, Light, Material, SilhouetteWalk, render
+from ..renderer import capacities as scene_capacities
+
+Scene = Callable[[jax.Array], tuple[Mesh, Camera]]
+
+
+@dataclasses.dataclass(frozen=True)
+class SilhouetteGradientCheck:
+    """What `silhouette_gradient_ratio` measured (floats).
+
+    - `truth`: the supersampled loss's secant over the motion, per unit of the parameter.
+    - `gradient`: the mean directional derivative `d . jax.grad` over the motion.
+    - `ratio`: `gradient / truth` (1 is exact).
+    - `secant`: the antialiased image's own secant over the motion (how the image moves,
+      whatever its gradient; NaN when not measured).
+    """
+
+    truth: float
+    gradient: float
+    ratio: float
+    secant: float
+
+
+def _resized(camera: Camera, factor: int) -> Camera:
+    """The same camera at `factor` times the resolution (the same view)."""
+    return Camera(
+        camera.eye, camera.target, camera.up,
+        width=camera.width * factor, height=camera.height * factor,
+        fov_y=camera.fov_y, near=camera.near, far=camera.far,
+        ortho_scale=camera.ortho_scale if camera.orthographic else None,
+    )
+
+
+def ramp_weights(height: int, width: int) -> np.ndarray:
+    """`(H, W)` weights rising across the image to the right and down: `0.25 + x + y / 2`
+    with `x`, `y` the pixel centre in units of the image size."""
+    y = (np.arange(height) + 0.5)[:, None] / height
+    x = (np.arange(width) + 0.5)[None, :] / width
+    return 0.25 + x + 0.5 * y
+
+
+def _box_downsample(image: jax.Array, factor: int) -> jax.Array:
+    height, width = image.shape[0] // factor, image.shape[1] // factor
+    return image.reshape(height, factor, width, factor).mean(axis=(1, 3))
+
+
+def _covering_capacities(scene: Scene, thetas, factor: int) -> Capacities:
+    """Capacities covering the scene at every `theta`, at `factor` times the resolution,
+    with headroom (one compiled program for the whole motion)."""
+    counted = []
+    posed = eqx.filter_jit(scene)  # one program, not one per operation of the scene
+    for theta in thetas:
+        mesh, camera = posed(theta)
+        counted.append(scene_capacities(mesh, _resized(camera, factor)))
+    caps = Capacities(
+        *(int(1.25 * max(c[i] for c in counted)) + 8 for i in range(3)),
+        near_clipping=any(c.near_clipping for c in counted),
+    )
+    pairs = [c.antialias_pairs for c in counted]
+    if all(p is not None for p in pairs):
+        caps = caps._replace(antialias_pairs=int(1.25 * max(pairs)) + 8)
+    return caps
+
+
+@dataclasses.dataclass(frozen=True)
+class Motion:
+    """A motion of a scene's parameter: from `theta` along `direction` (an array shaped as
+    `theta`) by `step` (a length in units of `theta`; choose it so that the silhouette moves
+    by about one pixel)."""
+
+    direction: np.ndarray
+    step: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "direction", np.asarray(self.direction))
+        object.__setattr__(self, "step", float(self.step))
+        if not self.step > 0 or not np.all(np.isfinite(self.direction)):
+            raise ValueError(f"A Motion needs a finite direction and a step > 0; got {self}.")
+
+
+def silhouette_gradient_ratios(
+    scene: Scene,
+    theta,
+    motions: Sequence[Motion],
+    *,
+    supersample: int = 8,
+    samples: int = 8,
+    rule: AbstractSilhouetteRule = SilhouetteWalk(),
+    weights: np.ndarray | None = None,
+    material: Material | None = None,
+    light: Light | None = None,
+    secant: bool = False,
+) -> list[SilhouetteGradientCheck]:
+    """Measure silhouette gradients against the supersampled coverage over each motion.
+
+    **Arguments:**
+
+    - `scene`: `theta -> (mesh, camera)`, traceable (`jax.grad` differentiates it); the
+      mesh needs its edge topology (make it once and move it with `mesh.with_vertices`).
+    - `theta`: the parameter array at the start of every motion (its dtype is the dtype
+      the scene is rendered in when the scene follows it).
+    - `motions`: `Motion`s from `theta`. All of them share three compiled programs (the
+      supersampled loss, the batch of gradients, the capacities' pre-passes).
+    - `supersample`: the truth's samples per pixel along each axis.
+    - `samples`: gradient evaluations along each motion (at the midpoints of `samples`
+      equal parts).
+    - `rule`: the antialiasing rule measured (`SilhouetteWalk()` or `CentreTriangle()`).
+    - `weights`: `(H, W)` loss weights (default `ramp_weights`).
+    - `material`, `light`: the shading; default a flat white (ambient only), so that only
+      coverage changes the image. With lighting, the truth and the gradient include the
+      shading's change (exact in the interior): scenes whose objects must differ in colour
+      where one hides another need it.
+    - `secant`: also measure the antialiased image's own secant (one more compilation).
+
+    **Returns:** one `SilhouetteGradientCheck` per motion (`secant` NaN unless asked).
+    """
+    theta = jnp.asarray(theta)
+    motions = list(motions)
+    ends = [theta + m.step * jnp.asarray(m.direction, theta.dtype) for m in motions]
+    _, camera = eqx.filter_eval_shape(scene, theta)
+    if weights is None:
+        weights = ramp_weights(camera.height, camera.width)
+    weights = jnp.asarray(weights, theta.dtype)
+    if material is None:
+        material = Material(ka=1.0, kd=0.0, ks=0.0, albedo=(1.0, 1.0, 1.0))
+    if light is None:
+        light = Light([0.0, 0.0, 1.0])
+    caps = _covering_capacities(scene, [theta, *ends], 1)
+    fine_caps = _covering_capacities(scene, [theta, *ends], supersample)
+
+    @eqx.filter_jit
+    def fine_loss(theta):
+        mesh, camera = scene(theta)
+        image = render(mesh, _resized(camera, supersample), light, material, capacities=fine_caps,
+                       antialias=False).image[..., 0]
+        return jnp.sum(weights * _box_downsample(image, supersample))
+
+    def loss(theta):
+        mesh, camera = scene(theta)
+        image = render(mesh, camera, light, material, capacities=caps, antialias=rule).image
+        return jnp.sum(weights * image[..., 0])
+
+    @eqx.filter_jit
+    def mean_derivative(theta, direction, step):
+        offsets = (jnp.arange(samples, dtype=theta.dtype) + 0.5) / samples
+        points = theta[None] + offsets[:, None] * (step * direction)[None]
+        gradients = jax.vmap(jax.grad(loss))(points)
+        return jnp.mean(gradients @ direction)
+
+    start_fine = float(fine_loss(theta))
+    start = float(eqx.filter_jit(loss)(theta)) if secant else float("nan")
+    checks = []
+    for motion, end in zip(motions, ends):
+        direction = jnp.asarray(motion.direction, theta.dtype)
+        step = jnp.asarray(motion.step, theta.dtype)
+        truth = (float(fine_loss(end)) - start_fine) / motion.step
+        gradient = float(mean_derivative(theta, direction, step))
+        moved = (float(eqx.filter_jit(loss)(end)) - start) / motion.step if secant else start
+        ratio = gradient / truth if truth != 0 else float("nan")
+        checks.append(SilhouetteGradientCheck(truth, gradient, ratio, moved))
+    return checks

@@ -1,0 +1,192 @@
+"""Silhouette gradients against the truth an optimiser needs: `jax.grad` of the antialiased
+render, averaged over a motion of about one pixel, against the change of the same loss on an
+aliased render supersampled per axis (`jaxnorm.testing.silhouette_gradient_ratios`), within
+10 %.
+
+Covered: translation in x and y, scale and rotation; icospheres of 2-5 subdivisions at
+64-512 pixels; a real scanned-style mesh (Spot); an object partly in front of another; an
+open mesh whose boundary is part of the outline; a camera move; float32 and float64. The
+small-step finite-difference checks of the blend formula stay in test_antialias.py."""
+
+import functools
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import jaxnorm
+from jaxnorm.renderer import CentreTriangle
+from jaxnorm.testing import Motion, silhouette_gradient_ratios
+
+SPOT = Path(__file__).parents[1] / "data" / "meshes" / "spot.obj"
+TOLERANCE = 0.10  # the issue's bound on |gradient / truth - 1|
+EYE_DISTANCE = 4.0
+FOV_Y = 40.0
+
+
+def pixel(size: int, distance: float = EYE_DISTANCE) -> float:
+    """World length of one pixel at `distance` from the camera."""
+    return 2 * distance * np.tan(np.radians(FOV_Y / 2)) / size
+
+
+def camera(size: int, dtype, eye=(0.0, 0.0, EYE_DISTANCE), target=(0.0, 0.0, 0.0)):
+    return jaxnorm.Camera(np.asarray(eye, dtype), np.asarray(target, dtype),
+                          width=size, height=size, fov_y=FOV_Y)
+
+
+def posed(mesh: jaxnorm.Mesh, view: jaxnorm.Camera):
+    """`theta = (tx, ty, tz, log scale, yaw)` -> the mesh moved, scaled about its centre and
+    turned about the vertical axis through its centre, seen by `view`."""
+    base = jnp.asarray(mesh.vertices)
+    centre = jnp.asarray(np.asarray(mesh.vertices).mean(axis=0))[None]
+
+    def scene(theta):
+        cos, sin = jnp.cos(theta[4]), jnp.sin(theta[4])
+        local = (base - centre) * jnp.exp(theta[3])
+        turned = jnp.stack([cos * local[:, 0] + sin * local[:, 2], local[:, 1],
+                            -sin * local[:, 0] + cos * local[:, 2]], axis=1)
+        return mesh.with_vertices(turned + centre + theta[None, :3]), view
+
+    return scene
+
+
+def unit(k: int) -> np.ndarray:
+    direction = np.zeros(5)
+    direction[k] = 1
+    return direction
+
+
+def translations(step: float) -> list[Motion]:
+    return [Motion(unit(0), step), Motion(unit(1), step)]
+
+
+@functools.cache
+def sphere(level: int, dtype=np.float32) -> jaxnorm.Mesh:
+    mesh = jaxnorm.load_mesh(f"icosphere:{level}")
+    return jaxnorm.Mesh(np.asarray(mesh.vertices, dtype), np.asarray(mesh.faces))
+
+
+@functools.cache
+def spot() -> jaxnorm.Mesh:
+    """Spot turned to show its profile to a camera on +z, centred, 2 units long."""
+    mesh = jaxnorm.load_mesh(SPOT)
+    vertices = np.asarray(mesh.vertices, np.float64)
+    vertices = vertices[:, [2, 1, 0]] * [1, 1, -1]  # a quarter turn about y
+    vertices -= (vertices.max(0) + vertices.min(0)) / 2
+    vertices *= 2 / np.ptp(vertices, axis=0).max()
+    return jaxnorm.Mesh(vertices.astype(np.float32), np.asarray(mesh.faces))
+
+
+def check(scene, motions, *, supersample, samples=4, **options):
+    theta = jnp.zeros(len(motions[0].direction), options.pop("dtype", jnp.float32))
+    checks = silhouette_gradient_ratios(scene, theta, motions, supersample=supersample,
+                                        samples=samples, **options)
+    ratios = np.array([c.ratio for c in checks])
+    truths = np.array([c.truth for c in checks])
+    assert np.all(np.abs(truths) > 0), truths  # every motion changes the coverage
+    return ratios
+
+
+SPHERE_CASES = [
+    # (subdivisions, size, supersample): the truth renders at size * supersample <= 1024.
+    (2, 64, 8),
+    (5, 64, 8),
+    (3, 256, 4),
+    (4, 512, 2),
+]
+
+
+@pytest.mark.parametrize("level,size,supersample", SPHERE_CASES)
+def test_sphere_translation_and_scale(level, size, supersample):
+    view = camera(size, np.float32)
+    # Scaling by exp(s) moves the outline (radius about 1) by s units of length.
+    motions = [*translations(pixel(size)), Motion(unit(3), pixel(size))]
+    ratios = check(posed(sphere(level), view), motions, supersample=supersample)
+    np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
+
+
+def test_nvdiffrast_rule_misses_sliver_silhouettes():
+    """The measure discriminates: the rule that blends only for the triangle covering the
+    pixel centre gets a small part of the true derivative on a fine sphere."""
+    view = camera(64, np.float32)
+    ratios = check(posed(sphere(4), view), [Motion(unit(0), pixel(64))], supersample=8,
+                   rule=CentreTriangle())
+    assert ratios[0] < 0.5
+
+
+def test_real_mesh_translation_scale_and_rotation():
+    size = 128
+    view = camera(size, np.float32)
+    step = pixel(size)
+    motions = [*translations(step), Motion(unit(3), step), Motion(unit(4), step)]
+    ratios = check(posed(spot(), view), motions, supersample=8)
+    np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
+
+
+def test_object_partly_in_front_of_another():
+    """A small sphere in front of a large one, moved across it: its outline against the
+    large sphere (whose outline it partly hides) and against the background."""
+    size = 96
+    back, front = sphere(3), sphere(3)
+    vertices = np.concatenate([np.asarray(back.vertices) + [0.4, 0.0, -1.0],
+                               0.55 * np.asarray(front.vertices) + [-0.45, 0.1, 1.0]])
+    offset = back.vertices.shape[0]
+    faces = np.concatenate([np.asarray(back.faces), np.asarray(front.faces) + offset])
+    mesh = jaxnorm.Mesh(vertices.astype(np.float32), faces)
+    moving = np.arange(vertices.shape[0]) >= back.vertices.shape[0]
+    base = jnp.asarray(mesh.vertices)
+    view = camera(size, np.float32)
+
+    def scene(theta):
+        return mesh.with_vertices(base + jnp.where(moving[:, None], theta[None], 0.0)), view
+
+    # Lit so that the two spheres differ in colour where one hides the other.
+    lit = jaxnorm.Material(ka=0.2, kd=0.8, ks=0.0, albedo=(1.0, 1.0, 1.0))
+    light = jaxnorm.Light([0.0, 0.0, 1.0], directional=True)
+    step = pixel(size, EYE_DISTANCE - 1.0)
+    motions = [Motion(np.array([1.0, 0, 0]), step), Motion(np.array([0, 1.0, 0]), step)]
+    ratios = check(scene, motions, supersample=8, material=lit, light=light)
+    np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
+
+
+def test_open_mesh_with_boundary_edges():
+    """A bowl (an icosphere cut open) tilted towards the camera: its rim, boundary edges,
+    forms part of the outline, and its inside shows through the opening."""
+    size = 96
+    whole = sphere(3)
+    vertices, faces = np.asarray(whole.vertices), np.asarray(whole.faces)
+    kept = faces[vertices[faces].mean(axis=1)[:, 1] < 0.3]
+    tilt = np.radians(50.0)
+    turn = np.array([[1, 0, 0], [0, np.cos(tilt), -np.sin(tilt)], [0, np.sin(tilt), np.cos(tilt)]])
+    bowl = jaxnorm.Mesh((vertices @ turn.T).astype(np.float32), kept)
+    assert np.any(np.asarray(bowl.opposite) < 0)  # it has boundary edges
+    view = camera(size, np.float32)
+    step = pixel(size)
+    motions = [*translations(step), Motion(unit(4), step)]
+    ratios = check(posed(bowl, view), motions, supersample=8)
+    np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
+
+
+def test_camera_move():
+    size = 128
+    eye = np.array([0.0, 0.3, EYE_DISTANCE], np.float32)
+    mesh = sphere(3)
+
+    def scene(theta):
+        return mesh, jaxnorm.Camera(eye + theta, theta, width=size, height=size, fov_y=FOV_Y)
+
+    step = pixel(size)
+    motions = [Motion(np.array([1.0, 0, 0]), step), Motion(np.array([0, 1.0, 0]), step),
+               Motion(np.array([0, 0, 1.0]), 8 * step)]  # dolly: the outline moves 1/8 as far
+    ratios = check(scene, motions, supersample=8)
+    np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
+
+
+def test_float64():
+    size = 64
+    view = camera(size, np.float64)
+    motions = [Motion(unit(0), pixel(size)), Motion(unit(3), pixel(size))]
+    ratios = check(posed(sphere(3, np.float64), view), motions, supersample=8,
+                   dtype=jnp.float64)
+    np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
