@@ -17,7 +17,14 @@ setting, so the runs differ only in the gradient the model gets.
    (`--shape-views`), with a uniform (umbrella) Laplacian regulariser on the offsets that
    keeps the deformation smooth; vertex normals are recomputed at every step. Reported: the
    semi-axes of the least-squares ellipsoid through the recovered vertices beside the true
-   ones, and the symmetric Chamfer distance to the target's vertices.
+   ones, the symmetric surface Chamfer distance to the target (mean point-to-surface distance
+   of 4000 points spread over each surface, both ways: what images can observe) and the
+   vertex Chamfer distance (nearest vertex, both ways: it also counts vertices sliding along
+   the surface, which no image shows).
+3. Spot from silhouettes. Keenan Crane's Spot (CC0, the tests' copy) stretched by
+   `SPOT_SCALE` per axis is recovered from flat white images (its silhouettes alone) through
+   per-vertex offsets of the unstretched Spot, with the same regulariser; reported: the
+   recovered stretch (extent ratios) and the surface Chamfer distance.
 
 Adam's rate decays along a cosine to 1 % of its start. `--smoke` (tiny images, 3 steps,
 2 views) runs the pose with antialiasing and the shape without, one compilation each.
@@ -58,6 +65,8 @@ MATERIAL = dict(ka=0.15, kd=0.7, ks=0.3, shininess=16.0, albedo=(0.85, 0.65, 0.4
 LIGHTS = ((0.6, 0.8, 1.0), (-1.0, 0.3, 0.2), (0.1, -0.7, -0.8))
 LIGHT_COLOURS = ((0.8, 0.8, 0.8), (0.45, 0.45, 0.5), (0.35, 0.35, 0.3))
 CAMERA_DISTANCE = 3.5
+SPOT = os.path.join(os.path.dirname(__file__), "..", "tests", "data", "meshes", "spot.obj")
+SPOT_SCALE = (1.2, 0.85, 1.1)
 
 
 # --------------------------------------------------------------------------- scene pieces
@@ -160,13 +169,14 @@ def union_capacities(meshes, cameras, headroom: float = 1.6) -> jaxnorm.Capaciti
     return each[0]._replace(near_clipping=any(c.near_clipping for c in each), **sizes)
 
 
-def render_images(mesh, cameras, capacities, antialias: bool) -> jax.Array:
-    """`(B, H, W, 3)` images of `mesh` from every camera."""
+def render_images(mesh, cameras, capacities, antialias: bool, material=None) -> jax.Array:
+    """`(B, H, W, 3)` images of `mesh` from every camera (shaded by `scene_material()`
+    unless another material is given)."""
     return jaxnorm.render_views(
         mesh,
         cameras,
         scene_lights(),
-        scene_material(),
+        scene_material() if material is None else material,
         capacities=capacities,
         antialias=antialias,
     ).image
@@ -267,10 +277,84 @@ def fitted_semi_axes(vertices: np.ndarray) -> list[float]:
     return [float(1 / np.sqrt(max(c, 1e-12))) for c in coefficients]
 
 
-def chamfer(a: np.ndarray, b: np.ndarray) -> float:
-    """Symmetric Chamfer distance: mean nearest-neighbour distance from a to b and b to a."""
+def vertex_chamfer(a: np.ndarray, b: np.ndarray) -> float:
+    """Symmetric Chamfer distance between two vertex sets: the mean nearest-vertex distance
+    from a to b and b to a. It also counts vertices sliding along the surface, which images
+    cannot observe (up to about half an edge: 0.05 on icosphere:3)."""
     distances = np.linalg.norm(a[:, None] - b[None], axis=-1)
     return float(0.5 * (distances.min(1).mean() + distances.min(0).mean()))
+
+
+def closest_on_triangles(points: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray):
+    """`(N,)` distance from each point `(N, 3)` to its triangle `a, b, c` `(N, 3)` each
+    (Ericson, Real-Time Collision Detection, 5.1.5: the Voronoi regions of the corners,
+    edges and face)."""
+    ab, ac, ap = b - a, c - a, points - a
+    d1, d2 = np.sum(ab * ap, -1), np.sum(ac * ap, -1)
+    bp = points - b
+    d3, d4 = np.sum(ab * bp, -1), np.sum(ac * bp, -1)
+    cp = points - c
+    d5, d6 = np.sum(ab * cp, -1), np.sum(ac * cp, -1)
+    va, vb, vc = d3 * d6 - d5 * d4, d5 * d2 - d1 * d6, d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denominator = va + vb + vc
+        v_face, w_face = vb / denominator, vc / denominator
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+    closest = a + v_face[:, None] * ab + w_face[:, None] * ac
+    regions = [
+        (d1 <= 0) & (d2 <= 0), (d3 >= 0) & (d4 <= d3), (d6 >= 0) & (d5 <= d6),
+        (vc <= 0) & (d1 >= 0) & (d3 <= 0), (vb <= 0) & (d2 >= 0) & (d6 <= 0),
+        (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0),
+    ]
+    candidates = [a, b, c, a + t_ab[:, None] * ab, a + t_ac[:, None] * ac,
+                  b + t_bc[:, None] * (c - b)]
+    done = np.zeros(len(points), bool)
+    for region, candidate in zip(regions, candidates):
+        take = region & ~done
+        closest[take] = candidate[take]
+        done |= region
+    return np.linalg.norm(points - closest, axis=-1)
+
+
+def surface_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray,
+                     candidates: int = 24) -> np.ndarray:
+    """`(N,)` distance from each point to the triangle mesh (exact point-to-triangle
+    distances to the `candidates` triangles of nearest centroid)."""
+    from scipy.spatial import cKDTree
+
+    triangles = vertices[faces]
+    _, nearest = cKDTree(triangles.mean(axis=1)).query(points, k=min(candidates, len(faces)))
+    nearest = nearest.reshape(len(points), -1)
+    repeated = np.repeat(points, nearest.shape[1], axis=0)
+    corners = triangles[nearest.reshape(-1)]
+    distance = closest_on_triangles(repeated, corners[:, 0], corners[:, 1], corners[:, 2])
+    return distance.reshape(nearest.shape).min(axis=1)
+
+
+def surface_samples(vertices: np.ndarray, faces: np.ndarray, count: int, seed: int):
+    """`count` points spread uniformly over the mesh surface (area-weighted, seeded)."""
+    rng = np.random.default_rng(seed)
+    triangles = vertices[faces]
+    area = 0.5 * np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0],
+                                         triangles[:, 2] - triangles[:, 0]), axis=-1)
+    chosen = rng.choice(len(faces), size=count, p=area / area.sum())
+    u, v = rng.random(count), rng.random(count)
+    flip = u + v > 1
+    u, v = np.where(flip, 1 - u, u), np.where(flip, 1 - v, v)
+    t = triangles[chosen]
+    return t[:, 0] + u[:, None] * (t[:, 1] - t[:, 0]) + v[:, None] * (t[:, 2] - t[:, 0])
+
+
+def surface_chamfer(a: np.ndarray, b: np.ndarray, faces_a: np.ndarray, faces_b: np.ndarray,
+                    count: int = 4000, seed: int = 0) -> float:
+    """Symmetric surface Chamfer distance: the mean distance from points spread over each
+    surface to the other surface, averaged over both directions (what images can observe:
+    vertices sliding along the surface do not change it)."""
+    there = surface_distance(surface_samples(a, faces_a, count, seed), b, faces_b)
+    back = surface_distance(surface_samples(b, faces_b, count, seed + 1), a, faces_a)
+    return float(0.5 * (there.mean() + back.mean()))
 
 
 # --------------------------------------------------------------------------- optimisation
@@ -370,7 +454,8 @@ def shape_experiment(args, antialias: bool) -> dict:
     def record(offsets):
         current = vertices + np.asarray(offsets)
         return {
-            "chamfer": chamfer(current, target_vertices),
+            "chamfer": surface_chamfer(current, target_vertices, faces, faces, count=1000),
+            "vertex_chamfer": vertex_chamfer(current, target_vertices),
             "semi_axes": fitted_semi_axes(current),
         }
 
@@ -389,8 +474,74 @@ def shape_experiment(args, antialias: bool) -> dict:
         "true_semi_axes": list(TARGET_SEMI_AXES),
         "start_semi_axes": fitted_semi_axes(vertices),
         "recovered_semi_axes": fitted_semi_axes(recovered),
-        "start_chamfer": chamfer(vertices, target_vertices),
-        "chamfer": chamfer(recovered, target_vertices),
+        "start_chamfer": surface_chamfer(vertices, target_vertices, faces, faces),
+        "chamfer": surface_chamfer(recovered, target_vertices, faces, faces),
+        "start_vertex_chamfer": vertex_chamfer(vertices, target_vertices),
+        "vertex_chamfer": vertex_chamfer(recovered, target_vertices),
+        "history": history,
+        "images": images,
+    }
+
+
+def spot_vertices() -> tuple[np.ndarray, np.ndarray]:
+    """Keenan Crane's Spot (CC0; the tests' copy), centred, its longest side 2 units."""
+    mesh = jaxnorm.load_mesh(SPOT)
+    vertices = np.asarray(mesh.vertices, np.float64)
+    vertices -= (vertices.max(0) + vertices.min(0)) / 2
+    vertices *= 2 / np.ptp(vertices, axis=0).max()
+    return vertices.astype(np.float32), np.asarray(mesh.faces, np.int32)
+
+
+def silhouette_material() -> jaxnorm.Material:
+    """Flat white: the image is the coverage (the silhouette) alone."""
+    return jaxnorm.Material(np.float32(1.0), np.float32(0.0), np.float32(0.0),
+                            np.float32(1.0), np.ones(3, np.float32))
+
+
+def spot_experiment(args, antialias: bool) -> dict:
+    """Spot stretched non-uniformly (`SPOT_SCALE` per axis) recovered from its silhouettes
+    alone (flat white images from `--shape-views` views) through per-vertex offsets of the
+    undeformed Spot, with the same Laplacian regulariser as the ellipsoid."""
+    vertices, faces = spot_vertices()
+    target_vertices = vertices * np.asarray(SPOT_SCALE, np.float32)
+    cameras = ring_cameras(args.shape_views, args.spot_size)
+    surface = SmoothSurface.from_faces(vertices, faces)
+    meshes = surface.meshes((vertices, target_vertices))
+    capacities = union_capacities(meshes, cameras)
+    laplacian = umbrella_laplacian(faces, len(vertices))
+    material = silhouette_material()
+
+    def loss(offsets, target):
+        images = render_images(surface.mesh(vertices + offsets), cameras, capacities, antialias,
+                               material)
+        image_term = jnp.mean((images - target) ** 2)
+        smooth_term = jnp.mean(jnp.sum(laplacian(offsets) ** 2, axis=-1))
+        return image_term + args.spot_laplacian_weight * smooth_term, images
+
+    def extents(points):
+        return [float(e) for e in np.ptp(points, axis=0) / np.ptp(vertices, axis=0)]
+
+    def record(offsets):
+        current = vertices + np.asarray(offsets)
+        return {"chamfer": surface_chamfer(current, target_vertices, faces, faces, count=1000),
+                "scale": extents(current)}
+
+    offsets, history, images = adam_fit(
+        loss,
+        jnp.zeros(vertices.shape, jnp.float32),
+        jnp.asarray(target_vertices - vertices),
+        args.shape_lr,
+        args.spot_steps,
+        record,
+        f"Spot from silhouettes (antialias={antialias})",
+    )
+    recovered = vertices + np.asarray(offsets)
+    return {
+        "antialias": antialias,
+        "true_scale": list(SPOT_SCALE),
+        "recovered_scale": extents(recovered),
+        "start_chamfer": surface_chamfer(vertices, target_vertices, faces, faces),
+        "chamfer": surface_chamfer(recovered, target_vertices, faces, faces),
         "history": history,
         "images": images,
     }
@@ -429,7 +580,7 @@ def plot_convergence(pose_runs, shape_runs, path):
             [h["chamfer"] for h in run["history"]],
             style,
             color="k",
-            label=f"Chamfer, {label}",
+            label=f"surface Chamfer, {label}",
         )
         for i, axis_name in enumerate("xyz"):
             axes[3].plot(
@@ -449,10 +600,10 @@ def plot_convergence(pose_runs, shape_runs, path):
     save_figure(fig, path, dpi=90)
 
 
-def plot_images(pose_runs, shape_runs, path):
+def plot_images(pose_runs, shape_runs, spot_runs, path):
     plt = pyplot()
-    rows = [("pose", pose_runs), ("shape", shape_runs)]
-    fig, axes = plt.subplots(2, 4, figsize=(10, 5.4))
+    rows = [("pose", pose_runs), ("shape", shape_runs), ("Spot", spot_runs)]
+    fig, axes = plt.subplots(3, 4, figsize=(10, 8.1))
     for row, (name, runs) in enumerate(rows):
         by_aa = {run["antialias"]: run for run in runs}
         first = runs[0]
@@ -480,10 +631,14 @@ def main(argv=None) -> int:
     p.add_argument("--pose-lr", type=float, default=0.01)
     p.add_argument("--shape-lr", type=float, default=0.005)
     p.add_argument("--laplacian-weight", type=float, default=20.0)
+    p.add_argument("--spot-size", type=int, default=96, help="image size of the Spot fit")
+    p.add_argument("--spot-steps", type=int, default=300)
+    p.add_argument("--spot-laplacian-weight", type=float, default=20.0)
     args = p.parse_args(argv)
     if args.smoke:
         # Two views each: both experiments then share the capacity pre-pass's compilation.
         args.size, args.pose_steps, args.shape_steps = 16, 3, 3
+        args.spot_size, args.spot_steps = 16, 2
         args.pose_views = args.shape_views = 2
     out = prepare_out(args.out)
     settings = (True, False)
@@ -492,6 +647,7 @@ def main(argv=None) -> int:
         pose_settings, shape_settings = settings[:1], settings[-1:]
     pose_runs = [pose_experiment(args, aa) for aa in pose_settings]
     shape_runs = [shape_experiment(args, aa) for aa in shape_settings]
+    spot_runs = [spot_experiment(args, aa) for aa in pose_settings]
 
     pose_table = [
         {"": "true", **_flat(pose_runs[0]["true"])},
@@ -506,19 +662,33 @@ def main(argv=None) -> int:
         {
             "": "start",
             "semi-axes": _triple(shape_runs[0]["start_semi_axes"]),
-            "Chamfer": shape_runs[0]["start_chamfer"],
+            "surface Chamfer": shape_runs[0]["start_chamfer"],
+            "vertex Chamfer": shape_runs[0]["start_vertex_chamfer"],
         },
     ]
     shape_table += [
         {
             "": f"recovered, antialias={r['antialias']}",
             "semi-axes": _triple(r["recovered_semi_axes"]),
-            "Chamfer": r["chamfer"],
+            "semi-axes error": max(abs(a / b - 1) for a, b in
+                                   zip(r["recovered_semi_axes"], TARGET_SEMI_AXES)),
+            "surface Chamfer": r["chamfer"],
+            "vertex Chamfer": r["vertex_chamfer"],
         }
         for r in shape_runs
     ]
+    spot_table = [
+        {"": "true", "scale": _triple(SPOT_SCALE)},
+        {"": "start", "scale": _triple((1.0, 1.0, 1.0)),
+         "surface Chamfer": spot_runs[0]["start_chamfer"]},
+    ] + [
+        {"": f"recovered, antialias={r['antialias']}", "scale": _triple(r["recovered_scale"]),
+         "scale error": max(abs(a / b - 1) for a, b in zip(r["recovered_scale"], SPOT_SCALE)),
+         "surface Chamfer": r["chamfer"]}
+        for r in spot_runs
+    ]
     notes = (
-        ["smoke run: pose with antialias=True only, shape with antialias=False only"]
+        ["smoke run: pose and Spot with antialias=True only, shape with antialias=False only"]
         if args.smoke
         else []
     )
@@ -532,6 +702,10 @@ def main(argv=None) -> int:
             "size": args.size,
             "pose_steps": args.pose_steps,
             "shape_steps": args.shape_steps,
+            "spot_size": args.spot_size,
+            "spot_steps": args.spot_steps,
+            "spot_laplacian_weight": args.spot_laplacian_weight,
+            "spot_scale": list(SPOT_SCALE),
             "laplacian_weight": args.laplacian_weight,
             "seed": args.seed,
             "pose_views": args.pose_views,
@@ -541,11 +715,13 @@ def main(argv=None) -> int:
         "notes": notes,
         "pose": [{k: v for k, v in r.items() if k != "images"} for r in pose_runs],
         "shape": [{k: v for k, v in r.items() if k != "images"} for r in shape_runs],
+        "spot": [{k: v for k, v in r.items() if k != "images"} for r in spot_runs],
         "machine": machine_info(),
         "smoke": args.smoke,
     }
     pose_columns = ["", "translation", "axis-angle (deg)", "scale"] + list(pose_runs[0]["errors"])
-    shape_columns = ["", "semi-axes", "Chamfer"]
+    shape_columns = ["", "semi-axes", "semi-axes error", "surface Chamfer", "vertex Chamfer"]
+    spot_columns = ["", "scale", "scale error", "surface Chamfer"]
     write_json(os.path.join(out, "shape_pose.json"), payload)
     write_markdown(
         os.path.join(out, "shape_pose.md"),
@@ -560,13 +736,19 @@ def main(argv=None) -> int:
                 "Laplacian regulariser)",
                 markdown_table(shape_table, shape_columns),
             ),
+            (
+                f"Shape: Spot stretched by ({_triple(SPOT_SCALE)}), from its silhouettes alone "
+                f"({args.shape_views} views, {args.spot_size} px, Adam, Laplacian regulariser)",
+                markdown_table(spot_table, spot_columns),
+            ),
         ]
         + ([("Notes", "\n".join(f"- {n}" for n in notes))] if notes else []),
     )
     plot_convergence(pose_runs, shape_runs, os.path.join(out, "shape_pose_convergence.png"))
-    plot_images(pose_runs, shape_runs, os.path.join(out, "shape_pose_images.png"))
+    plot_images(pose_runs, shape_runs, spot_runs, os.path.join(out, "shape_pose_images.png"))
     print(markdown_table(pose_table, pose_columns))
     print(markdown_table(shape_table, shape_columns))
+    print(markdown_table(spot_table, spot_columns))
     return 0
 
 

@@ -207,8 +207,9 @@ def opposite_vertices(
     `(F, 3)` int32: entry `[f, k]` is the third vertex of the other face sharing the edge
     `(faces[f, k+1], faces[f, k+2])` (indices mod 3), or -1 when no other face or more than
     one other face shares it, or when face `f` repeats a vertex. Edges match by vertex index
-    (by position with `vertices`), in either direction. This is nvdiffrast's edge-to-opposite-vertex table (Laine et al.
-    2020, built there in a hash on the GPU), made by sorting on the host.
+    (by position with `vertices`), in either direction. This is nvdiffrast's
+    edge-to-opposite-vertex table (Laine et al. 2020, built there in a hash on the GPU), made
+    by sorting on the host.
     """
     faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
     num_faces = faces.shape[0]

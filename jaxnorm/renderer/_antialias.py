@@ -213,13 +213,16 @@ def _apply_blends(colour: Float[Array, "C H W"], blends: _Blends) -> Float[Array
 
 
 class _EdgeCrossings(eqx.Module):
-    """Per face edge `(3F,)` (edge `k` of face `f` at `k F + f`), the crossings it makes:
-    `first` the first row (steep edges) or column (shallow ones) centre line it crosses,
-    `count` how many, `steep` which of the two."""
+    """The crossings of the face edges with the pixel centre lines, two entries per face edge
+    (`(2 E,)`, `E = 3F`; edge `k` of face `f` is `k F + f`): entry `e` for the row centre
+    lines it crosses, entry `E + e` for the column ones. `first` is the first line crossed,
+    `count` how many, `blends` whether the entry's pairs are the edge's own (the rows of an
+    edge more vertical than horizontal, the columns of the others): an edge blends only its
+    own pairs, but competes for visibility in both."""
 
-    first: Int[Array, " E"]
-    count: Int[Array, " E"]
-    steep: Bool[Array, " E"]
+    first: Int[Array, " 2E"]
+    count: Int[Array, " 2E"]
+    blends: Bool[Array, " 2E"]
 
 
 def _edge_endpoints(mesh: Mesh) -> tuple[Int[Array, " E"], Int[Array, " E"], Int[Array, " E"]]:
@@ -234,22 +237,23 @@ def _edge_endpoints(mesh: Mesh) -> tuple[Int[Array, " E"], Int[Array, " E"], Int
 
 
 def _edge_crossings(mesh: Mesh, window: _WindowVertices, height: int, width: int):
-    """The crossings of every silhouette edge with the row (or column) centre lines."""
+    """The crossings of every silhouette edge with the row and column centre lines."""
     silhouette = _silhouette_edges(mesh, window).reshape(-1)  # (3F,), edge-major
     start, end, _ = _edge_endpoints(mesh)
     x, y = jax.lax.stop_gradient((window.x, window.y))
     x0, y0, x1, y1 = x[start], y[start], x[end], y[end]
     steep = jnp.abs(y1 - y0) >= jnp.abs(x1 - x0)
-    low = jnp.where(steep, jnp.minimum(y0, y1), jnp.minimum(x0, x1))
-    high = jnp.where(steep, jnp.maximum(y0, y1), jnp.maximum(x0, x1))
-    lines = jnp.where(steep, height, width)
+    low = jnp.concatenate([jnp.minimum(y0, y1), jnp.minimum(x0, x1)])
+    high = jnp.concatenate([jnp.maximum(y0, y1), jnp.maximum(x0, x1)])
+    lines = jnp.concatenate([jnp.full_like(start, height), jnp.full_like(start, width)])
     # Centre lines `i + 1/2` in [low, high): half-open, so two edges meeting at a vertex
     # never both cross the same line there.
     first = jnp.clip(jnp.ceil(low - 0.5), 0, lines).astype(jnp.int32)
     stop = jnp.clip(jnp.ceil(high - 0.5), 0, lines).astype(jnp.int32)
     finite = jnp.isfinite(low) & jnp.isfinite(high)
-    count = jnp.where(silhouette & finite, jnp.maximum(stop - first, 0), 0)
-    return _EdgeCrossings(first, count, steep)
+    walked = jnp.concatenate([silhouette, silhouette]) & finite
+    count = jnp.where(walked, jnp.maximum(stop - first, 0), 0)
+    return _EdgeCrossings(first, count, jnp.concatenate([steep, ~steep]))
 
 
 def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
@@ -277,35 +281,38 @@ def _walk_blends(
     edge = jnp.minimum(jnp.searchsorted(running, slot, side="right"), running.shape[0] - 1)
     valid = slot < total
     line = crossings.first[edge] + slot - (running[edge] - crossings.count[edge])
-    steep = crossings.steep[edge]
+    blends = crossings.blends[edge]
+    num_edges = 3 * mesh.num_faces
+    rows = edge < num_edges  # a row centre line: a horizontal pair
+    edge = edge % num_edges
 
     start, end, own = _edge_endpoints(mesh)
     a, b, k = start[edge], end[edge], own[edge]
-    # Along: the axis the centre line fixes (y for a steep edge); across: the pair's axis.
-    along0 = jnp.where(steep, window.y[a], window.x[a])
-    along1 = jnp.where(steep, window.y[b], window.x[b])
-    across0 = jnp.where(steep, window.x[a], window.y[a])
-    across1 = jnp.where(steep, window.x[b], window.y[b])
+    # Along: the axis the centre line fixes (y for a row); across: the pair's axis.
+    along0 = jnp.where(rows, window.y[a], window.x[a])
+    along1 = jnp.where(rows, window.y[b], window.x[b])
+    across0 = jnp.where(rows, window.x[a], window.y[a])
+    across1 = jnp.where(rows, window.x[b], window.y[b])
     centre = line.astype(dtype) + 0.5
     u = safe_divide(centre - along0, along1 - along0)
     crossing = across0 + u * (across1 - across0)
     # The inner side: where the face's own corner lies, across the edge from the line.
-    own_along = jnp.where(steep, window.y[k], window.x[k])
-    own_across = jnp.where(steep, window.x[k], window.y[k])
+    own_along = jnp.where(rows, window.y[k], window.x[k])
+    own_across = jnp.where(rows, window.x[k], window.y[k])
     u_own = safe_divide(own_along - along0, along1 - along0)
     inner_high = jax.lax.stop_gradient(own_across > across0 + u_own * (across1 - across0))
 
     stopped = jax.lax.stop_gradient(crossing)
     low_column = jnp.floor(stopped - 0.5).astype(jnp.int32)  # the pair's lower pixel
-    extent = jnp.where(steep, width, height)
+    extent = jnp.where(rows, width, height)
     in_image = valid & (low_column >= 0) & (low_column + 1 < extent) & jnp.isfinite(stopped)
     low_column = jnp.clip(low_column, 0, jnp.maximum(extent - 2, 0))
-    line = jnp.clip(line, 0, jnp.where(steep, height, width) - 1)
+    line = jnp.clip(line, 0, jnp.where(rows, height, width) - 1)
     inner_index = low_column + inner_high.astype(jnp.int32)
     outer_index = low_column + 1 - inner_high.astype(jnp.int32)
 
     def flat(index):
-        return jnp.where(steep, line * width + index, index * width + line)
+        return jnp.where(rows, line * width + index, index * width + line)
 
     inner, outer = flat(inner_index), flat(outer_index)
     # Distance from the inner centre towards the outer one.
@@ -318,17 +325,19 @@ def _walk_blends(
     uncovered = gbuffer.triangle.reshape(-1)[outer] < 0
     tolerance = 8 * jnp.finfo(dtype).eps
     outline = in_image & (uncovered | (depth[outer] >= edge_depth - tolerance))
-    # One blend per pair: the nearest edge (ties, as from the two faces of one edge, are
-    # the same crossing to the bit: the first is kept).
-    pair = jnp.where(outline, 2 * (jnp.minimum(inner, outer)) + steep.astype(jnp.int32),
+    # One blend per pair: the nearest edge, if the pair is its own (ties, as from the two
+    # faces of one edge, are the same crossing to the bit: the first is kept). An edge
+    # whose pairs are the other axis's still hides the farther edges crossing this pair (at
+    # a T-junction, an outline emerging from behind a nearer one).
+    pair = jnp.where(outline, 2 * (jnp.minimum(inner, outer)) + rows.astype(jnp.int32),
                      2 * height * width)
     order_pair, _, order = jax.lax.sort(
         (pair, jnp.where(outline, edge_depth, jnp.inf), slot), num_keys=2
     )
     first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
     keep = jnp.zeros(capacity, bool).at[order].set(first)
-    blends = _Blends(inner, outer, 0.5 - jnp.clip(dc, 0, 1), outline & keep)
-    return blends, total
+    blended = _Blends(inner, outer, 0.5 - jnp.clip(dc, 0, 1), outline & keep & blends)
+    return blended, total
 
 
 # ----------------------------------------------------------------------------------------

@@ -43,12 +43,16 @@ class SilhouetteGradientCheck:
     - `ratio`: `gradient / truth` (1 is exact).
     - `secant`: the antialiased image's own secant over the motion (how the image moves,
       whatever its gradient; NaN when not measured).
+    - `conditioning`: `|truth|` over the truth's sum of absolute per-pixel changes, in
+      `(0, 1]`: near 0 the changes cancel (gains on one side of the object, losses on the
+      other) and the ratio magnifies every pixel's error; weights along the motion raise it.
     """
 
     truth: float
     gradient: float
     ratio: float
     secant: float
+    conditioning: float
 
 
 def _resized(camera: Camera, factor: int) -> Camera:
@@ -61,12 +65,14 @@ def _resized(camera: Camera, factor: int) -> Camera:
     )
 
 
-def ramp_weights(height: int, width: int) -> np.ndarray:
-    """`(H, W)` weights rising across the image to the right and down: `0.25 + x + y / 2`
-    with `x`, `y` the pixel centre in units of the image size."""
+def ramp_weights(height: int, width: int, slope: tuple[float, float] = (1.0, 0.5)) -> np.ndarray:
+    """`(H, W)` weights rising across the image: `0.25 + a x + b y` with `(a, b) = slope` and
+    `x`, `y` the pixel centre in units of the image size (`y` down). The default rises to the
+    right and, half as fast, down; a motion whose changes on opposite sides would cancel
+    under it is measured better with a ramp along the motion (see `Motion.weights`)."""
     y = (np.arange(height) + 0.5)[:, None] / height
     x = (np.arange(width) + 0.5)[None, :] / width
-    return 0.25 + x + 0.5 * y
+    return 0.25 + slope[0] * x + slope[1] * y
 
 
 def _box_downsample(image: jax.Array, factor: int) -> jax.Array:
@@ -96,14 +102,18 @@ def _covering_capacities(scene: Scene, thetas, factor: int) -> Capacities:
 class Motion:
     """A motion of a scene's parameter: from `theta` along `direction` (an array shaped as
     `theta`) by `step` (a length in units of `theta`; choose it so that the silhouette moves
-    by about one pixel)."""
+    by about one pixel), measured with the loss weights `weights` (`(H, W)`; default the
+    weights given to `silhouette_gradient_ratios`)."""
 
     direction: np.ndarray
     step: float
+    weights: np.ndarray | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "direction", np.asarray(self.direction))
         object.__setattr__(self, "step", float(self.step))
+        if self.weights is not None:
+            object.__setattr__(self, "weights", np.asarray(self.weights))
         if not self.step > 0 or not np.all(np.isfinite(self.direction)):
             raise ValueError(f"A Motion needs a finite direction and a step > 0; got {self}.")
 
@@ -150,7 +160,6 @@ def silhouette_gradient_ratios(
     _, camera = eqx.filter_eval_shape(scene, theta)
     if weights is None:
         weights = ramp_weights(camera.height, camera.width)
-    weights = jnp.asarray(weights, theta.dtype)
     if material is None:
         material = Material(ka=1.0, kd=0.0, ks=0.0, albedo=(1.0, 1.0, 1.0))
     if light is None:
@@ -159,33 +168,41 @@ def silhouette_gradient_ratios(
     fine_caps = _covering_capacities(scene, [theta, *ends], supersample)
 
     @eqx.filter_jit
-    def fine_loss(theta):
+    def fine_image(theta):
         mesh, camera = scene(theta)
         image = render(mesh, _resized(camera, supersample), light, material, capacities=fine_caps,
                        antialias=False).image[..., 0]
-        return jnp.sum(weights * _box_downsample(image, supersample))
+        return _box_downsample(image, supersample)
 
-    def loss(theta):
+    def loss(theta, weights):
         mesh, camera = scene(theta)
         image = render(mesh, camera, light, material, capacities=caps, antialias=rule).image
         return jnp.sum(weights * image[..., 0])
 
     @eqx.filter_jit
-    def mean_derivative(theta, direction, step):
+    def mean_derivative(theta, direction, step, weights):
         offsets = (jnp.arange(samples, dtype=theta.dtype) + 0.5) / samples
         points = theta[None] + offsets[:, None] * (step * direction)[None]
-        gradients = jax.vmap(jax.grad(loss))(points)
+        gradients = jax.vmap(jax.grad(loss), in_axes=(0, None))(points, weights)
         return jnp.mean(gradients @ direction)
 
-    start_fine = float(fine_loss(theta))
-    start = float(eqx.filter_jit(loss)(theta)) if secant else float("nan")
+    start_fine = np.asarray(fine_image(theta), np.float64)
     checks = []
     for motion, end in zip(motions, ends):
         direction = jnp.asarray(motion.direction, theta.dtype)
         step = jnp.asarray(motion.step, theta.dtype)
-        truth = (float(fine_loss(end)) - start_fine) / motion.step
-        gradient = float(mean_derivative(theta, direction, step))
-        moved = (float(eqx.filter_jit(loss)(end)) - start) / motion.step if secant else start
+        motion_weights = weights if motion.weights is None else motion.weights
+        motion_weights = np.asarray(motion_weights, np.float64)
+        change = motion_weights * (np.asarray(fine_image(end), np.float64) - start_fine)
+        truth = float(change.sum()) / motion.step
+        conditioning = abs(float(change.sum())) / max(float(np.abs(change).sum()), 1e-300)
+        traced_weights = jnp.asarray(motion_weights, theta.dtype)
+        gradient = float(mean_derivative(theta, direction, step, traced_weights))
+        moved = float("nan")
+        if secant:
+            value = eqx.filter_jit(loss)
+            moved = (float(value(end, traced_weights)) - float(value(theta, traced_weights)))
+            moved /= motion.step
         ratio = gradient / truth if truth != 0 else float("nan")
-        checks.append(SilhouetteGradientCheck(truth, gradient, ratio, moved))
+        checks.append(SilhouetteGradientCheck(truth, gradient, ratio, moved, conditioning))
     return checks

@@ -17,7 +17,7 @@ import pytest
 
 import jaxnorm
 from jaxnorm.renderer import CentreTriangle
-from jaxnorm.testing import Motion, silhouette_gradient_ratios
+from jaxnorm.testing import Motion, ramp_weights, silhouette_gradient_ratios
 
 SPOT = Path(__file__).parents[1] / "data" / "meshes" / "spot.obj"
 TOLERANCE = 0.10  # the issue's bound on |gradient / truth - 1|
@@ -51,20 +51,26 @@ def posed(mesh: jaxnorm.Mesh, view: jaxnorm.Camera):
     return scene
 
 
-def unit(k: int) -> np.ndarray:
-    direction = np.zeros(5)
+def unit(k: int, dimensions: int = 5) -> np.ndarray:
+    direction = np.zeros(dimensions)
     direction[k] = 1
     return direction
 
 
-def translations(step: float) -> list[Motion]:
-    return [Motion(unit(0), step), Motion(unit(1), step)]
+def translations(step: float, size: int, dimensions: int = 5) -> list[Motion]:
+    """Moves in x and in y by `step`; the y move is measured with weights rising down the
+    image (under the default ramp, mostly across, the top's and bottom's changes cancel)."""
+    along_y = ramp_weights(size, size, slope=(0.25, 2.0))
+    return [Motion(unit(0, dimensions), step),
+            Motion(unit(1, dimensions), step, weights=along_y)]
 
 
 @functools.cache
 def sphere(level: int, dtype=np.float32) -> jaxnorm.Mesh:
+    """A unit icosphere with smooth (vertex) normals: its shading is continuous inside."""
     mesh = jaxnorm.load_mesh(f"icosphere:{level}")
-    return jaxnorm.Mesh(np.asarray(mesh.vertices, dtype), np.asarray(mesh.faces))
+    return jaxnorm.Mesh(np.asarray(mesh.vertices, dtype), np.asarray(mesh.faces),
+                        np.asarray(mesh.normals, dtype))
 
 
 @functools.cache
@@ -82,10 +88,12 @@ def check(scene, motions, *, supersample, samples=4, **options):
     theta = jnp.zeros(len(motions[0].direction), options.pop("dtype", jnp.float32))
     checks = silhouette_gradient_ratios(scene, theta, motions, supersample=supersample,
                                         samples=samples, **options)
-    ratios = np.array([c.ratio for c in checks])
-    truths = np.array([c.truth for c in checks])
-    assert np.all(np.abs(truths) > 0), truths  # every motion changes the coverage
-    return ratios
+    # Every motion changes the coverage, its net change at least a tenth of its gross
+    # per-pixel change (gains on one side of a thin part, losses on the other, cancel): 10 %
+    # of the net is then at most 1 % of the gross.
+    conditioning = np.array([c.conditioning for c in checks])
+    assert np.all(conditioning > 0.1), conditioning
+    return np.array([c.ratio for c in checks])
 
 
 SPHERE_CASES = [
@@ -101,7 +109,7 @@ SPHERE_CASES = [
 def test_sphere_translation_and_scale(level, size, supersample):
     view = camera(size, np.float32)
     # Scaling by exp(s) moves the outline (radius about 1) by s units of length.
-    motions = [*translations(pixel(size)), Motion(unit(3), pixel(size))]
+    motions = [*translations(pixel(size), size), Motion(unit(3), pixel(size))]
     ratios = check(posed(sphere(level), view), motions, supersample=supersample)
     np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
 
@@ -119,34 +127,40 @@ def test_real_mesh_translation_scale_and_rotation():
     size = 128
     view = camera(size, np.float32)
     step = pixel(size)
-    motions = [*translations(step), Motion(unit(3), step), Motion(unit(4), step)]
+    motions = [*translations(step, size), Motion(unit(3), step), Motion(unit(4), step)]
     ratios = check(posed(spot(), view), motions, supersample=8)
     np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
 
 
 def test_object_partly_in_front_of_another():
     """A small sphere in front of a large one, moved across it: its outline against the
-    large sphere (whose outline it partly hides) and against the background."""
+    large sphere (whose outline it partly hides) and against the background. Each sphere is
+    one flat colour (constant normals under a directional light: 1.0 behind, 0.68 in
+    front), so that, as in the other tests, only coverage changes the image."""
     size = 96
     back, front = sphere(3), sphere(3)
     vertices = np.concatenate([np.asarray(back.vertices) + [0.4, 0.0, -1.0],
                                0.55 * np.asarray(front.vertices) + [-0.45, 0.1, 1.0]])
     offset = back.vertices.shape[0]
     faces = np.concatenate([np.asarray(back.faces), np.asarray(front.faces) + offset])
-    mesh = jaxnorm.Mesh(vertices.astype(np.float32), faces)
-    moving = np.arange(vertices.shape[0]) >= back.vertices.shape[0]
+    normals = np.concatenate([np.broadcast_to([0.0, 0.0, 1.0], back.normals.shape),
+                              np.broadcast_to([0.8, 0.0, 0.6], front.normals.shape)])
+    mesh = jaxnorm.Mesh(vertices.astype(np.float32), faces, normals.astype(np.float32))
+    moving = (np.arange(vertices.shape[0]) >= offset)[:, None]
     base = jnp.asarray(mesh.vertices)
+    centre = jnp.asarray([[-0.45, 0.1, 1.0]], jnp.float32)
     view = camera(size, np.float32)
 
-    def scene(theta):
-        return mesh.with_vertices(base + jnp.where(moving[:, None], theta[None], 0.0)), view
+    def scene(theta):  # the front sphere moved by theta[:3] and scaled by exp(theta[3])
+        front = (base - centre) * jnp.exp(theta[3]) + centre + theta[None, :3]
+        return mesh.with_vertices(jnp.where(moving, front, base)), view
 
-    # Lit so that the two spheres differ in colour where one hides the other.
-    lit = jaxnorm.Material(ka=0.2, kd=0.8, ks=0.0, albedo=(1.0, 1.0, 1.0))
+    two_tone = jaxnorm.Material(ka=0.2, kd=0.8, ks=0.0, albedo=(1.0, 1.0, 1.0))
     light = jaxnorm.Light([0.0, 0.0, 1.0], directional=True)
     step = pixel(size, EYE_DISTANCE - 1.0)
-    motions = [Motion(np.array([1.0, 0, 0]), step), Motion(np.array([0, 1.0, 0]), step)]
-    ratios = check(scene, motions, supersample=8, material=lit, light=light)
+    # Scaling by exp(s) moves the outline (radius 0.55) by 0.55 s.
+    motions = [*translations(step, size, 4), Motion(unit(3, 4), step / 0.55)]
+    ratios = check(scene, motions, supersample=8, material=two_tone, light=light)
     np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
 
 
@@ -163,7 +177,7 @@ def test_open_mesh_with_boundary_edges():
     assert np.any(np.asarray(bowl.opposite) < 0)  # it has boundary edges
     view = camera(size, np.float32)
     step = pixel(size)
-    motions = [*translations(step), Motion(unit(4), step)]
+    motions = [*translations(step, size), Motion(unit(3), step)]
     ratios = check(posed(bowl, view), motions, supersample=8)
     np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
 
@@ -177,8 +191,8 @@ def test_camera_move():
         return mesh, jaxnorm.Camera(eye + theta, theta, width=size, height=size, fov_y=FOV_Y)
 
     step = pixel(size)
-    motions = [Motion(np.array([1.0, 0, 0]), step), Motion(np.array([0, 1.0, 0]), step),
-               Motion(np.array([0, 0, 1.0]), 8 * step)]  # dolly: the outline moves 1/8 as far
+    motions = [*translations(step, size, 3),
+               Motion(unit(2, 3), 8 * step)]  # dolly: the outline moves about 1/8 as far
     ratios = check(scene, motions, supersample=8)
     np.testing.assert_allclose(ratios, 1, atol=TOLERANCE)
 
