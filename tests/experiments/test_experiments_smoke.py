@@ -225,8 +225,35 @@ def test_shape_pose(smoke):
         assert run["true_semi_axes"] == [1.25, 0.8, 0.95]
         assert all(abs(a - 1) < 1e-3 for a in run["start_semi_axes"])  # the unit sphere
         assert 0 < run["chamfer"] < run["start_chamfer"] * 1.5
+        assert run["vertex_chamfer"] > 0
+    for run in data["spot"]:
+        assert run["true_scale"] == [1.2, 0.85, 1.1]
+        assert len(run["history"]) == data["config"]["spot_steps"] + 1
+        assert all(math.isfinite(h["loss"]) for h in run["history"])
+        assert 0 < run["chamfer"] < 1.5 * run["start_chamfer"]
     assert_png(tmp_path / "shape_pose_convergence.png")
     assert_png(tmp_path / "shape_pose_images.png")
+
+
+def test_silhouette_gradients(smoke):
+    tmp_path = smoke("silhouette_gradients.py")
+    data = load(tmp_path, "silhouette_gradients.json")
+    rules = {row["rule"] for row in data["rows"]}
+    assert len(rules) == 2
+    for row in data["rows"]:
+        assert math.isfinite(row["ratio"]) and row["truth"] != 0
+        assert math.isfinite(row["secant_ratio"])
+    assert_png(tmp_path / "silhouette_gradients.png")
+
+
+def test_bench_antialias(smoke):
+    tmp_path = smoke("bench_antialias.py")
+    (row,) = load(tmp_path, "bench_antialias.json")["rows"]
+    assert row["crossings"] > 0
+    for key in ("none_ms", "walk_ms", "centre_ms"):
+        assert math.isfinite(row[key]) and row[key] > 0
+    assert math.isfinite(row["walk_overhead"])
+    assert (tmp_path / "bench_antialias.md").stat().st_size > 100
 
 
 def test_bench_render(smoke):
