@@ -8,11 +8,12 @@ reports comes from the public `jaxnorm` / `fitting` API.
 import argparse
 import csv
 import datetime
-import json
 import math
 import os
 from collections.abc import Sequence
 from typing import Any
+
+import fitting
 
 DEFAULT_OUT = os.path.join("experiments", "results")
 
@@ -42,29 +43,24 @@ def prepare_out(path: str) -> str:
     return path
 
 
-def _clean(value: Any) -> Any:
-    """JSON-safe copy: numpy scalars/arrays to Python, non-finite floats to strings."""
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if hasattr(value, "tolist"):
-        return _clean(value.tolist())
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return str(value)
-        return float(f"{value:.6g}")  # 6 significant digits: ample for every result here
-    return value
-
-
 def write_json(path: str, payload: dict[str, Any]) -> None:
+    """`payload` as strict JSON (`fitting.to_json`: a non-finite number is `null`, explained
+    under `"null_reasons"`), every float to 6 significant digits (ample for every result here),
+    stamped with the time it was written."""
     payload = dict(payload)
     payload.setdefault(
         "generated_utc", datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     )
     with open(path, "w") as f:
-        json.dump(_clean(payload), f, indent=1, sort_keys=False)
-        f.write("\n")
+        f.write(fitting.to_json(payload, significant=6, indent=1) + "\n")
+
+
+def _csv_cell(value: Any) -> Any:
+    # CSV has no types: a non-finite float is written as Python spells it ("inf", "nan"),
+    # which numpy and pandas read back; finite ones to 6 significant digits, as in the JSON.
+    if isinstance(value, float) and math.isfinite(value):
+        return float(f"{value:.6g}")
+    return value
 
 
 def write_csv(path: str, rows: Sequence[dict[str, Any]]) -> None:
@@ -77,7 +73,7 @@ def write_csv(path: str, rows: Sequence[dict[str, Any]]) -> None:
         writer = csv.DictWriter(f, fieldnames=fields)
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: _clean(v) for k, v in row.items()})
+            writer.writerow({k: _csv_cell(v) for k, v in fitting.to_python(row).items()})
 
 
 def _cell(value: Any, digits: int) -> str:

@@ -36,6 +36,8 @@ from ._formats import Float32 as Float32
 from ._formats import Float64 as Float64
 from ._fpminimax import FormatFit as FormatFit
 from ._fpminimax import fpminimax as fpminimax
+from ._json import to_json as to_json
+from ._json import to_python as to_python
 from ._linear_minimax import AbstractBasis as AbstractBasis
 from ._linear_minimax import ChebyshevBasis as ChebyshevBasis
 from ._linear_minimax import LinearMinimax as LinearMinimax
@@ -51,3 +53,55 @@ from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity
 from ._singularity import find_singularity as find_singularity
+
+__all__ = [
+    "CertifiedBound",
+    "ErrorBounds",
+    "Float32Error",
+    "certified_bound",
+    "error_bounds",
+    "float32_error",
+    "float32_grid",
+    "ChebyshevFit",
+    "chebyshev_interpolant",
+    "chebyshev_series",
+    "from_monomial",
+    "to_monomial",
+    "RECOVERY_METHODS",
+    "DomainRecovery",
+    "recover_domain",
+    "Expr",
+    "parse_constant",
+    "FormatEvaluation",
+    "clenshaw_in_format",
+    "format_error",
+    "horner_in_format",
+    "horner_rounding_bound",
+    "AbstractFloatingFormat",
+    "AbstractFormat",
+    "BFloat16",
+    "Decimal",
+    "Fixed",
+    "Float16",
+    "Float32",
+    "Float64",
+    "FormatFit",
+    "fpminimax",
+    "AbstractBasis",
+    "ChebyshevBasis",
+    "LinearMinimax",
+    "MonomialBasis",
+    "found_error",
+    "linear_minimax",
+    "to_json",
+    "to_python",
+    "horner",
+    "QuantizedFit",
+    "best_quantized",
+    "MinimaxResult",
+    "remez",
+    "remez_batch",
+    "AbstractResult",
+    "Singularity",
+    "find_singularity",
+]

@@ -9,26 +9,20 @@ import dataclasses
 from typing import Any
 
 import equinox as eqx
-import numpy as np
 import optimistix as optx
 
+from ._json import to_python
 
-def _plain(value: Any) -> Any:
+
+def _result_value(value: Any) -> Any:
+    # `to_python`'s hook: nested results to dicts, statuses to their names.
     if isinstance(value, AbstractResult):
         return value.to_dict()
     if isinstance(value, optx.RESULTS):
         from ._remez import status_name
 
         return status_name(value)
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if hasattr(value, "__array__") and not isinstance(value, (str, bytes)):
-        return np.asarray(value).tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+    return NotImplemented
 
 
 class AbstractResult(eqx.Module):
@@ -38,5 +32,9 @@ class AbstractResult(eqx.Module):
 
     def to_dict(self) -> dict[str, Any]:
         """Every field as plain Python (arrays to lists or numbers, statuses to their names,
-        nested results to dicts), ready for `json.dumps`."""
-        return {f.name: _plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
+        nested results to dicts; non-finite numbers stay floats), ready for `fitting.to_json`
+        (strict JSON, non-finite numbers as `null` with their reasons)."""
+        return {
+            f.name: to_python(getattr(self, f.name), _result_value)
+            for f in dataclasses.fields(self)
+        }

@@ -2,7 +2,8 @@
 
 import argparse
 
-from ._json import dumps
+from fitting import to_json
+
 from .formats import NULL_REASONS, add_bounds_options, run_bounds
 
 
@@ -100,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
             f"{fmt}_fma_max_rel_error": f"infinite: f is 0 at a {fmt} value of the domain",
             **{f"shader.{k}": v for k, v in NULL_REASONS.items()},
         }
-        print(dumps(out, reasons, indent=2))
+        print(to_json(out, reasons, indent=2))
         return 0
     print(f"p(z) = {' + '.join(f'{c:g} z^{k}' for k, c in enumerate(coefficients))}")
     print(f"against {args.function} on [{a:.17g}, {b:.17g}]")

@@ -4,7 +4,7 @@ import argparse
 import json
 import os
 
-from ._json import dumps
+from fitting import to_json
 
 
 def add_parser(subparsers) -> None:
@@ -85,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--speed-evidence {args.speed_evidence!r} is not a folder")
     table = claims_table(speed_evidence=evidence, fine=args.fine).to_dict()
     if args.json:
-        print(dumps(table, indent=2))
+        print(to_json(table, indent=2))
         return 0
     if table["recovered_domain"] is not None:
         _print_domain(table["recovered_domain"])

@@ -2,8 +2,9 @@
 
 import argparse
 
+from fitting import to_json
+
 from . import CommandError
-from ._json import dumps
 from .formats import add_fit_options, run_fit
 
 
@@ -219,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
             "max_rel_error": "infinite: f vanishes on the domain, so the relative error is "
             "unbounded",
         }
-        print(dumps(out, reasons, indent=2))
+        print(to_json(out, reasons, indent=2))
         return 0
     print(
         f"minimax ({weight} error) of {args.function} on [{a:.17g}, {b:.17g}], degree {args.degree}"

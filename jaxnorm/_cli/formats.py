@@ -284,8 +284,7 @@ def source_lines(coefficients, fmt) -> dict:
 def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
     """`jaxnorm fit --format ...`."""
     import fitting
-
-    from ._json import dumps
+    from fitting import to_json
 
     monomials = parse_monomials(args.monomials, args.degree)
     fixed = parse_fixed(args.fix)
@@ -351,7 +350,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
             for k in ("best", "naive", "minimax_float64")
             for name, why in NULL_REASONS.items()
         }
-        print(dumps(out, reasons, indent=2))
+        print(to_json(out, reasons, indent=2))
         return 0
     shape = "T_k(t)" if fit.basis == "chebyshev" else "z^k"
     print(

@@ -5,7 +5,8 @@ import math
 import os
 import sys
 
-from ._json import dumps
+from fitting import to_json
+
 from .methods import parse_interpolator
 
 
@@ -225,7 +226,7 @@ def run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     if args.bench:
-        print(dumps(bench(mesh, camera, light, material, method, args.bench, options)))
+        print(to_json(bench(mesh, camera, light, material, method, args.bench, options)))
     return 0
 
 
