@@ -19,8 +19,9 @@ def add_parser(subparsers) -> None:
         "--speed-evidence",
         metavar="PATH",
         default=None,
-        help="the folder with the JSON files experiments/speed_claims.py wrote, judged for "
-        "C7-C10 (default: experiments/results of the source checkout jaxnorm runs from)",
+        help="the folder with the JSON files experiments/speed_claims.py wrote (speed_c7.json "
+        "... speed_c10.json), judged for C7-C10: your own run (default: the evidence shipped "
+        "with jaxnorm, or experiments/results of the source checkout jaxnorm runs from)",
     )
     parser.set_defaults(func=run)
 

@@ -9,6 +9,11 @@
 - The error bounds of eqs. 8-9 (`claims_c5_c6`, `recovered_domain`).
 - The metrics the claims and experiments use (`angle_degrees`, `psnr`) and the "average
   triangle" (`span_statistics`).
+- The speed claims' contract (C7-C10): the registry of timed comparisons
+  (`SPEED_COMPARISONS`, `SpeedComparison`, `speed_comparisons`, `speed_methods`), the rows
+  judged from them (`SPEED_ROWS`), the evidence figure (`SpeedFigure`, `to_dict` /
+  `from_dict`) and the evidence shipped with the package (`default_speed_evidence`); the
+  timed kernels are `jaxnorm.paper.speed_kernels`.
 - The one list of method variants (`INTERPOLATORS`, `NORMALIZERS`, `variant(label)`), and
   `NewtonPrinted`, eq. 4 exactly as printed (an erratum; not for shading).
 
@@ -53,6 +58,14 @@ from ._opcount import method_op_counts as method_op_counts
 from ._opcount import paper_classic_normalize as paper_classic_normalize
 from ._rows import ClaimRow as ClaimRow
 from ._rows import Verdict as Verdict
+from ._speed_registry import SPEED_COMPARISONS as SPEED_COMPARISONS
+from ._speed_registry import SPEED_ROWS as SPEED_ROWS
+from ._speed_registry import SpeedComparison as SpeedComparison
+from ._speed_registry import SpeedFigure as SpeedFigure
+from ._speed_registry import SpeedRow as SpeedRow
+from ._speed_registry import default_speed_evidence as default_speed_evidence
+from ._speed_registry import speed_comparisons as speed_comparisons
+from ._speed_registry import speed_methods as speed_methods
 from ._variants import INTERPOLATORS as INTERPOLATORS
 from ._variants import NORMALIZERS as NORMALIZERS
 from ._variants import variant as variant

@@ -9,21 +9,22 @@ producer and append it to `_PRODUCERS`; rows are sorted by claim number.
 **Evidence files.** The timing claims (C7-C10) are judged from the JSON files that
 `experiments/speed_claims.py` writes (`speed_c7.json` ... `speed_c10.json`);
 `claims_table(speed_evidence=FOLDER)` names their folder. The documented default,
-`DEFAULT_SPEED_EVIDENCE`, is that script's regenerated results in the source checkout this
-package was imported from (`experiments/results` beside the `jaxnorm` folder); nothing is read
-from the working directory. Without the files those rows are "cannot be decided", saying how
-to make them.
+`DEFAULT_SPEED_EVIDENCE` (`default_speed_evidence()`), is the evidence shipped with the package
+(a wheel carries the `speed_c*.json` of the source tree it was built from), or in a source
+checkout that script's results (`experiments/results` beside the `jaxnorm` folder); nothing is
+read from the working directory. Without the files those rows are "cannot be decided", saying
+how to make them.
 """
 
 import dataclasses
 import os
-import pathlib
 from collections.abc import Callable
 from typing import Any
 
 from ._rows import ClaimRow
+from ._speed_registry import default_speed_evidence
 
-DEFAULT_SPEED_EVIDENCE = pathlib.Path(__file__).resolve().parents[2] / "experiments" / "results"
+DEFAULT_SPEED_EVIDENCE = default_speed_evidence()
 
 
 @dataclasses.dataclass(frozen=True)

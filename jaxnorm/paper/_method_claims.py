@@ -211,8 +211,8 @@ def computed_claims() -> list[ClaimRow]:
 
 def speed_claims(speed_evidence=None) -> list[ClaimRow]:
     """C7-C10 from the evidence `experiments/speed_claims.py` writes (`speed_c7.json` ...
-    `speed_c10.json`) in the folder `speed_evidence` (default: the checkout's
-    `experiments/results`; see `jaxnorm.paper._speed_claims`), each row with the machine its
+    `speed_c10.json`) in the folder `speed_evidence` (default: the evidence shipped with the
+    package, `jaxnorm.paper.default_speed_evidence()`), each row with the machine its
     evidence file recorded."""
     from ._speed_claims import speed_claim_rows
 
