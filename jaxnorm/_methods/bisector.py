@@ -85,12 +85,21 @@ class _AbstractBisector(AbstractPointwiseInterpolator):
         return self.factor.domain
 
     def bisector(
-        self, na: Float[Array, "3 ..."], nb: Float[Array, "3 ..."], z: Float[Array, "..."]
+        self,
+        na: Float[Array, "3 ..."],
+        nb: Float[Array, "3 ..."],
+        z: Float[Array, "..."],
+        *,
+        antiparallel: bool = True,
     ) -> tuple[Float[Array, "3 ..."], Float[Array, "..."]]:
-        """`((na + nb) f(z), f(z))` with `f` the factor and `z = 2 na.nb` (given); antiparallel
-        ends (`2 + z = 0`) get `any_perpendicular(na)`, the half turn SLERP takes."""
+        """`((na + nb) f(z), f(z))` (eq. 11) with `f` the factor and `z = 2 na.nb` (given);
+        antiparallel ends (`2 + z = 0`) get `any_perpendicular(na)`, the half turn SLERP takes.
+        `antiparallel=False` leaves eq. 11 as printed, without that guard (zero for
+        antiparallel ends): the form the paper's speed claim C8 is about, timed so."""
         inverse = self.factor(z)
         middle = (na + nb) * inverse[None]
+        if not antiparallel:
+            return middle, inverse
         antiparallel = (2 + z) <= tiny(z.dtype)
         return jnp.where(antiparallel[None], any_perpendicular(na), middle), inverse
 

@@ -58,11 +58,16 @@ from ._opcount import method_op_counts as method_op_counts
 from ._opcount import paper_classic_normalize as paper_classic_normalize
 from ._rows import ClaimRow as ClaimRow
 from ._rows import Verdict as Verdict
+from ._speed_claims import judge as judge_speedup
+from ._speed_registry import POINT_BASELINE as POINT_BASELINE
+from ._speed_registry import SPAN_BASELINE as SPAN_BASELINE
 from ._speed_registry import SPEED_COMPARISONS as SPEED_COMPARISONS
 from ._speed_registry import SPEED_ROWS as SPEED_ROWS
 from ._speed_registry import SpeedComparison as SpeedComparison
 from ._speed_registry import SpeedFigure as SpeedFigure
 from ._speed_registry import SpeedRow as SpeedRow
+from ._speed_registry import baseline_label as baseline_label
+from ._speed_registry import claim_labels as claim_labels
 from ._speed_registry import default_speed_evidence as default_speed_evidence
 from ._speed_registry import speed_comparisons as speed_comparisons
 from ._speed_registry import speed_methods as speed_methods

@@ -32,6 +32,7 @@ import jax.numpy as jnp
 
 import jaxnorm
 
+from ._cost_model import CPU_TABLES, point_cost, span_cost
 from ._variants import INTERPOLATORS
 
 Geometry = Literal["span", "point"]
@@ -67,12 +68,13 @@ def evidence_file(claim: str) -> str:
 
 # ------------------------------------------------------------------------------ the methods
 def _midpoint(factor: jaxnorm.AbstractFactor) -> Callable:
-    # eq. 11's midpoint (Nl + Nr) / sqrt(2 + z), z = 2 Nl.Nr: the library's bisector
+    # eq. 11's midpoint (Nl + Nr) / sqrt(2 + z), z = 2 Nl.Nr: the library's bisector, as printed
+    # (no antiparallel guard; neither has the classic normalize(Nl + Nr) it is compared with)
     bisector = jaxnorm.Quadratic(factor).bisector
 
     def normal(na, nb):
         z = 2 * (na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2])
-        return bisector(na, nb, z)[0]
+        return bisector(na, nb, z, antiparallel=False)[0]
 
     return normal
 
@@ -118,7 +120,7 @@ def speed_methods(geometry: Geometry) -> dict[str, Any]:
     raise ValueError(f"`geometry` must be one of {GEOMETRIES}; got {geometry!r}.")
 
 
-def baseline(geometry: Geometry) -> str:
+def baseline_label(geometry: Geometry) -> str:
     """The label every method of `geometry` is timed against (`SPAN_BASELINE`,
     `POINT_BASELINE`)."""
     return {"span": SPAN_BASELINE, "point": POINT_BASELINE}[geometry]
@@ -176,6 +178,32 @@ class SpeedComparison:
             raise ValueError(f"`geometry` must be one of {GEOMETRIES}; got {self.geometry!r}.")
         if not (isinstance(self.paper, int | float) and self.paper > 0):
             raise ValueError(f"`paper` must be a positive speed-up; got {self.paper!r}.")
+
+    def methods(self) -> tuple[Any, Any]:
+        """The slow and the fast method (`speed_methods(geometry)`)."""
+        methods = speed_methods(self.geometry)
+        return methods[self.slow], methods[self.fast]
+
+    def predicted(self, m: int) -> dict[str, dict[str, Any]]:
+        """The cost model's speed-up `t(slow) / t(fast)` on every CPU table of
+        `jaxnorm.paper.CPU_TABLES`, by table name: `{"era", "speedup", "cycles_per_pixel":
+        [slow, fast], "speedup_throughput_bound", "speedup_latency_bound"}`, for spans of `m`
+        pixels (`"span"`) or single normals (`"point"`, `m` unused)."""
+        slow, fast = self.methods()
+        out = {}
+        for cpu in CPU_TABLES:
+            if self.geometry == "span":
+                a, b = span_cost(slow, m, cpu), span_cost(fast, m, cpu)
+            else:
+                a, b = point_cost(slow, cpu), point_cost(fast, cpu)
+            out[cpu.name] = {
+                "era": cpu.era,
+                "speedup": a.cycles_per_pixel / b.cycles_per_pixel,
+                "cycles_per_pixel": [a.cycles_per_pixel, b.cycles_per_pixel],
+                "speedup_throughput_bound": a.throughput_cycles / b.throughput_cycles,
+                "speedup_latency_bound": a.latency_cycles / b.latency_cycles,
+            }
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """The comparison as it is written into each evidence figure."""
