@@ -41,6 +41,7 @@ from ._normals import surface_normal as surface_normal
 from ._normals import vertex_normals as vertex_normals
 from .renderer import BlinnPhong as BlinnPhong
 from .renderer import Capacities as Capacities
+from .renderer import GBuffer as GBuffer
 from .renderer import Light as Light
 from .renderer import Material as Material
 from .renderer import Phong as Phong
@@ -53,3 +54,48 @@ from .renderer import render_views as render_views
 from .renderer import shade as shade
 
 __version__ = _version("jaxnorm")
+
+__all__ = [
+    "__version__",
+    "Camera",
+    "Mesh",
+    "load_mesh",
+    "domain_violation",
+    "interpolate",
+    "normalize",
+    "AbstractInterpolator",
+    "AbstractNormalizer",
+    "Dichotomy",
+    "Quadratic",
+    "EQ8",
+    "EQ9",
+    "Z_DOMAIN",
+    "AbstractFactor",
+    "ExactFactor",
+    "PolynomialFactor",
+    "Linear",
+    "Exact",
+    "Newton",
+    "Taylor",
+    "Slerp",
+    "Spherical",
+    "SphericalRecurrence",
+    "corner_normals",
+    "face_normals",
+    "split_normals",
+    "surface_normal",
+    "vertex_normals",
+    "BlinnPhong",
+    "Capacities",
+    "GBuffer",
+    "Light",
+    "Material",
+    "Phong",
+    "antialias",
+    "capacities",
+    "pixel_normals",
+    "rasterize",
+    "render",
+    "render_views",
+    "shade",
+]

@@ -80,7 +80,8 @@ def test_speed(smoke):
 
 
 def test_speed_claims(smoke, tmp_path):
-    from jaxnorm.paper import _speed_claims
+    from jaxnorm.paper import SPAN_BASELINE, SPEED_ROWS, SpeedFigure, speed_comparisons
+    from jaxnorm.paper._speed_claims import speed_claim_rows
 
     out = smoke("speed_claims.py")
     eras = {cpu.era for cpu in jaxnorm.paper.CPU_TABLES}
@@ -89,10 +90,10 @@ def test_speed_claims(smoke, tmp_path):
         assert data["config"]["smoke"] and data["machine"]["cpu"]
         assert len(data["machine"]["load_average_1min"]) == 2
         figures = {f["key"]: f for f in data["figures"]}
-        wanted = {key for _, c, key, *_ in _speed_claims.ROWS if c == claim}
-        if claim == "C10":
-            wanted = set(_speed_claims.C10_KEYS)
-        assert wanted <= set(figures), (claim, sorted(figures))
+        # every comparison of the registry, written as the contract reads it back
+        assert [f["key"] for f in data["figures"]] == [c.key for c in speed_comparisons(claim)]
+        for f in data["figures"]:
+            assert SpeedFigure.from_dict(f).to_dict() == f
         for f in figures.values():
             for key in ("compute_bound_speedup", "memory_bound_speedup"):
                 assert f[key] > 0 and math.isfinite(f[key]), (claim, f["key"], key)
@@ -101,21 +102,23 @@ def test_speed_claims(smoke, tmp_path):
             assert q1 <= f["compute_bound_speedup"] <= q3, (claim, f["key"])
             assert {v["era"] for v in f["model"].values()} == eras
             assert all(v["speedup"] > 0 for v in f["model"].values())
-        assert data["renderer"]["frame_ms"]["linear"] > 0
+        assert data["renderer"]["frame_ms"][SPAN_BASELINE] > 0
         # the claim rows read this evidence once it is not marked as a smoke run
         data["config"]["smoke"] = False
         (tmp_path / f"speed_{claim.lower()}.json").write_text(json.dumps(data))
-    rows = {r["id"]: r for r in _speed_claims.speed_claim_rows(tmp_path)}
-    assert set(rows) == {r[0] for r in _speed_claims.ROWS} | {"C10"}
+    rows = {r["id"]: r for r in speed_claim_rows(tmp_path)}
+    assert set(rows) == {r.id for r in SPEED_ROWS} | {"C10"}
     for row in rows.values():
         assert row["verdict"] in ("holds", "fails"), row
         assert data["machine"]["cpu"] in row["measured"]["summary"]
     assert "| C10: quadratic[eq9] |" in (out / "speed_claims.md").read_text()
     sweep = load(out, "speed_sweep.json")
     readings = {(r["method"], r["reading"]) for r in sweep["kernels"]}
-    assert {("linear", "compute"), ("linear", "memory"), ("spherical_recurrence", "compute")} <= (
-        readings
-    )
+    assert {
+        (SPAN_BASELINE, "compute"),
+        (SPAN_BASELINE, "memory"),
+        ("spherical_recurrence", "compute"),
+    } <= readings
     assert all(r["median_ms"] > 0 for r in sweep["kernels"])
     assert {r["era"] for r in sweep["model"]} == eras
     assert_png(out / "speed_sweep.png")

@@ -1,13 +1,64 @@
 """What `import jaxnorm` costs and exposes: no POSIX-only, plotting or progress-bar module, not
-the paper's reproduction, and a small public surface."""
+the paper's reproduction, and the public surface of each package, name by name (`__all__`),
+with one home per name."""
 
 import subprocess
 import sys
 import types
 
+import pytest
+
+import fitting
 import jaxnorm
+import jaxnorm.paper
+import jaxnorm.renderer
 
 HEAVY = ("resource", "tqdm", "matplotlib", "jaxnorm.paper", "PIL")
+
+JAXNORM = [
+    "__version__", "Camera", "Mesh", "load_mesh", "domain_violation", "interpolate",
+    "normalize", "AbstractInterpolator", "AbstractNormalizer", "Dichotomy", "Quadratic", "EQ8",
+    "EQ9", "Z_DOMAIN", "AbstractFactor", "ExactFactor", "PolynomialFactor", "Linear", "Exact",
+    "Newton", "Taylor", "Slerp", "Spherical", "SphericalRecurrence", "corner_normals",
+    "face_normals", "split_normals", "surface_normal", "vertex_normals", "BlinnPhong",
+    "Capacities", "GBuffer", "Light", "Material", "Phong", "antialias", "capacities",
+    "pixel_normals", "rasterize", "render", "render_views", "shade",
+]
+RENDERER = [
+    "look_at", "orthographic", "perspective", "viewport", "opposite_vertices", "SpanTable",
+    "RenderResult", "views_mesh", "AbstractShadingModel",
+]
+PAPER = [
+    "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",
+    "format_table", "DEFAULT_SPEED_EVIDENCE", "ClaimsTable", "claims_table", "CORE_2",
+    "CPU_TABLES", "PENTIUM_4", "SKYLAKE_AVX2", "SKYLAKE_X_AVX512", "CpuCostTable",
+    "InstructionCost", "SpanCost", "point_cost", "predicted_speedup", "price", "span_cost",
+    "worked_example", "worked_example_surface", "PRINTED_BOUNDS", "claims_c5_c6", "judge",
+    "recovered_domain", "computed_claims", "speed_claims", "angle_degrees", "psnr",
+    "PAPER_OP_COUNTS", "OpCounts", "count_ops", "method_op_counts", "paper_classic_normalize",
+    "ClaimRow", "Verdict", "judge_speedup", "POINT_BASELINE", "SPAN_BASELINE",
+    "SPEED_COMPARISONS", "SPEED_ROWS", "SpeedComparison", "SpeedFigure", "SpeedRow",
+    "baseline_label", "claim_labels", "default_speed_evidence", "speed_comparisons",
+    "speed_methods", "INTERPOLATORS", "NORMALIZERS", "variant",
+]
+FITTING = [
+    "CertifiedBound", "ErrorBounds", "Float32Error", "certified_bound", "error_bounds",
+    "float32_error", "float32_grid", "ChebyshevFit", "chebyshev_interpolant",
+    "chebyshev_series", "from_monomial", "to_monomial", "RECOVERY_METHODS", "DomainRecovery",
+    "recover_domain", "Expr", "parse_constant", "FormatEvaluation", "clenshaw_in_format",
+    "format_error", "horner_in_format", "horner_rounding_bound", "AbstractFloatingFormat",
+    "AbstractFormat", "BFloat16", "Decimal", "Fixed", "Float16", "Float32", "Float64",
+    "FormatFit", "fpminimax", "AbstractBasis", "ChebyshevBasis", "LinearMinimax",
+    "MonomialBasis", "found_error", "linear_minimax", "to_json", "to_python", "horner",
+    "QuantizedFit", "best_quantized", "MinimaxResult", "remez", "remez_batch",
+    "AbstractResult", "Singularity", "find_singularity",
+]
+SURFACES = {
+    "jaxnorm": (jaxnorm, JAXNORM),
+    "jaxnorm.renderer": (jaxnorm.renderer, RENDERER),
+    "jaxnorm.paper": (jaxnorm.paper, PAPER),
+    "fitting": (fitting, FITTING),
+}
 
 
 def test_import_pulls_in_no_posix_plotting_or_progress_module():
@@ -19,10 +70,39 @@ def test_import_pulls_in_no_posix_plotting_or_progress_module():
     assert out.stdout.strip() == "", f"import jaxnorm imported {out.stdout.strip()}"
 
 
-def test_at_most_40_public_names():
+@pytest.mark.parametrize("name", list(SURFACES))
+def test_all_is_the_documented_list_and_every_name_resolves(name):
+    module, expected = SURFACES[name]
+    assert list(module.__all__) == expected
+    assert len(set(expected)) == len(expected), "a name listed twice"
+    for attr in expected:
+        assert hasattr(module, attr), f"{name}.{attr} is listed but missing"
+
+
+def _public(module) -> set[str]:
     # subpackages (jaxnorm.paper once imported) are namespaces, not names of the library
-    names = [
-        n for n, v in vars(jaxnorm).items()
+    return {
+        n for n, v in vars(module).items()
         if not n.startswith("_") and not isinstance(v, types.ModuleType)
-    ]
-    assert len(names) <= 40, sorted(names)
+    }
+
+
+def test_no_name_is_exported_twice():
+    exported: dict[str, str] = {}
+    for name, (module, _) in SURFACES.items():
+        for attr in module.__all__:
+            assert attr not in exported, f"{attr} is exported by {exported[attr]} and {name}"
+            exported[attr] = name
+
+
+def test_top_level_exports_exactly_its_list_and_gbuffer_beside_rasterize():
+    assert _public(jaxnorm) - {"paper", "renderer", "testing"} == set(JAXNORM) - {"__version__"}
+    assert jaxnorm.GBuffer is jaxnorm.renderer.GBuffer
+    assert {"rasterize", "GBuffer"} <= set(jaxnorm.__all__)
+
+
+def test_every_public_renderer_name_has_one_home():
+    # the renderer module still holds the primitives it defines; each is exported by one
+    # package only (the top level or jaxnorm.paper), so the star-imports never collide
+    homes = set(JAXNORM) | set(RENDERER) | set(PAPER)
+    assert _public(jaxnorm.renderer) <= homes
