@@ -13,6 +13,12 @@ def add_parser(subparsers) -> None:
         help="the paper's claims, each with a verdict (holds / fails / cannot be decided)",
         description="Re-check the paper's claims and print a verdict and the evidence for each.",
     )
+    parser.add_argument(
+        "claims",
+        nargs="*",
+        metavar="CLAIM",
+        help="only these claims (C1 ... C10), computing only their evidence (default: all)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--fine", action="store_true", help="finer scans (slower)")
     parser.add_argument(
@@ -84,7 +90,9 @@ def run(args: argparse.Namespace) -> int:
     evidence = DEFAULT_SPEED_EVIDENCE if args.speed_evidence is None else args.speed_evidence
     if args.speed_evidence is not None and not os.path.isdir(args.speed_evidence):
         raise ValueError(f"--speed-evidence {args.speed_evidence!r} is not a folder")
-    table = claims_table(speed_evidence=evidence, fine=args.fine).to_dict()
+    table = claims_table(
+        speed_evidence=evidence, fine=args.fine, claims=args.claims or None
+    ).to_dict()
     if args.json:
         print(to_json(table, indent=2))
         return 0

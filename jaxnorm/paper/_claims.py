@@ -18,7 +18,7 @@ how to make them.
 
 import dataclasses
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from ._rows import ClaimRow
@@ -79,12 +79,20 @@ def _speed_rows(*, speed_evidence, fine: bool) -> tuple[list[ClaimRow], dict | N
     return speed_claims(speed_evidence), None
 
 
-# Producers in any order; each takes the keywords `speed_evidence` and `fine`.
-_PRODUCERS: list[Callable[..., tuple[list[ClaimRow], dict | None]]] = [
-    _fitting_rows,
-    _method_rows,
-    _speed_rows,
+# Producers in any order, each with the claims its rows are about; each takes the keywords
+# `speed_evidence` and `fine`.
+_PRODUCERS: list[tuple[tuple[str, ...], Callable[..., tuple[list[ClaimRow], dict | None]]]] = [
+    (("C5", "C6"), _fitting_rows),
+    (("C1", "C2", "C3", "C4", "C9"), _method_rows),
+    (("C7", "C8", "C9", "C10"), _speed_rows),
 ]
+CLAIMS: tuple[str, ...] = tuple(f"C{k}" for k in range(1, 11))
+
+
+def _claim_of(row: ClaimRow) -> str:
+    # "C7 (vs classic normalization)" -> "C7"
+    number = _claim_number(row)[0]
+    return f"C{number}"
 
 
 def _claim_number(row: ClaimRow) -> tuple[int, str]:
@@ -101,6 +109,7 @@ def claims_table(
     *,
     speed_evidence: str | os.PathLike | None = DEFAULT_SPEED_EVIDENCE,
     fine: bool = False,
+    claims: Sequence[str] | None = None,
 ) -> ClaimsTable:
     """Every claim verdict the toolkit can produce now.
 
@@ -110,22 +119,31 @@ def claims_table(
       writes (full runs; a `--smoke` run is not evidence), judged for C7-C10. Default
       `DEFAULT_SPEED_EVIDENCE`; missing files leave those claims undecided.
     - `fine`: finer scans (slower), as the experiment scripts use.
+    - `claims`: only these claims (`"C1"` ... `"C10"`; every row of each, e.g. both C9 rows),
+      computing only their evidence; default every claim.
 
     **Returns:**
 
-    A `ClaimsTable`. Raises `ValueError` if a producer returns something other than
-    `ClaimRow`s.
+    A `ClaimsTable`. Raises `ValueError` for an unknown claim, or if a producer returns
+    something other than `ClaimRow`s.
 
     Enable float64 first (`jax.config.update("jax_enable_x64", True)`) for the float64
     figures of C3, C4 and C9.
     """
+    wanted = CLAIMS if claims is None else tuple(claims)
+    unknown = [c for c in wanted if c not in CLAIMS]
+    if unknown or not wanted:
+        raise ValueError(f"Unknown claims {unknown or wanted!r}; the claims are {CLAIMS}.")
     rows: list[ClaimRow] = []
     domain = None
-    for producer in _PRODUCERS:
+    for covered, producer in _PRODUCERS:
+        if not set(covered) & set(wanted):
+            continue
         produced, recovered = producer(speed_evidence=speed_evidence, fine=fine)
         for row in produced:
             if not isinstance(row, ClaimRow):
                 raise ValueError(f"A claim producer returned {type(row).__name__}, not ClaimRow.")
+        produced = [row for row in produced if _claim_of(row) in wanted]
         rows.extend(produced)
         domain = recovered if recovered is not None else domain
     rows.sort(key=_claim_number)

@@ -92,7 +92,7 @@ def test_cli_errors(capsys, argv, message):
     assert code == 2 and message in err
 
 
-def test_claims_aggregator_validates_and_sorts(monkeypatch):
+def test_claims_aggregator_validates_sorts_and_selects(monkeypatch):
     from jaxnorm.paper import ClaimRow, Verdict
 
     def row(id):
@@ -102,18 +102,35 @@ def test_claims_aggregator_validates_and_sorts(monkeypatch):
         del speed_evidence, fine
         return [row("C10"), row("C2"), row("C9 (speed)")], {"extra": 1}
 
-    monkeypatch.setattr(claims, "_PRODUCERS", [rows])
-    table = claims.claims_table()
-    assert [r.id for r in table.rows] == ["C2", "C9 (speed)", "C10"]
+    def never(*, speed_evidence, fine):
+        raise AssertionError("a producer of unselected claims ran")
+
+    monkeypatch.setattr(claims, "_PRODUCERS", [(("C2", "C9", "C10"), rows), (("C5",), never)])
+    table = claims.claims_table(claims=["C9", "C10"])
+    assert [r.id for r in table.rows] == ["C9 (speed)", "C10"]
     assert table.recovered_domain == {"extra": 1}
+    with pytest.raises(ValueError, match="C11"):
+        claims.claims_table(claims=["C11"])
 
     def bad(*, speed_evidence, fine):
         del speed_evidence, fine
         return [dict(id="C1", verdict="holds")], None
 
-    monkeypatch.setattr(claims, "_PRODUCERS", [bad])
+    monkeypatch.setattr(claims, "_PRODUCERS", [(("C1",), bad)])
     with pytest.raises(ValueError, match="ClaimRow"):
         claims.claims_table()
+
+
+def test_claims_judges_a_users_own_speed_evidence(capsys, tmp_path):
+    # `--speed-evidence DIR`: the rows read DIR, not the shipped evidence
+    (tmp_path / "speed_c9.json").write_text('{"config": {}, "figures": []}')
+    code, out, _ = _run(capsys, "claims", "C10", "--json", "--speed-evidence", str(tmp_path))
+    assert code == 0
+    (row,) = json.loads(out)["rows"]
+    assert row["id"] == "C10" and row["verdict"] == "cannot be decided"
+    assert "--speed-evidence" in row["measured"]
+    code, _, err = _run(capsys, "claims", "C11")
+    assert code == 2 and "jaxnorm claims: error: Unknown claims ['C11']" in err
 
 
 def test_judge_uses_printed_precision():
