@@ -78,7 +78,7 @@ SHARED_PROGRAM_FILES = {
         "tests/fitting/",
         "tests/cli/test_cli_fit.py",
         "tests/cli/test_cli_formats.py",
-        "tests/cli/test_fit_bad_input.py",
+        "tests/cli/test_cli_fitting_bad_input.py",
         "tests/testing/test_error_bound.py",
     ),
 }

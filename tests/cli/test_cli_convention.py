@@ -4,30 +4,10 @@ stderr, exit status 2, no traceback; internal errors exit 1 and say they are bug
 import json
 
 import pytest
+from cli_contract import assert_one_line_error, run
 
 import fitting
 from jaxnorm._cli import main
-from jaxnorm._cli._json import dumps
-
-
-def _run(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def assert_one_line_error(code, err, command, *fragments):
-    assert code == 2, err
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert (
-        lines[0].startswith(f"jaxnorm {command}: error: ")
-        if command
-        else lines[0].startswith("jaxnorm: error: ")
-    )
-    assert "Traceback" not in err
-    for fragment in fragments:
-        assert fragment in lines[0], lines[0]
 
 
 @pytest.mark.parametrize(
@@ -58,14 +38,14 @@ def test_value_and_os_errors_are_one_line(capsys, monkeypatch):
         raise ValueError("first line\nsecond line")
 
     monkeypatch.setattr(fitting, "remez", broken)
-    code, _, err = _run(capsys, "fit", "--function", "z", "--domain", "0,1", "--degree", "1")
+    code, _, err = run(capsys, "fit", "--function", "z", "--domain", "0,1", "--degree", "1")
     assert_one_line_error(code, err, "fit", "first line second line")
 
     def unreadable(*args, **kwargs):
         raise PermissionError(13, "Permission denied", "/no/such/place.png")
 
     monkeypatch.setattr(fitting, "remez", unreadable)
-    code, _, err = _run(capsys, "fit", "--function", "z", "--domain", "0,1", "--degree", "1")
+    code, _, err = run(capsys, "fit", "--function", "z", "--domain", "0,1", "--degree", "1")
     assert_one_line_error(code, err, "fit", "/no/such/place.png", "Permission denied")
 
 
@@ -75,7 +55,7 @@ def test_internal_errors_say_bug_and_exit_1(capsys, monkeypatch):
 
     monkeypatch.setattr(fitting, "remez", bug)
     monkeypatch.delenv("JAXNORM_TRACEBACK", raising=False)
-    code, _, err = _run(capsys, "fit", "--function", "z", "--domain", "0,1", "--degree", "1")
+    code, _, err = run(capsys, "fit", "--function", "z", "--domain", "0,1", "--degree", "1")
     assert code == 1 and len(err.strip().splitlines()) == 1
     assert "internal error (KeyError" in err and "bug" in err and "Traceback" not in err
     monkeypatch.setenv("JAXNORM_TRACEBACK", "1")
@@ -84,7 +64,7 @@ def test_internal_errors_say_bug_and_exit_1(capsys, monkeypatch):
 
 
 def test_strict_json_writes_null_with_reasons():
-    text = dumps(
+    text = fitting.to_json(
         {"a": float("inf"), "b": [1.0, float("nan")], "c": {"d": -float("inf")}, "e": 2},
         {"a": "infinite: f vanishes"},
     )
@@ -96,4 +76,17 @@ def test_strict_json_writes_null_with_reasons():
         "b[1]": "undefined (NaN)",
         "c.d": "-infinity",
     }
-    assert "null_reasons" not in json.loads(dumps({"a": 1.0}))
+    assert "null_reasons" not in json.loads(fitting.to_json({"a": 1.0}))
+
+
+def test_the_one_encoder_converts_arrays_rounds_on_request_and_keeps_its_key():
+    import jax.numpy as jnp
+    import numpy as np
+
+    data = {"x": jnp.array([1.0, jnp.inf]), "n": np.int64(3), "t": (np.float32(0.5),)}
+    assert json.loads(fitting.to_json(data)) == {
+        "x": [1.0, None], "n": 3, "t": [0.5], "null_reasons": {"x[1]": "+infinity"}
+    }
+    assert json.loads(fitting.to_json({"p": 3.14159265}, significant=3)) == {"p": 3.14}
+    with pytest.raises(ValueError, match="null_reasons"):
+        fitting.to_json({"null_reasons": {}})

@@ -5,20 +5,14 @@ import math
 
 import numpy as np
 import pytest
+from cli_contract import run
 
 import fitting
 import jaxnorm.paper._claims as claims
-from jaxnorm._cli import main
-
-
-def _run(capsys, *argv):
-    code = main(list(argv))
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_fit_json(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -39,7 +33,7 @@ def test_fit_json(capsys):
 
 
 def test_fit_table_and_relative(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -54,7 +48,7 @@ def test_fit_table_and_relative(capsys):
 
 
 def test_bounds_json(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -88,7 +82,7 @@ def test_bounds_json(capsys):
     ],
 )
 def test_cli_errors(capsys, argv, message):
-    code, _, err = _run(capsys, *argv)
+    code, _, err = run(capsys, *argv)
     assert code == 2 and message in err
 
 
@@ -124,12 +118,12 @@ def test_claims_aggregator_validates_sorts_and_selects(monkeypatch):
 def test_claims_judges_a_users_own_speed_evidence(capsys, tmp_path):
     # `--speed-evidence DIR`: the rows read DIR, not the shipped evidence
     (tmp_path / "speed_c9.json").write_text('{"config": {}, "figures": []}')
-    code, out, _ = _run(capsys, "claims", "C10", "--json", "--speed-evidence", str(tmp_path))
+    code, out, _ = run(capsys, "claims", "C10", "--json", "--speed-evidence", str(tmp_path))
     assert code == 0
     (row,) = json.loads(out)["rows"]
     assert row["id"] == "C10" and row["verdict"] == "cannot be decided"
     assert "--speed-evidence" in row["measured"]
-    code, _, err = _run(capsys, "claims", "C11")
+    code, _, err = run(capsys, "claims", "C11")
     assert code == 2 and "jaxnorm claims: error: Unknown claims ['C11']" in err
 
 

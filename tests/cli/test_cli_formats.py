@@ -2,36 +2,21 @@
 printed as C / GLSL source, with every error the shader sees; large float32 ranges and ranges
 through 0 answered (issue 9, class 5)."""
 
-import json
 import math
 
 import numpy as np
 import pytest
+from cli_contract import run, strict_json
 
 import fitting
-from jaxnorm._cli import main
-
-
-def _run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _strict_json(text):
-    def reject(token):
-        raise AssertionError(f"non-strict JSON token {token}")
-
-    return json.loads(text, parse_constant=reject)
-
 
 EQ9 = ["--function", "1/sqrt(2+z)", "--domain", "sqrt(2),2"]
 
 
 def test_fit_float16_json_is_source_ready(capsys):
-    code, out, _ = _run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float16", "--json")
+    code, out, _ = run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float16", "--json")
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     f16 = fitting.Float16()
     for c, (name, literal) in zip(data["coefficients"], data["literals"].items()):
         assert f16.contains(c) and float.fromhex(literal["hex"]) == c
@@ -52,7 +37,7 @@ def test_fit_float16_json_is_source_ready(capsys):
 
 
 def test_fit_odd_monomials_with_a_fixed_coefficient(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -69,7 +54,7 @@ def test_fit_odd_monomials_with_a_fixed_coefficient(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     c = data["coefficients"]
     assert c[1] == 1.0 and c[0] == c[2] == c[4] == 0.0 and len(c) == 6
     assert data["monomials"] == [1, 3, 5] and data["fixed"] == {"c1": 1.0}
@@ -77,7 +62,7 @@ def test_fit_odd_monomials_with_a_fixed_coefficient(capsys):
 
 
 def test_fit_chebyshev_basis_reports_clenshaw_in_the_format(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -93,7 +78,7 @@ def test_fit_chebyshev_basis_reports_clenshaw_in_the_format(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     best = data["errors"]["best"]
     assert data["basis"] == "chebyshev" and best["evaluation"] == "Clenshaw"
     assert best["horner_method"] == "exhaustive" and best["horner_checked"] == 15361
@@ -104,7 +89,7 @@ def test_fit_chebyshev_basis_reports_clenshaw_in_the_format(capsys):
 
 
 def test_fit_weight_function_and_float16_always_exhaustive(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -122,7 +107,7 @@ def test_fit_weight_function_and_float16_always_exhaustive(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     assert data["weight"] == "weighted by 1/sqrt(z)"
     # The weighted error is what was minimised: |f - p| / sqrt(z) = relative error of sqrt.
     objective = data["objective"]
@@ -130,12 +115,12 @@ def test_fit_weight_function_and_float16_always_exhaustive(capsys):
     assert objective["best"] == pytest.approx(data["errors"]["best"]["reals_found_rel"], rel=1e-6)
     # float16 has fewer than 2^16 values: always checked exhaustively, whatever the limit.
     assert data["errors"]["best"]["horner_method"] == "exhaustive"
-    code, _, err = _run(capsys, "fit", *EQ9, "--degree", "2", "--weight", "1/z")
+    code, _, err = run(capsys, "fit", *EQ9, "--degree", "2", "--weight", "1/z")
     assert code == 2 and "add --format" in err
 
 
 def test_fit_table_prints_every_error(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -173,16 +158,16 @@ def test_fit_table_prints_every_error(capsys):
     ],
 )
 def test_fit_format_errors(capsys, extra, message):
-    code, _, err = _run(capsys, "fit", *EQ9, *extra)
+    code, _, err = run(capsys, "fit", *EQ9, *extra)
     assert code == 2 and message in err and "Traceback" not in err
 
 
 def test_bounds_format_reports_rounding_and_is_exhaustive(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys, "bounds", *EQ9, "--coeffs", "0.681,-0.119,0.014", "--format", "float16", "--json"
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     assert data["not_representable"] == ["c0", "c1", "c2"]
     f16 = fitting.Float16()
     assert data["stored_coefficients"] == [float(f16.round(c)) for c in (0.681, -0.119, 0.014)]
@@ -192,7 +177,7 @@ def test_bounds_format_reports_rounding_and_is_exhaustive(capsys):
 def test_bounds_over_all_of_float32_zero_to_one(capsys):
     # Issue 9 class 5: 1.07e9 float32 values, refused before; now sampled per binade and said so,
     # beside a certified bound for the float32 evaluation.
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -206,7 +191,7 @@ def test_bounds_over_all_of_float32_zero_to_one(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     shader = data["shader"]
     assert (
         shader["horner_method"] == "sampled"
@@ -219,7 +204,7 @@ def test_bounds_over_all_of_float32_zero_to_one(capsys):
 
 
 def test_bounds_through_zero_and_exhaustive_on_request(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -231,9 +216,9 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
         "32",
         "--json",
     )
-    assert code == 0 and _strict_json(out)["float32_method"] == "sampled"
+    assert code == 0 and strict_json(out)["float32_method"] == "sampled"
     a, b = 0.5, 0.5 + 2**-12  # 2049 float32 values: exhaustive, against numpy float32 Horner
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -243,7 +228,7 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
         "0,1,0,-0.1666",
         "--json",
     )
-    data = _strict_json(out)
+    data = strict_json(out)
     z = fitting.Float32().values(a, b).astype(np.float32)
     p = np.float32(0)
     for c in np.float32([0, 1, 0, -0.1666])[::-1]:

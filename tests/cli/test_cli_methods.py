@@ -2,10 +2,10 @@
 the method object it names, and bad names are one-line errors."""
 
 import pytest
+from cli_contract import error
 
 import jaxnorm
 import jaxnorm.paper
-from jaxnorm._cli import main
 from jaxnorm._cli.methods import parse_interpolator
 
 EXTRA = (
@@ -47,8 +47,6 @@ def test_bad_names(spec, message):
 
 
 def test_render_reports_a_bad_method_without_traceback(capsys):
-    code = main(["render", "--builtin", "icosphere:0", "--width", "8", "--height", "8",
-                 "--method", "dichotomy:eq10"])
-    err = capsys.readouterr().err
-    assert code == 2 and "jaxnorm render: error:" in err and "unknown factor" in err
-    assert "Traceback" not in err
+    line = error(capsys, "render", "--builtin", "icosphere:0", "--width", "8", "--height", "8",
+                 "--method", "dichotomy:eq10")
+    assert "unknown factor" in line

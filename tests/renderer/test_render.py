@@ -424,7 +424,7 @@ def test_cli_render_npy_bench_and_compare(tmp_path, capsys):
     from jaxnorm._cli import main
 
     png, npy = tmp_path / "out.png", tmp_path / "out.npy"
-    # 8x8, as in test_cli_render_errors: the same capacities and programs.
+    # 8x8, as in test_cli_render_bad_input: the same capacities and programs.
     common = ["render", "--builtin", "icosphere:1", "--width", "8", "--height", "8"]
     # dichotomy:eq9 is also on the comparison sheet below: one compilation for both renders.
     assert main(common + ["--method", "dichotomy:eq9", "-o", str(png), "--npy", str(npy),

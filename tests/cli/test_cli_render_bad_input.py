@@ -1,5 +1,6 @@
 """Bad input to `jaxnorm render` and to mesh loading: one line `jaxnorm render: error: ...` on
-stderr, exit status 2, no traceback, and no work done before the check (nothing written).
+stderr, exit status 2, no traceback, nothing printed and no work done before the check (nothing
+written; `cli_contract.error`).
 
 Mesh files are tiny files written to a temporary directory; renders are 8x8 pixels.
 """
@@ -9,25 +10,11 @@ import os
 import numpy as np
 import pytest
 import trimesh
+from cli_contract import error, run
 
 import jaxnorm
-from jaxnorm._cli import main
 
 TINY = ["--width", "8", "--height", "8"]
-
-
-def _render_error(capsys, *argv, output=None):
-    """Run `jaxnorm render argv...`; return its one error line (asserting the convention)."""
-    code = main(["render", *argv])
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert code == 2, captured.err
-    assert len(lines) == 1, captured.err
-    assert lines[0].startswith("jaxnorm render: error: "), lines[0]
-    assert "Traceback" not in captured.err and "wrote" not in captured.out
-    if output is not None:
-        assert not os.path.exists(output)  # refused before any work
-    return lines[0]
 
 
 def _obj(tmp_path, name: str, text: str | bytes) -> str:
@@ -76,11 +63,11 @@ def test_mesh_file_failures_are_one_line_naming_the_file(tmp_path, name, content
 def test_mesh_file_failures_through_the_cli(tmp_path, capsys):
     output = str(tmp_path / "out.png")
     path = _obj(tmp_path, "nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 1 3 4\n")
-    line = _render_error(capsys, path, *TINY, "-o", output, output=output)
+    line = error(capsys, "render", path, *TINY, "-o", output, output=output)
     assert "nan.obj" in line and "NaN" in line
-    line = _render_error(capsys, str(tmp_path), *TINY, "-o", output, output=output)
+    line = error(capsys, "render", str(tmp_path), *TINY, "-o", output, output=output)
     assert "is a directory" in line
-    line = _render_error(capsys, str(tmp_path / "missing.obj"), *TINY, "-o", output)
+    line = error(capsys, "render", str(tmp_path / "missing.obj"), *TINY, "-o", output)
     assert "missing.obj" in line and "neither an existing mesh file" in line
 
 
@@ -111,7 +98,7 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys, monkeypatch,
 
     monkeypatch.setattr(jaxnorm, "load_mesh", no_work)
     flags = [flag.replace("{tmp}", str(tmp_path)) for flag in flags]
-    line = _render_error(capsys, "--builtin", "icosphere:1", *TINY, *flags)
+    line = error(capsys, "render", "--builtin", "icosphere:1", *TINY, *flags)
     assert fragment.replace("{tmp}", str(tmp_path)) in line, line
 
 
@@ -137,7 +124,7 @@ def test_output_paths_are_checked_before_any_work(tmp_path, capsys, monkeypatch,
 def test_sizes_and_options_are_refused_up_front(tmp_path, capsys, flags, fragments):
     output = str(tmp_path / "x.png")
     argv = ["--builtin", "icosphere:1", *TINY, "-o", output, *flags]
-    line = _render_error(capsys, *argv, output=output)
+    line = error(capsys, "render", *argv, output=output)
     for fragment in fragments:
         assert fragment in line, line
 
@@ -149,12 +136,11 @@ def test_memory_estimate_refuses_with_the_estimate(tmp_path, capsys, monkeypatch
     # and a 1.3 million face built-in mesh are refused before anything is allocated.
     monkeypatch.setattr(jaxnorm._memory, "available_memory", lambda: 300 * 2**20)
     output = str(tmp_path / "x.png")
-    line = _render_error(
-        capsys, "--builtin", "icosphere:1", "--width", "8192", "--height", "8192", "-o", output
-    )
+    big = ["--width", "8192", "--height", "8192"]
+    line = error(capsys, "render", "--builtin", "icosphere:1", *big, "-o", output)
     assert "8192x8192 render needs about 2.1 GiB" in line
     assert "300.0 MiB available" in line and "--width" in line
-    line = _render_error(capsys, "--builtin", "icosphere:8", *TINY, "-o", output)
+    line = error(capsys, "render", "--builtin", "icosphere:8", *TINY, "-o", output)
     assert "icosphere:8" in line and "MiB available" in line and "smaller detail" in line
 
 
@@ -178,7 +164,7 @@ def test_memory_estimate_refuses_with_the_estimate(tmp_path, capsys, monkeypatch
 )
 def test_bad_material_light_and_camera_values(tmp_path, capsys, flags, fragment):
     output = str(tmp_path / "x.png")
-    line = _render_error(capsys, "--builtin", "icosphere:1", *TINY, "-o", output, *flags)
+    line = error(capsys, "render", "--builtin", "icosphere:1", *TINY, "-o", output, *flags)
     assert fragment in line, line
 
 
@@ -187,12 +173,12 @@ def test_bad_material_light_and_camera_values(tmp_path, capsys, flags, fragment)
 
 def test_far_eye_is_not_reported_as_parallel_up(tmp_path, capsys):
     output = str(tmp_path / "x.png")
-    argv = ["render", "--builtin", "icosphere:1", *TINY, "-o", output, "--eye", "0,0,1e30"]
-    assert main(argv) == 0
-    captured = capsys.readouterr()
-    assert "parallel" not in captured.err
+    argv = ["--builtin", "icosphere:1", *TINY, "-o", output, "--eye", "0,0,1e30"]
+    code, out, err = run(capsys, "render", *argv)
+    assert code == 0
+    assert "parallel" not in err
     # Nothing is in view (the sphere is 1e30 away, far is 100): said, not silent.
-    assert "0 pixels covered" in captured.out and "note: no pixel is covered" in captured.err
+    assert "0 pixels covered" in out and "note: no pixel is covered" in err
     assert os.path.exists(output)
 
 
@@ -208,9 +194,9 @@ def test_far_scaled_scene_renders_like_the_unit_scene(tmp_path, capsys):
         argv = [str(mesh), *TINY, "-o", str(tmp_path / f"x{s}.png"), "--npy", npy]
         argv += ["--eye", f"0,0,{3 * scale:g}", "--near", f"{0.1 * scale:g}"]
         argv += ["--far", f"{100 * scale:g}", "--light", f"{2 * scale:g},{2 * scale:g},{s}"]
-        assert main(["render", *argv]) == 0, capsys.readouterr().err
+        code, _, err = run(capsys, "render", *argv)
+        assert code == 0, err
         images.append(np.load(npy))
-    capsys.readouterr()
     assert (images[0].sum(-1) > 0).sum() > 10
     np.testing.assert_allclose(images[1], images[0], atol=1e-4)
 
@@ -218,9 +204,9 @@ def test_far_scaled_scene_renders_like_the_unit_scene(tmp_path, capsys):
 def test_huge_coordinates_are_refused_with_the_limit(tmp_path, capsys):
     output = str(tmp_path / "x.png")
     path = _obj(tmp_path, "huge.obj", "v 0 0 0\nv 3e38 0 0\nv 0 1 0\nf 1 2 3\n")
-    line = _render_error(capsys, path, *TINY, "-o", output, output=output)
+    line = error(capsys, "render", path, *TINY, "-o", output, output=output)
     assert "huge.obj" in line and "largest coordinate" in line and "rescale" in line
     # Beyond the coordinate limit of float64 too (the suite runs with x64 on).
     argv = ["--builtin", "icosphere:1", *TINY, "-o", output, "--eye", "0,0,1e307"]
-    line = _render_error(capsys, *argv, output=output)
+    line = error(capsys, "render", *argv, output=output)
     assert "`eye`" in line
