@@ -20,7 +20,8 @@ Options:
   test items (`jaxnorm.testing.claims_suite`); every verdict is printed in the terminal
   summary.
 - `--jaxnorm-evidence DIR`: the directory holding the speed evidence the speed claims are
-  judged from (default: the results shipped with the checkout, if any).
+  judged from (default: the evidence shipped with jaxnorm,
+  `jaxnorm.paper.default_speed_evidence()`).
 
 Disable it with `-p no:jaxnorm`.
 """
@@ -45,7 +46,9 @@ def pytest_addoption(parser):
         "--jaxnorm-evidence",
         metavar="DIR",
         default=None,
-        help="directory with the speed evidence (speed.json) the speed claims are judged from",
+        help="directory with the speed evidence (speed_c7.json ... speed_c10.json, written by "
+        "experiments/speed_claims.py) the speed claims are judged from (default: the evidence "
+        "shipped with jaxnorm)",
     )
 
 

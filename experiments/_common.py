@@ -20,8 +20,9 @@ DEFAULT_OUT = os.path.join("experiments", "results")
 # The lab notebook line every result file carries about the hardware situation of this project.
 SHARED_MACHINE_NOTE = (
     "CPU only (no GPU was available in the session that produced these files); the 2 cores were "
-    "shared with other processes, so absolute times are noisy; ratios come from interleaved "
-    "side-by-side runs (`_timing.time_side_by_side`), which expose every method to the same noise."
+    "shared with other processes, so absolute times are noisy; ratios come from paired runs "
+    "(`_timing.time_paired`: every kernel timed between two samples of its baseline in every "
+    "round, the speed-up the median of the per-round ratios)."
 )
 
 

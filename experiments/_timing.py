@@ -66,32 +66,6 @@ def time_jitted(fn: Callable, *args: Any, repeats: int = 20, warmup: int = 2) ->
     return Timing(compile_s, statistics.median(samples), min(samples), max(samples), repeats)
 
 
-def time_side_by_side(
-    fns: dict[str, Callable], *args: Any, repeats: int = 20, warmup: int = 2
-) -> dict[str, Timing]:
-    """Time several functions of the same arguments, interleaving their calls round by round so
-    that machine noise hits all of them alike; ratios of the medians are then meaningful."""
-    if repeats < 1:
-        raise ValueError(f"`repeats` must be at least 1; got {repeats}.")
-    compiled, compile_s = {}, {}
-    for name, fn in fns.items():
-        start = time.perf_counter()
-        compiled[name] = jax.jit(fn).lower(*args).compile()
-        compile_s[name] = time.perf_counter() - start
-        for _ in range(warmup):
-            jax.block_until_ready(compiled[name](*args))
-    samples: dict[str, list[float]] = {name: [] for name in fns}
-    for _ in range(repeats):
-        for name, call in compiled.items():
-            start = time.perf_counter()
-            jax.block_until_ready(call(*args))
-            samples[name].append(time.perf_counter() - start)
-    return {
-        name: Timing(compile_s[name], statistics.median(s), min(s), max(s), repeats)
-        for name, s in samples.items()
-    }
-
-
 def peak_rss_mb() -> float:
     """Peak resident memory of this process so far, in MiB (Linux `ru_maxrss` is in KiB)."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

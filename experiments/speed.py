@@ -1,6 +1,8 @@
 """Speed of every normal method relative to the classic lerp + normalize ("linear").
 
-Stand-alone kernels, measured side by side in one interleaved run (`_timing.time_side_by_side`):
+Stand-alone kernels, each section one paired run (`_timing.time_paired`: every kernel timed
+between two samples of its baseline in every round; a speed-up is the median over the rounds of
+the per-round ratio, as in `speed_claims.py`):
 
 1. pointwise: each interpolator's `__call__` on N random (na, nb, t), component-first (3, N);
 2. spans: each interpolator's `along_span` filling S spans of m pixels (S m = N), the way the
@@ -9,13 +11,15 @@ Stand-alone kernels, measured side by side in one interleaved run (`_timing.time
    and the public `jaxnorm.interpolate` on (N, 3) (one transpose in, one out);
 4. inside the renderer, when `jaxnorm.render` exists: a whole frame per method, relative to linear.
 
-Writes `speed.json` (the evidence for claims C7-C10), `speed.csv`, `speed.md`, `speed.png`.
+Writes `speed.json` (with the operation counts of every method, claim C2's evidence),
+`speed.csv`, `speed.md`, `speed.png`. The speed claims C7-C10 are judged from
+`speed_claims.py`'s evidence (`speed_c7.json` ... `speed_c10.json`), not from these files.
 
     python experiments/speed.py            # full size (~1.3M normals), a few minutes on 2 cores
     python experiments/speed.py --smoke    # seconds
 """
 
-import json
+import dataclasses
 import math
 import os
 
@@ -33,17 +37,41 @@ from _common import (
     write_json,
     write_markdown,
 )
-from _speed_kernels import average_triangle, pairs_with_angles, random_pairs
-from _timing import machine_info, peak_rss_mb, time_side_by_side
+from _speed_inputs import average_triangle, pairs_with_angles, random_pairs
+from _timing import machine_info, peak_rss_mb, time_paired
 from _variants import SMOKE_LABELS, interpolator_variants, normalizers, select
 
 import jaxnorm
 import jaxnorm.paper
 
 
-def ratios(timings: dict, baseline: str) -> dict[str, float]:
-    base = timings[baseline].median_s
-    return {name: base / t.median_s for name, t in timings.items()}
+@dataclasses.dataclass(frozen=True)
+class Rounds:
+    """How every section is timed: `rounds` paired rounds, each sample at least `min_sample_s`
+    long (the kernel repeated back to back)."""
+
+    rounds: int
+    min_sample_s: float
+
+
+def time_against(fns: dict, baseline_of, *args, timing: Rounds):
+    """`fns` timed in one paired run (`_timing.time_paired`), each kernel `k` against
+    `baseline_of(k)` where that is another kernel of `fns`."""
+    baselines = {k: baseline_of(k) for k in fns}
+    baselines = {k: b for k, b in baselines.items() if b != k and b in fns}
+    return time_paired(
+        fns, baselines, *args, rounds=timing.rounds, min_sample_s=timing.min_sample_s
+    )
+
+
+def speedup(paired, baseline: str, name: str) -> float:
+    """`t(baseline) / t(name)`, the median of the per-round ratios (1 for the baseline)."""
+    return 1.0 if name == baseline else paired.ratio(baseline, name).median
+
+
+def against_linear(name: str) -> str:
+    # each output layout of a kernel against linear's in the same layout
+    return "linear" + ROWS_OUT if name.endswith(ROWS_OUT) else "linear"
 
 
 ROWS_OUT = "|rows out"
@@ -60,12 +88,14 @@ def with_rows_out(fns):
     return out
 
 
-def section_rows(section, timings, normals, m=""):
-    """Rows of one side-by-side run of `with_rows_out` kernels: per method the median of each
-    output layout, the best of the two, and speed-ups against linear (best vs best, and
-    component-first vs component-first)."""
+def section_rows(section, paired, normals, m=""):
+    """Rows of one paired run of `with_rows_out` kernels: per method the median of each output
+    layout, the best of the two, and speed-ups against linear (best layout vs best layout, and
+    component-first vs component-first; medians of the per-round ratios)."""
+    timings = {k: paired.timing(k) for k in paired.samples}
     labels = [k for k in timings if not k.endswith(ROWS_OUT)]
     best = {k: min(timings[k].median_s, timings[k + ROWS_OUT].median_s) for k in labels}
+    layout = {k: k if best[k] == timings[k].median_s else k + ROWS_OUT for k in labels}
     rows = []
     for k in labels:
         cf, ro = timings[k], timings[k + ROWS_OUT]
@@ -81,27 +111,26 @@ def section_rows(section, timings, normals, m=""):
                 "min_ms": 1e3 * min(cf.min_s, ro.min_s),
                 "compile_s": cf.compile_s,
                 "mnormals_per_s": normals / best[k] / 1e6,
-                "speedup_vs_linear": best["linear"] / best[k],
-                "speedup_vs_linear_component_first_out": (timings["linear"].median_s / cf.median_s),
+                "speedup_vs_linear": speedup(paired, layout["linear"], layout[k]),
+                "speedup_vs_linear_component_first_out": speedup(paired, "linear", k),
             }
         )
     return rows
 
 
-def pointwise_section(variants, na, nb, t, repeats):
+def pointwise_section(variants, na, nb, t, timing):
     fns = with_rows_out({v.label: (lambda a, b, s, f=v.interpolator: f(a, b, s)) for v in variants})
-    timings = time_side_by_side(fns, na, nb, t, repeats=repeats)
-    return section_rows("pointwise", timings, t.size)
+    paired = time_against(fns, against_linear, na, nb, t, timing=timing)
+    return section_rows("pointwise", paired, t.size)
 
 
-def normalizer_section(na, nb, t, repeats):
+def normalizer_section(na, nb, t, timing):
     """Each registered normalizer applied to lerped normals `na + t (nb - na)` (the classic
     Phong pipeline with its normalization swapped), side by side."""
     fns = {name: (lambda a, b, s, f=f: f(a + s[None] * (b - a))) for name, f, _ in normalizers()}
     if not fns:
         return []
-    timings = time_side_by_side(fns, na, nb, t, repeats=repeats)
-    base = timings["exact"].median_s if "exact" in timings else None
+    paired = time_against(fns, lambda name: "exact", na, nb, t, timing=timing)
     n = t.size
     return [
         {
@@ -113,13 +142,14 @@ def normalizer_section(na, nb, t, repeats):
             "min_ms": 1e3 * tm.min_s,
             "compile_s": tm.compile_s,
             "mnormals_per_s": n / tm.median_s / 1e6,
-            "speedup_vs_linear": (base / tm.median_s) if base else float("nan"),
+            # against lerp + exact normalize, i.e. linear
+            "speedup_vs_linear": speedup(paired, "exact", name) if "exact" in fns else math.nan,
         }
-        for name, tm in timings.items()
+        for name, tm in ((k, paired.timing(k)) for k in fns)
     ]
 
 
-def midpoint_section(variants, na, nb, repeats):
+def midpoint_section(variants, na, nb, timing):
     """The midpoint normal alone (claim C8's first figure): every non-recurrent method at
     t = 1/2, where linear is `normalize(Nl + Nr)` and quadratic evaluates eq. 11's bisector
     (exact or by the eq. 8/9 polynomial) then its eq. 10 curve at 1/2."""
@@ -135,11 +165,11 @@ def midpoint_section(variants, na, nb, repeats):
     ):
         f = jaxnorm.Dichotomy(factor, depth=1)
         fns[label] = lambda a, b, s, f=f: f(a, b, s)
-    timings = time_side_by_side(with_rows_out(fns), na, nb, half, repeats=repeats)
-    return section_rows("midpoint (t = 1/2)", timings, half.size)
+    paired = time_against(with_rows_out(fns), against_linear, na, nb, half, timing=timing)
+    return section_rows("midpoint (t = 1/2)", paired, half.size)
 
 
-def span_section(variants, na_spans, nb_spans, m, repeats):
+def span_section(variants, na_spans, nb_spans, m, timing):
     """S spans of m pixels, pixel centres t = (k + 1/2) / m."""
     s = na_spans.shape[1]
     dtype = na_spans.dtype
@@ -149,13 +179,13 @@ def span_section(variants, na_spans, nb_spans, m, repeats):
         v.label: (lambda a, b, a0, d, f=v.interpolator: f.along_span(a, b, a0, d, m))
         for v in variants
     }
-    timings = time_side_by_side(
-        with_rows_out(fns), na_spans, nb_spans, t0, dt, repeats=repeats
+    paired = time_against(
+        with_rows_out(fns), against_linear, na_spans, nb_spans, t0, dt, timing=timing
     )
-    return section_rows("spans", timings, s * m, m)
+    return section_rows("spans", paired, s * m, m)
 
 
-def layout_section(variants, na, nb, t, repeats):
+def layout_section(variants, na, nb, t, timing):
     """Component-first (3, N) vs rows (N, 3): the same method object, vmapped over rows."""
     na_rows, nb_rows = jnp.asarray(na.T), jnp.asarray(nb.T)
     fns = {}
@@ -166,15 +196,14 @@ def layout_section(variants, na, nb, t, repeats):
         fns[f"{v.label}|rows (N,3) jaxnorm.interpolate"] = lambda a, b, s, ar, br, f=f: (
             jaxnorm.interpolate(ar, br, s, method=f)
         )
-    timings = time_side_by_side(fns, na, nb, t, na_rows, nb_rows, repeats=repeats)
+    def component_first(key):
+        return key.split("|")[0] + "|component-first (3,N)"
+
+    paired = time_against(fns, component_first, na, nb, t, na_rows, nb_rows, timing=timing)
     n = t.size
-    base = {}
-    for key, tm in timings.items():
-        label, layout = key.split("|")
-        if layout.startswith("component-first"):
-            base[label] = tm.median_s
     rows = []
-    for key, tm in timings.items():
+    for key in fns:
+        tm = paired.timing(key)
         label, layout = key.split("|")
         rows.append(
             {
@@ -184,7 +213,7 @@ def layout_section(variants, na, nb, t, repeats):
                 "normals": n,
                 "median_ms": 1e3 * tm.median_s,
                 "mnormals_per_s": n / tm.median_s / 1e6,
-                "time_vs_component_first": tm.median_s / base[label],
+                "time_vs_component_first": 1 / speedup(paired, component_first(key), key),
             }
         )
     return rows
@@ -213,8 +242,8 @@ def operation_counts(variants, dtype):
     return out
 
 
-def renderer_section(variants, sizes, mesh_spec, repeats):
-    """Whole frames, one per method, side by side (forward pass, float32)."""
+def renderer_section(variants, sizes, mesh_spec, timing):
+    """Whole frames, one per method, in one paired run against linear (forward, float32)."""
     from _scenes import standard_scene
 
     rows = []
@@ -235,9 +264,11 @@ def renderer_section(variants, sizes, mesh_spec, repeats):
             )
             for v in variants
         }
-        timings = time_side_by_side(fns, scene.light, scene.material, repeats=repeats)
-        speedup = ratios(timings, "linear")
-        for name, tm in timings.items():
+        paired = time_against(
+            fns, lambda name: "linear", scene.light, scene.material, timing=timing
+        )
+        for name in fns:
+            tm = paired.timing(name)
             rows.append(
                 {
                     "section": "renderer",
@@ -250,7 +281,7 @@ def renderer_section(variants, sizes, mesh_spec, repeats):
                     "median_ms": 1e3 * tm.median_s,
                     "min_ms": 1e3 * tm.min_s,
                     "compile_s": tm.compile_s,
-                    "speedup_vs_linear": speedup[name],
+                    "speedup_vs_linear": speedup(paired, "linear", name),
                 }
             )
     return rows
@@ -263,102 +294,16 @@ def _ns(rows, method):
     return ""
 
 
-def _median(rows, section, method, key="median_ms"):
-    for r in rows:
-        if r["section"] == section and r["method"] == method:
-            return r.get(key)
-    return None
-
-
-def _ratio(rows, section, slow, fast, key="median_ms"):
-    a, b = _median(rows, section, slow, key), _median(rows, section, fast, key)
-    return None if a is None or b is None else a / b
-
-
-CF = "median_ms_component_first_out"
-
-
-def claims_evidence(rows):
-    """The measured speed-ups the paper's claims C7-C10 are about (None where not measured).
-
-    Every figure is t_slow / t_fast from one interleaved run (same section, same inputs), each
-    method at the faster of its two output layouts (see `with_rows_out`)."""
-    avg = "average triangle"
-    best = ("quadratic[eq9]", "dichotomy[eq9]", "spherical_recurrence")
-    renderer_sizes = sorted({r["size"] for r in rows if r["section"] == "renderer"})
-    return {
-        "C7": {
-            "claim": "eq. 9 makes the dichotomy 2.5x faster than the classic implementation",
-            "dichotomy_exact_over_eq9_pointwise": _ratio(
-                rows, "pointwise", "dichotomy", "dichotomy[eq9]"
-            ),
-            "dichotomy_exact_over_eq9_pointwise_component_first_out": _ratio(
-                rows, "pointwise", "dichotomy", "dichotomy[eq9]", CF
-            ),
-            "dichotomy_exact_over_eq9_average_triangle": _ratio(
-                rows, avg, "dichotomy", "dichotomy[eq9]"
-            ),
-            "linear_over_dichotomy_eq9_pointwise": _ratio(
-                rows, "pointwise", "linear", "dichotomy[eq9]"
-            ),
-            "linear_over_dichotomy_eq9_average_triangle": _ratio(
-                rows, avg, "linear", "dichotomy[eq9]"
-            ),
-        },
-        "C8": {
-            "claim": "quadratic: midpoint normal 2.5x faster, average triangle 2.8x faster",
-            "midpoint_linear_over_eq11_eq9": _ratio(
-                rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint[eq9]"
-            ),
-            "midpoint_linear_over_eq11_eq9_component_first_out": _ratio(
-                rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint[eq9]", CF
-            ),
-            "midpoint_linear_over_eq11_exact": _ratio(
-                rows, "midpoint (t = 1/2)", "linear", "eq. 11 midpoint"
-            ),
-            "midpoint_linear_over_quadratic_eq9": _ratio(
-                rows, "midpoint (t = 1/2)", "linear", "quadratic[eq9]"
-            ),
-            "midpoint_linear_over_quadratic_exact": _ratio(
-                rows, "midpoint (t = 1/2)", "linear", "quadratic"
-            ),
-            "average_triangle_linear_over_quadratic_eq9": _ratio(
-                rows, avg, "linear", "quadratic[eq9]"
-            ),
-            "average_triangle_linear_over_quadratic_eq9_component_first_out": _ratio(
-                rows, avg, "linear", "quadratic[eq9]", CF
-            ),
-            "average_triangle_linear_over_quadratic_exact": _ratio(
-                rows, avg, "linear", "quadratic"
-            ),
-        },
-        "C9": {
-            "claim": "the eq. 13 recurrence is 1.7x faster than direct eq. 12 per average triangle",
-            "average_triangle_direct_over_recurrence_component_first_out": _ratio(
-                rows, avg, "spherical", "spherical_recurrence", CF
-            ),
-            "average_triangle_direct_over_recurrence": _ratio(
-                rows, avg, "spherical", "spherical_recurrence"
-            ),
-        },
-        "C10": {
-            "claim": "the best methods are 1.7-2.8x faster than classic normalization",
-            "average_triangle_linear_over": {b: _ratio(rows, avg, "linear", b) for b in best},
-            "renderer_linear_over": {
-                str(size): {
-                    b: _ratio([r for r in rows if r.get("size") == size], "renderer", "linear", b)
-                    for b in best
-                }
-                for size in renderer_sizes
-            },
-        },
-    }
-
-
 def main(argv=None) -> int:
     p = parser(__doc__.splitlines()[0])
     p.add_argument("--normals", type=int, default=1280 * 1024, help="normals per kernel call")
-    p.add_argument("--repeats", type=int, default=25)
+    p.add_argument("--repeats", type=int, default=25, help="rounds of the paired timing")
+    p.add_argument(
+        "--min-sample-ms",
+        type=float,
+        default=20.0,
+        help="each sample repeats a kernel back to back until it lasts this long",
+    )
     p.add_argument("--psi-max", type=float, default=60.0, help="largest angle between end normals")
     p.add_argument("--span-lengths", default="4,16,64,256")
     p.add_argument(
@@ -375,8 +320,12 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     if args.smoke:
         args.normals, args.repeats, args.span_lengths = 4096, 3, "8"
+        args.min_sample_ms = 0.0
         args.render_sizes = "32"
         args.methods = args.methods or ",".join(SMOKE_LABELS)
+    if args.repeats < 1 or args.min_sample_ms < 0:
+        raise SystemExit("speed.py: error: --repeats must be >= 1, --min-sample-ms >= 0")
+    timing = Rounds(args.repeats, 1e-3 * args.min_sample_ms)
     out = prepare_out(args.out)
     rng = np.random.default_rng(args.seed)
     variants = interpolator_variants()
@@ -389,14 +338,14 @@ def main(argv=None) -> int:
 
     # Recurrent methods (eq. 13) only make sense stepping along a span: spans section only.
     pointwise = [v for v in variants if not v.recurrent]
-    rows = pointwise_section(pointwise, na, nb, t, args.repeats)
-    rows += normalizer_section(na, nb, t, args.repeats)
-    rows += midpoint_section(variants, na, nb, args.repeats)
-    layout_rows = layout_section(pointwise, na, nb, t, args.repeats)
+    rows = pointwise_section(pointwise, na, nb, t, timing)
+    rows += normalizer_section(na, nb, t, timing)
+    rows += midpoint_section(variants, na, nb, timing)
+    layout_rows = layout_section(pointwise, na, nb, t, timing)
     for m in span_lengths:
         s = max(1, args.normals // m)
         a, b, _ = random_pairs(rng, s, args.psi_max)
-        rows += span_section(variants, jnp.asarray(a), jnp.asarray(b), m, args.repeats)
+        rows += span_section(variants, jnp.asarray(a), jnp.asarray(b), m, timing)
 
     average = average_triangle(args.spans_json, args.average_size)
     if average is None:  # no measurement: say so, time nothing under that name
@@ -404,7 +353,7 @@ def main(argv=None) -> int:
     else:
         m = average["m"]
         a, b = pairs_with_angles(rng, average["psi_samples_degrees"], max(1, args.normals // m))
-        average_rows = span_section(variants, jnp.asarray(a), jnp.asarray(b), m, args.repeats)
+        average_rows = span_section(variants, jnp.asarray(a), jnp.asarray(b), m, timing)
         for r in average_rows:
             r["section"] = "average triangle"
     rows += average_rows
@@ -415,7 +364,7 @@ def main(argv=None) -> int:
         render_variants,
         [int(x) for x in args.render_sizes.split(",")],
         args.render_mesh,
-        max(3, args.repeats // 3),
+        Rounds(max(3, args.repeats // 3), timing.min_sample_s),
     )
 
     ops = operation_counts(variants, jnp.float32)
@@ -427,7 +376,11 @@ def main(argv=None) -> int:
         "peak_rss_mb": peak_rss_mb(),
         "config": {
             "normals": args.normals,
-            "repeats": args.repeats,
+            "rounds": args.repeats,
+            "min_sample_s": timing.min_sample_s,
+            "timing": "paired: every kernel sandwiched between two samples of its baseline "
+            "(linear; exact for the normalizers; component-first for the layouts) in every "
+            "round; speed-ups are medians over rounds of the per-round ratios",
             "psi_max_degrees": args.psi_max,
             "span_lengths": span_lengths,
             "dtype": "float32",
@@ -449,7 +402,6 @@ def main(argv=None) -> int:
             "m": average["m"],
             "pixel_weighted_mean_psi_degrees": average["row"]["pixel_weighted_mean_psi_degrees"],
         },
-        "claims_evidence": claims_evidence(rows),
     }
     write_json(os.path.join(out, "speed.json"), payload)
     write_csv(os.path.join(out, "speed.csv"), rows + layout_rows)
@@ -464,7 +416,8 @@ def main(argv=None) -> int:
                 f"{SHARED_MACHINE_NOTE}",
             ),
             (
-                "Kernels (float32, medians; speed-up = t_linear / t_method, each timed with "
+                "Kernels (float32, medians; speed-up = t_linear / t_method, the median of the "
+                "per-round ratios of a paired run; each timed with "
                 "its output component-first (3, ...) and moved to rows (..., 3) in the same "
                 "jit; median_ms is the faster of the two, and speed-ups compare best with best)",
                 markdown_table(
@@ -509,8 +462,9 @@ def main(argv=None) -> int:
                 ),
             ),
             (
-                "Claims evidence (t_slow / t_fast, same run)",
-                "```\n" + json.dumps(payload["claims_evidence"], indent=1) + "\n```",
+                "Claims C7-C10",
+                "Judged from `speed_claims.py`'s evidence (`speed_c7.json` ... `speed_c10.json`, "
+                "`speed_claims.md`), not from these figures.",
             ),
             (
                 "Memory layout",

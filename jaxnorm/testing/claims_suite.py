@@ -10,8 +10,9 @@ installed jaxnorm by `jaxnorm.paper` (the same verdicts as `jaxnorm claims`):
   passes whatever the verdict (or is skipped without evidence) and the verdict is printed;
 - the terminal summary prints every verdict in a table.
 
-The evidence for the speed claims is read from `--jaxnorm-evidence DIR` (the `speed.json`
-that `experiments/speed.py` writes) or else the default of `jaxnorm.paper`. Items are marked
+The evidence for the speed claims is read from `--jaxnorm-evidence DIR` (the `speed_c7.json`
+... `speed_c10.json` that `experiments/speed_claims.py` writes) or else the default of
+`jaxnorm.paper` (the evidence shipped with the package). Items are marked
 `jaxnorm_claims` (`pytest --jaxnorm-claims -m jaxnorm_claims` runs only them), and each claim
 computes only the evidence it needs (`-k "C2 or C4"` runs in seconds; C5-C6 re-fit eqs. 8-9,
 about a minute).
