@@ -24,13 +24,20 @@ def figures_of(payload: dict) -> list[SpeedFigure]:
     return [SpeedFigure.from_dict(f) for f in payload.get("figures", [])]
 
 
+def _hardware(mi: dict, loads, *, devices: bool = False, during: str = "the runs") -> str:
+    """The machine of a payload, in words, with the load average around its runs."""
+    backend = f"backend {mi['backend']}"
+    if devices:
+        backend += f" ({', '.join(mi['devices'])})"
+    return (
+        f"{mi['cpu']}, {mi['cores']} cores, {backend}, jax {mi['jax']}; 1-minute load average "
+        f"{min(loads):.1f}-{max(loads):.1f} during {during}"
+    )
+
+
 def claim_markdown(payload: dict) -> list[tuple[str, str]]:
     mi = payload["machine"]
-    hardware = (
-        f"{mi['cpu']}, {mi['cores']} cores, backend {mi['backend']} "
-        f"({', '.join(mi['devices'])}), jax {mi['jax']}; 1-minute load average "
-        f"{mi['load_average_1min'][0]:.1f}-{mi['load_average_1min'][1]:.1f} during the runs"
-    )
+    hardware = _hardware(mi, mi["load_average_1min"], devices=True)
     rows = []
     for f in figures_of(payload):
         r = f.renderer or {}
@@ -195,11 +202,7 @@ def quartiles(row) -> str:
 
 def sweep_markdown(payload: dict) -> list[tuple[str, str]]:
     mi = payload["machine"]
-    hardware = (
-        f"{mi['cpu']}, {mi['cores']} cores, backend {mi['backend']}, jax {mi['jax']}; "
-        f"1-minute load average {mi['load_average_1min'][0]:.1f}-"
-        f"{mi['load_average_1min'][1]:.1f} during the run"
-    )
+    hardware = _hardware(mi, mi["load_average_1min"], during="the run")
     table = []
     by = {}
     for r in payload["kernels"]:
@@ -243,11 +246,7 @@ def write_summary(out: str, payloads: dict) -> None:
         os.path.join(out, "speed_claims.md"),
         f"Speed claims {', '.join(payloads)}: the README table",
         [
-            (
-                "Hardware",
-                f"{mi['cpu']}, {mi['cores']} cores, backend {mi['backend']}, jax {mi['jax']}; "
-                f"1-minute load average {min(loads):.1f}-{max(loads):.1f} during the runs",
-            ),
+            ("Hardware", _hardware(mi, loads)),
             ("", claims_summary(payloads)),
         ],
     )

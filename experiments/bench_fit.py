@@ -5,7 +5,6 @@ Writes experiments/results/bench_fit.json with machine and versions.
 """
 
 import argparse
-import json
 import math
 import pathlib
 import platform
@@ -72,7 +71,7 @@ def main() -> None:
     }
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "bench_fit.json").write_text(json.dumps(result, indent=2))
+    (out_dir / "bench_fit.json").write_text(fitting.to_json(result, indent=2))
 
 
 if __name__ == "__main__":

@@ -5,7 +5,6 @@ Usage: python experiments/fit_claims.py [--coarse]
 """
 
 import argparse
-import json
 import pathlib
 import platform
 
@@ -18,6 +17,7 @@ def main() -> None:
     parser.add_argument("--out", default="experiments/results", help="output folder")
     args = parser.parse_args()
     jax.config.update("jax_enable_x64", True)
+    import fitting
     import jaxnorm.paper
 
     rows, domain = jaxnorm.paper.claims_c5_c6(fine=not args.coarse)
@@ -30,7 +30,7 @@ def main() -> None:
     }
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "claims_c5_c6.json").write_text(json.dumps(table, indent=2))
+    (out / "claims_c5_c6.json").write_text(fitting.to_json(table, indent=2))
     lines = [
         "| claim | coefficients | abs error | rel error | stated abs / rel "
         "| abs / rel bound | claim |",

@@ -18,7 +18,6 @@ Writes `format_examples.json` and `format_examples.md` to `experiments/results/`
 
 import argparse
 import json
-import math
 import pathlib
 import platform
 import time
@@ -227,17 +226,6 @@ def markdown(examples, version, comparison) -> str:
     return "\n".join(lines)
 
 
-def _finite(value):
-    """Infinite numbers as null (strict JSON); an infinite relative error means f vanishes."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "experiments/results")
@@ -258,7 +246,7 @@ def main() -> None:
     }
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "format_examples.json").write_text(
-        json.dumps(_finite(out), indent=1, allow_nan=False) + "\n"
+        fitting.to_json(out, indent=1) + "\n"
     )
     (args.out / "format_examples.md").write_text(markdown(examples, version, comparison))
     print(f"wrote {args.out / 'format_examples.json'} and format_examples.md")
