@@ -46,13 +46,18 @@ from ._span_stats import span_statistics as span_statistics
 # One home per name: the primitives, their buffers and `render` (`rasterize`, `GBuffer`,
 # `pixel_normals`, `shade`, `antialias`, the shading models, `Capacities`, ...) are exported at
 # the top level, `jaxnorm`, and `SpanStatistics` by `jaxnorm.paper`; importing them from here
-# keeps working. This module's own exports are the camera matrices and the secondary types.
+# keeps working. This module's own exports are the camera matrices, the silhouette rules of
+# `antialias` and the secondary types.
 __all__ = [
     "look_at",
     "orthographic",
     "perspective",
     "viewport",
     "opposite_vertices",
+    "AbstractSilhouetteRule",
+    "CentreTriangle",
+    "SilhouetteWalk",
+    "count_crossings",
     "SpanTable",
     "RenderResult",
     "views_mesh",

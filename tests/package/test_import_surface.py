@@ -25,7 +25,8 @@ JAXNORM = [
     "pixel_normals", "rasterize", "render", "render_views", "shade",
 ]
 RENDERER = [
-    "look_at", "orthographic", "perspective", "viewport", "opposite_vertices", "SpanTable",
+    "look_at", "orthographic", "perspective", "viewport", "opposite_vertices",
+    "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "count_crossings", "SpanTable",
     "RenderResult", "views_mesh", "AbstractShadingModel",
 ]
 PAPER = [
