@@ -167,9 +167,14 @@ def test_pictures(smoke):
     data = load(tmp_path, "pictures.json")
     rows = {r["method"]: r for r in data["methods"]}
     assert rows["linear"]["max_abs_intensity_diff"] == 0
-    for row in rows.values():
+    reasons = data.get("null_reasons", {})
+    for i, row in enumerate(data["methods"]):
         assert row["finite"] and row["coverage_equal"]
-        assert row["psnr_vs_linear_db"] == "inf" or row["psnr_vs_linear_db"] > 20
+        # an identical image has an infinite PSNR: null, explained (strict JSON)
+        psnr = row["psnr_vs_linear_db"]
+        assert psnr > 20 if psnr is not None else (
+            reasons[f"methods[{i}].psnr_vs_linear_db"] == "+infinity"
+        )
     assert len(data["crease"]) == 4
     assert_png(tmp_path / "pictures_methods.png")
     assert_png(tmp_path / "pictures_crease.png")
