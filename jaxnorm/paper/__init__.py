@@ -66,7 +66,6 @@ from ._speed_registry import SPEED_ROWS as SPEED_ROWS
 from ._speed_registry import SpeedComparison as SpeedComparison
 from ._speed_registry import SpeedFigure as SpeedFigure
 from ._speed_registry import SpeedRow as SpeedRow
-from ._speed_registry import baseline_label as baseline_label
 from ._speed_registry import claim_labels as claim_labels
 from ._speed_registry import default_speed_evidence as default_speed_evidence
 from ._speed_registry import speed_comparisons as speed_comparisons
@@ -122,7 +121,6 @@ __all__ = [
     "SpeedComparison",
     "SpeedFigure",
     "SpeedRow",
-    "baseline_label",
     "claim_labels",
     "default_speed_evidence",
     "speed_comparisons",

@@ -63,12 +63,6 @@ def judge(speedup: float | None, paper: float) -> str:
     return "holds" if speedup >= TOLERANCE * paper else "fails"
 
 
-def default_results_dir() -> pathlib.Path:
-    """Where the evidence is looked for by default (`default_speed_evidence`): the evidence
-    shipped in the package, or a source checkout's `experiments/results`."""
-    return default_speed_evidence()
-
-
 class Evidence:
     """One claim's evidence file: its JSON `data`, its `path`, the figures read from it by
     comparison key, and `problems` (key -> why that figure cannot be read)."""
@@ -99,7 +93,7 @@ def load_evidence(results_dir: str | os.PathLike | None = None) -> dict[str, Evi
     """`{claim: Evidence}` for every `speed_c*.json` in `results_dir` (default
     `default_speed_evidence()`) that is not a smoke run; a file that is not strict JSON maps
     to the sentence saying so."""
-    directory = pathlib.Path(results_dir) if results_dir is not None else default_results_dir()
+    directory = pathlib.Path(results_dir) if results_dir is not None else default_speed_evidence()
     out: dict[str, Evidence | str] = {}
     for claim in SPEED_CLAIMS:
         path = directory / evidence_file(claim)

@@ -120,12 +120,6 @@ def speed_methods(geometry: Geometry) -> dict[str, Any]:
     raise ValueError(f"`geometry` must be one of {GEOMETRIES}; got {geometry!r}.")
 
 
-def baseline_label(geometry: Geometry) -> str:
-    """The label every method of `geometry` is timed against (`SPAN_BASELINE`,
-    `POINT_BASELINE`)."""
-    return {"span": SPAN_BASELINE, "point": POINT_BASELINE}[geometry]
-
-
 # -------------------------------------------------------------------------- the comparisons
 def _number(value: Any, name: str) -> float | None:
     # A number of the evidence: JSON numbers, or null where it had no finite value.

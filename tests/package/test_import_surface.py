@@ -39,7 +39,7 @@ PAPER = [
     "PAPER_OP_COUNTS", "OpCounts", "count_ops", "method_op_counts", "paper_classic_normalize",
     "ClaimRow", "Verdict", "judge_speedup", "POINT_BASELINE", "SPAN_BASELINE",
     "SPEED_COMPARISONS", "SPEED_ROWS", "SpeedComparison", "SpeedFigure", "SpeedRow",
-    "baseline_label", "claim_labels", "default_speed_evidence", "speed_comparisons",
+    "claim_labels", "default_speed_evidence", "speed_comparisons",
     "speed_methods", "INTERPOLATORS", "NORMALIZERS", "variant",
 ]
 FITTING = [
