@@ -181,5 +181,6 @@ def main(argv=None) -> int:
     write_claim_reports(out, payloads)
     return 0
 
+
 if __name__ == "__main__":
     raise SystemExit(main())
