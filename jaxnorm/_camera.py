@@ -11,6 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from ._io import Mesh
 from ._numerics import cross, dot, max_abs, power_of_two_scale
 from ._validation import as_host, check_coordinates, check_finite, is_traced
 
@@ -231,6 +232,105 @@ class Camera(eqx.Module):
         )
         _check_concrete(self)
 
+    @classmethod
+    def framing(
+        cls,
+        mesh,
+        *,
+        width: int,
+        height: int,
+        direction: Float[ArrayLike, "3"] | None = None,
+        up: Float[ArrayLike, "3"] = (0.0, 1.0, 0.0),
+        fov_y: float = 45.0,
+        orthographic: bool = False,
+        margin: float = 1.1,
+    ) -> "Camera":
+        """A camera that looks at the whole of `mesh`: the centre of its bounding sphere, from
+        a distance that fits the sphere, enlarged by `margin`, in the view.
+
+        **Arguments:**
+
+        - `mesh`: a concrete (not traced) `jaxnorm.Mesh` with at least one face. Only the
+          vertices that faces use are framed (stray unreferenced points are not).
+        - `width`, `height`: image size in pixels.
+        - `direction`: shape `(3,)`, from the mesh's centre towards the eye (any length but
+          zero). Default `None`: `+z` (the eye on the `+z` side looking down `-z`, OpenGL's
+          default camera), except for a flat mesh (thinner than 1 % of its size across)
+          whose plane `+z` sees edge-on (within 15 degrees): then its plane's normal, on the
+          side of `up` (a ground plane is seen from above). `framing_direction` says which.
+        - `up`: up direction; if it is (nearly) parallel to the direction, the world axis
+          `-z` or `+z` (whichever gives an upright top or bottom view) is used instead.
+        - `fov_y`: full vertical field of view in degrees, in `(0, 180)` (perspective).
+        - `orthographic`: an orthographic camera whose `ortho_scale` fits the sphere.
+        - `margin`: the sphere's radius is enlarged by this factor (`>= 1`) before fitting:
+          1.1 leaves about 5 % of the image free on each side of the sphere's outline.
+
+        **Returns:**
+
+        A `Camera` with `target` the sphere's centre `c`, `eye = c + d direction / |direction|`
+        where `d = margin r / sin(a)`, `r` the radius and `a` the smaller of the vertical and
+        horizontal half-angles of the view (orthographic: `d = 3 margin r` and `ortho_scale =
+        margin r / min(1, width / height)`), and clip planes `near = (d - r) / 2`, `far = 2
+        (d + r)`, which hold the sphere with room to spare. The sphere is the bounding box's
+        centre with the largest distance of a vertex from it (at most `sqrt(3)` times the
+        smallest enclosing sphere's radius, and equal to it for symmetric meshes).
+
+        **Errors:** `ValueError` when the mesh is traced, has no faces, or its vertices all
+        coincide (nothing has an area to be seen), or when the mesh is so small for its
+        distance from the origin that a camera cannot be placed in float32 (radius below
+        1e-6 of the centre's distance from the origin: translate it towards the origin).
+
+        **Example:**
+
+        ```python
+        mesh = jaxnorm.load_mesh("bunny.ply")
+        camera = jaxnorm.Camera.framing(mesh, width=512, height=512)
+        image = jaxnorm.render(mesh, camera, jaxnorm.Light.following(camera)).image
+        ```
+        """
+        centre, radius = bounding_sphere(mesh)
+        width, height = int(width), int(height)
+        if not (1 <= margin < np.inf):
+            raise ValueError(f"`margin` must be a finite number >= 1; got {margin}.")
+        if not (0 < fov_y < 180):
+            raise ValueError(f"`fov_y` must lie in (0, 180) degrees; got {fov_y}.")
+        if direction is None:
+            forward = framing_direction(mesh, up=up)
+        else:
+            forward = _unit_host(np.asarray(direction, np.float64), "`direction`")
+        up = _unit_host(np.asarray(up, np.float64), "`up`")
+        if abs(float(np.dot(forward, up))) > 0.999:
+            # Straight down or up: keep the image upright as a map is (-z up seen from +y).
+            up = -np.sign(np.dot(forward, up)) * _perpendicular(up)
+        aspect = width / height if width >= 1 and height >= 1 else 1.0  # else Camera refuses
+        reach = margin * radius
+        if orthographic:
+            distance = 3 * reach
+            scale = reach / min(1.0, aspect)
+        else:
+            half = np.deg2rad(fov_y) / 2
+            half = min(half, np.arctan(aspect * np.tan(half)))
+            distance = reach / np.sin(half)
+            scale = None
+        eye = centre + distance * forward
+        if radius < 1e-6 * float(np.max(np.abs(centre))):
+            raise ValueError(
+                f"The mesh is too small for its distance from the origin (radius "
+                f"{radius:.3g} at centre {_show_point(centre)}): float32 cannot place a camera "
+                "apart from it; translate the mesh towards the origin."
+            )
+        return cls(
+            eye,
+            centre,
+            up,
+            width=width,
+            height=height,
+            fov_y=fov_y,
+            near=(distance - radius) / 2,
+            far=2 * (distance + radius),
+            ortho_scale=scale,
+        )
+
     @property
     def aspect(self) -> float:
         return self.width / self.height
@@ -281,3 +381,104 @@ def _check_concrete(camera: Camera) -> None:
             f"Perspective camera needs 0 < near < far and 0 < fov_y < 180 degrees; got "
             f"near={near}, far={far}, fov_y={fov}."
         )
+
+
+# A mesh thinner than this fraction of its bounding sphere's diameter counts as flat, and a
+# flat mesh is seen edge-on when the view direction lies within this angle of its plane.
+_FLAT_THICKNESS = 0.01
+_EDGE_ON_DEGREES = 15.0
+
+
+def _framed_points(mesh: Mesh) -> np.ndarray:
+    """The vertices that faces use, float64 on the host, after the checks `framing` needs."""
+    if not isinstance(mesh, Mesh):
+        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
+    if is_traced(mesh.vertices, mesh.faces):
+        raise ValueError(
+            "The mesh is traced (inside jit/vmap/grad): frame it outside the transformation."
+        )
+    if mesh.num_faces == 0:
+        raise ValueError("The mesh has no faces: there is nothing to frame or to see.")
+    vertices = np.asarray(mesh.vertices, np.float64)
+    faces = np.asarray(mesh.faces)
+    points = vertices[np.unique(faces)]
+    if not np.all(np.isfinite(points)):  # a Mesh built outside the checks (tree_at)
+        raise ValueError("The mesh's vertices must be finite to frame it; some hold NaN or inf.")
+    low, high = points.min(axis=0), points.max(axis=0)
+    if np.all(low == high):
+        raise ValueError(
+            f"Every vertex of the mesh is the same point {_show_point(low)}: its faces have "
+            "no area, so nothing of it can be seen."
+        )
+    corners = vertices[faces]
+    scale = np.max(high - low)
+    areas = np.linalg.norm(
+        np.cross((corners[:, 1] - corners[:, 0]) / scale, (corners[:, 2] - corners[:, 0]) / scale),
+        axis=-1,
+    )
+    if not np.any(areas > 0):
+        raise ValueError(
+            f"Every face of the mesh has zero area (its {len(points)} vertices lie on one line): "
+            "nothing of it can be seen."
+        )
+    return points
+
+
+def bounding_sphere(mesh: Mesh) -> tuple[np.ndarray, float]:
+    """`(centre, radius)` of a sphere holding every vertex that the faces of `mesh` use:
+    the bounding box's centre and the largest distance of a vertex from it (float64, host;
+    at most `sqrt(3)` times the smallest enclosing sphere's radius).
+
+    **Errors:** as `Camera.framing` (traced, no faces, all vertices at one point or on a line).
+    """
+    points = _framed_points(mesh)
+    centre = (points.min(axis=0) + points.max(axis=0)) / 2
+    radius = float(np.max(np.linalg.norm(points - centre, axis=-1)))
+    return centre, radius
+
+
+def framing_direction(
+    mesh: Mesh, *, up: Float[ArrayLike, "3"] = (0.0, 1.0, 0.0)
+) -> np.ndarray:
+    """The default view direction of `Camera.framing` (from the mesh towards the eye), unit
+    `(3,)` float64: `+z`, unless the mesh is flat (its extent along its thinnest principal
+    axis below 1 % of its bounding sphere's diameter) and `+z` lies within 15 degrees of its
+    plane. Then it is the plane's normal, signed towards `up` (a ground plane is seen from
+    above), or, for a plane that holds `up`, towards the positive side of its largest
+    component (a wall in the `yz` plane is seen from `+x`)."""
+    points = _framed_points(mesh)
+    default = np.array([0.0, 0.0, 1.0])
+    centred = points - points.mean(axis=0)
+    size = np.max(np.linalg.norm(centred, axis=-1))
+    _, _, axes = np.linalg.svd(centred / size, full_matrices=False)
+    normal = axes[-1]
+    along = centred @ normal
+    thickness = float(along.max() - along.min())
+    flat = thickness < _FLAT_THICKNESS * 2 * size
+    if not flat or abs(float(normal @ default)) >= np.sin(np.deg2rad(_EDGE_ON_DEGREES)):
+        return default
+    up = _unit_host(np.asarray(up, np.float64), "`up`")
+    lean = float(normal @ up)
+    if abs(lean) > 1e-6:
+        return normal * np.sign(lean)
+    return normal * np.sign(normal[np.argmax(np.abs(normal))])
+
+
+def _unit_host(v: np.ndarray, name: str) -> np.ndarray:
+    """`v / |v|` in float64 on the host, `v` of shape `(3,)`, finite and non-zero."""
+    if v.shape != (3,) or not np.all(np.isfinite(v)) or not np.any(v):
+        raise ValueError(f"{name} must be three finite numbers, not all zero; got {v.tolist()}.")
+    v = v / np.max(np.abs(v))
+    return v / np.linalg.norm(v)
+
+
+def _perpendicular(up: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to the unit `up`: world `+z` made perpendicular to it (for
+    `up = +y` that is `+z` itself), or `+x` when `up` is along `z`."""
+    reference = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    v = reference - (reference @ up) * up
+    return v / np.linalg.norm(v)
+
+
+def _show_point(p) -> str:
+    return "(" + ", ".join(f"{float(v):.6g}" for v in p) + ")"

@@ -15,7 +15,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._memory import BYTES_PER_FACE, check_memory
 from ._numerics import normalize_exact, power_of_two_scale
-from ._validation import as_host, check_coordinates, check_finite, is_traced
+from ._validation import as_host, check_at_least, check_coordinates, check_finite, is_traced
 
 
 class Mesh(eqx.Module):
@@ -38,8 +38,15 @@ class Mesh(eqx.Module):
       cannot be built: give it, or keep a mesh built outside and replace its vertices with
       `mesh.with_vertices(...)`.
 
-    `vertices` and `normals` are array leaves (differentiable); `faces` and `opposite` are
-    integer leaves.
+    - `colours`: optional albedo per face corner, `(F, 3, 3)` RGB (face, corner, rgb), or
+      `(V, 3)` per vertex (gathered per corner), values `>= 0` (1 is full reflectance, as
+      `Material.albedo`). When given, the renderer interpolates it over each triangle and
+      uses it instead of `Material.albedo`. `load_mesh` fills it from files with vertex or
+      face colours (8-bit values divided by 255, no gamma curve: the renderer's colours are
+      written to images as they are).
+
+    `vertices`, `normals` and `colours` are array leaves (differentiable); `faces` and
+    `opposite` are integer leaves.
 
     **Errors:** concrete (not traced) input is validated before any cast, with a `ValueError`
     naming the problem: vertices and normals finite (NaN and inf said as such), vertex
@@ -61,6 +68,7 @@ class Mesh(eqx.Module):
     faces: Int[Array, "F 3"]
     normals: Float[Array, "F 3 3"]
     opposite: Int[Array, "F 3"] | None
+    colours: Float[Array, "F 3 3"] | None
 
     def __init__(
         self,
@@ -68,6 +76,8 @@ class Mesh(eqx.Module):
         faces: Int[ArrayLike, "F 3"],
         normals: Float[ArrayLike, "F 3 3"] | Float[ArrayLike, "V 3"] | None = None,
         opposite: Int[ArrayLike, "F 3"] | None = None,
+        *,
+        colours: Float[ArrayLike, "F 3 3"] | Float[ArrayLike, "V 3"] | None = None,
     ):
         vertices = np.asarray(vertices) if np.isscalar(vertices) else as_host(vertices)
         if not jnp.issubdtype(vertices.dtype, jnp.floating):
@@ -121,10 +131,24 @@ class Mesh(eqx.Module):
             opposite = opposite.astype(jnp.int32)
         elif host_faces is not None:
             opposite = jnp.asarray(opposite_vertices(host_faces))
+        if colours is not None:
+            colours = as_host(colours)
+            if not is_traced(colours):
+                check_finite("Mesh `colours`", colours, dtype)
+                check_at_least("Mesh `colours`", colours, 0)
+            colours = jnp.asarray(colours).astype(dtype)
+            if colours.shape == (vertices.shape[0], 3) and colours.shape != (num_faces, 3, 3):
+                colours = colours[faces]
+            elif colours.shape != (num_faces, 3, 3):
+                raise ValueError(
+                    f"`colours` must have shape (F, 3, 3) = {(num_faces, 3, 3)} (per corner) or "
+                    f"(V, 3) = {(vertices.shape[0], 3)} (per vertex); got {colours.shape}."
+                )
         self.vertices = vertices
         self.faces = faces
         self.normals = normals
         self.opposite = opposite
+        self.colours = colours
 
     def with_vertices(self, vertices: Float[ArrayLike, "V 3"]) -> "Mesh":
         """The same mesh (faces, normals, topology) with new vertex positions `(V, 3)`, for
@@ -142,7 +166,9 @@ class Mesh(eqx.Module):
         return self.faces.shape[0]
 
     @classmethod
-    def from_trimesh(cls, mesh, normals: str | float = "vertex") -> "Mesh":
+    def from_trimesh(
+        cls, mesh, normals: str | float = "vertex", *, colours: bool = True
+    ) -> "Mesh":
         """Build a `Mesh` from a `trimesh.Trimesh`.
 
         **Arguments:**
@@ -154,6 +180,8 @@ class Mesh(eqx.Module):
           average), `"face"` (flat shading), or a crease angle in degrees
           (`jaxnorm.corner_normals`: each side of an edge sharper than the angle keeps its own
           normal, the paper's point R).
+        - `colours`: take the mesh's vertex or face colours (trimesh's `visual`, when it
+          holds colours rather than a texture) as `Mesh.colours`; `False` ignores them.
         """
         import trimesh
 
@@ -184,7 +212,22 @@ class Mesh(eqx.Module):
                     f"The crease angle must be a finite number of degrees >= 0; got {angle}."
                 )
             corner = np.asarray(corner_normals(vertices, faces, angle))
-        return cls(vertices, faces, corner)
+        return cls(vertices, faces, corner, colours=_trimesh_colours(mesh) if colours else None)
+
+
+def _trimesh_colours(mesh) -> np.ndarray | None:
+    """`(F, 3, 3)` float32 corner colours in `[0, 1]` from a trimesh mesh's vertex or face
+    colours, or `None` when it has none (trimesh's `visual.kind` is then not "vertex" or
+    "face"; alpha is dropped)."""
+    visual = getattr(mesh, "visual", None)
+    kind = getattr(visual, "kind", None)
+    if kind == "vertex":
+        rgb = np.asarray(visual.vertex_colors)[:, :3][np.asarray(mesh.faces)]
+    elif kind == "face":
+        rgb = np.repeat(np.asarray(visual.face_colors)[:, None, :3], 3, axis=1)
+    else:
+        return None
+    return (rgb.astype(np.float32) / 255).astype(np.float32)
 
 
 def opposite_vertices(faces: Int[np.ndarray, "F 3"]) -> Int[np.ndarray, "F 3"]:
@@ -385,8 +428,12 @@ def read_mesh_file(path: str):
                 f"Mesh file {path!r}: a face uses vertex index 0; OBJ indices start at 1 "
                 "(negative indices count back from the last vertex)."
             )
+    strips = extension == ".ply" and _PLY_STRIPS.search(data[: data.find(b"end_header")])
     try:
-        loaded = trimesh.load(path, force="mesh", process=False)
+        if strips:
+            loaded = _ply_with_strips(data)
+        else:
+            loaded = trimesh.load(path, force="mesh", process=False)
     except ImportError as error:  # ModuleNotFoundError included
         if error.name == "charset_normalizer" and extension not in _FORMAT_PACKAGES:
             raise ValueError(
@@ -412,6 +459,8 @@ def read_mesh_file(path: str):
             f"Mesh file {path!r} cannot be read as a mesh ({type(error).__name__}: {reason})."
         ) from None
     if isinstance(loaded, trimesh.Scene):
+        # glTF/GLB and other scenes: every mesh with its node's transform applied, in world
+        # coordinates, concatenated into one mesh.
         loaded = loaded.to_geometry()
     if not isinstance(loaded, trimesh.Trimesh):
         raise ValueError(
@@ -442,11 +491,86 @@ def read_mesh_file(path: str):
     return loaded.process()
 
 
+# A PLY header declaring triangle strips (`element tristrips N`), as some scanners write them.
+_PLY_STRIPS = re.compile(rb"^element[ \t]+tristrips[ \t]", re.M)
+
+
+def strips_to_triangles(strips) -> Int[np.ndarray, "F 3"]:
+    """Triangles of triangle strips, as OpenGL's `GL_TRIANGLE_STRIP` draws them.
+
+    **Arguments:**
+
+    - `strips`: a sequence of 1-D integer arrays (one per PLY `tristrips` element), each a
+      strip of vertex indices in which `-1` ends one strip and starts the next.
+
+    **Returns:**
+
+    `(F, 3)` int64 triangles: strip `s` gives `(s[k], s[k+1], s[k+2])` for even `k` and
+    `(s[k+1], s[k], s[k+2])` for odd `k`, so every triangle keeps the winding of the first
+    (OpenGL's rule). Triangles that repeat a vertex, which strips use to turn corners and to
+    join strips, are dropped.
+    """
+    triangles = []
+    for strip in strips:
+        strip = np.asarray(strip, dtype=np.int64).reshape(-1)
+        # Split at the restarts; each piece is one strip.
+        ends = np.flatnonzero(strip < 0)
+        for piece in np.split(strip, ends):
+            piece = piece[piece >= 0]
+            if piece.size < 3:
+                continue
+            k = np.arange(piece.size - 2)
+            odd = k % 2 == 1
+            first = np.where(odd, piece[k + 1], piece[k])
+            second = np.where(odd, piece[k], piece[k + 1])
+            triangles.append(np.stack([first, second, piece[k + 2]], axis=1))
+    if not triangles:
+        return np.zeros((0, 3), np.int64)
+    faces = np.concatenate(triangles)
+    proper = (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (
+        faces[:, 2] != faces[:, 0]
+    )
+    return faces[proper]
+
+
+def _ply_with_strips(data: bytes):
+    """The bytes of a PLY file whose faces are (also) triangle strips, as a `trimesh.Trimesh`
+    (not yet processed): trimesh reads the elements, `strips_to_triangles` makes the faces.
+    Raises what trimesh's reader raises, and `IndexError` for a strip index beyond the
+    vertices (`read_mesh_file` turns both into its one-line errors)."""
+    import io
+
+    import trimesh
+    from trimesh.exchange.ply import load_ply
+
+    kwargs = load_ply(io.BytesIO(data))
+    element = kwargs["metadata"]["_ply_raw"]["tristrips"]["data"]
+    if isinstance(element, dict):  # ASCII: {property: (N, length) array}
+        strips = next(iter(element.values()))
+    else:  # binary: a structured array of (count, indices) per strip element
+        strips = element[element.dtype.names[0]]["f1"]
+    faces = strips_to_triangles(list(strips))
+    vertices = np.asarray(kwargs["vertices"])
+    if faces.size and faces.max() >= len(vertices):
+        raise IndexError(
+            f"a triangle strip uses vertex {int(faces.max())}, counting from 0, of "
+            f"{len(vertices)}"
+        )
+    listed = kwargs.get("faces")
+    if listed is not None and len(listed):
+        listed = np.asarray(listed)
+        listed = trimesh.geometry.triangulate_quads(listed) if listed.shape[1:] != (3,) else listed
+        faces = np.concatenate([np.asarray(listed, np.int64), faces])
+    kwargs["faces"] = faces
+    kwargs.pop("metadata")
+    return trimesh.Trimesh(**kwargs, process=False)
+
+
 # An OBJ face line with a vertex index 0 (trimesh would silently read it as the last vertex).
 _OBJ_ZERO_INDEX = re.compile(rb"^[ \t]*f[ \t](?:[^\n]*?[ \t])?[-+]?0+(?=[/ \t\r\n]|$)", re.M)
 
 
-def load_mesh(source, normals: str | float | None = None) -> Mesh:
+def load_mesh(source, normals: str | float | None = None, *, colours: bool = True) -> Mesh:
     """A renderer `Mesh` from a path (anything `trimesh.load` reads: OBJ, PLY, STL, GLB, ...),
     a built-in spec (`"icosphere:4"`, see `builtin_mesh`), a `trimesh.Trimesh`, or a `Mesh`.
 
@@ -454,6 +578,14 @@ def load_mesh(source, normals: str | float | None = None) -> Mesh:
 
     - `source`: as above.
     - `normals`: see `Mesh.from_trimesh`; default `"vertex"`, except `"face"` for `box`.
+    - `colours`: use the file's per-vertex (PLY, OBJ `v x y z r g b`, glTF `COLOR_0`) or
+      per-face colours as `Mesh.colours` when it has them; `False` ignores them.
+
+    Formats: polygons with more than three corners (OBJ, PLY, OFF) are split into triangles
+    fanned from their first corner (trimesh's rule: right for convex polygons); PLY triangle
+    strips (`element tristrips`, `-1` restarts) become triangles (`strips_to_triangles`);
+    glTF/GLB scenes of several meshes are flattened into one mesh, each node's transform
+    applied (world coordinates).
 
     **Errors:** `ValueError`, one line naming the file and the problem, for every file that
     cannot become a mesh: missing, a directory, unreadable, empty, not the format its
@@ -469,7 +601,9 @@ def load_mesh(source, normals: str | float | None = None) -> Mesh:
         path = os.fspath(source)
         loaded = read_mesh_file(path)
         try:
-            return Mesh.from_trimesh(loaded, "vertex" if normals is None else normals)
+            return Mesh.from_trimesh(
+                loaded, "vertex" if normals is None else normals, colours=colours
+            )
         except ValueError as error:
             raise ValueError(f"Mesh file {path!r}: {error}") from None
     if isinstance(source, os.PathLike):
@@ -483,5 +617,7 @@ def load_mesh(source, normals: str | float | None = None) -> Mesh:
         default = "face" if source.startswith("box") else "vertex"
         return Mesh.from_trimesh(builtin_mesh(source), default if normals is None else normals)
     if isinstance(source, trimesh.Trimesh | trimesh.Scene):
-        return Mesh.from_trimesh(source, "vertex" if normals is None else normals)
+        return Mesh.from_trimesh(
+            source, "vertex" if normals is None else normals, colours=colours
+        )
     raise ValueError(f"Cannot make a mesh from {type(source).__name__}.")

@@ -1,10 +1,12 @@
 """`jaxnorm render`: render a mesh with one method, benchmark it, or compare every method."""
 
 import argparse
+import importlib.util
 import math
 import os
 import sys
 
+from . import CommandError
 from ._json import dumps
 from .methods import parse_interpolator
 
@@ -25,7 +27,9 @@ def add_parser(subparsers) -> None:
         help="render a mesh with Phong shading and a chosen normal method",
         description=(
             "Render MESH (any file trimesh loads) or a built-in mesh with the scanline Phong "
-            "renderer. Conventions follow OpenGL (gluLookAt, gluPerspective, glOrtho)."
+            "renderer. Conventions follow OpenGL (gluLookAt, gluPerspective, glOrtho). Without "
+            "--eye and --target the camera frames the mesh's bounding sphere (printed as the "
+            "flags that repeat it); without --light a light follows the camera."
         ),
     )
     parser.add_argument("mesh", nargs="?", help="mesh file (OBJ, PLY, STL, GLB, ...)")
@@ -36,18 +40,62 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument("--width", type=int, default=256)
     parser.add_argument("--height", type=int, default=256)
-    parser.add_argument("--eye", type=_vector, default=(0.0, 0.0, 3.0), metavar="X,Y,Z")
-    parser.add_argument("--target", type=_vector, default=(0.0, 0.0, 0.0), metavar="X,Y,Z")
+    parser.add_argument(
+        "--eye",
+        type=_vector,
+        default=None,
+        metavar="X,Y,Z",
+        help="camera position (default: framed, see --direction; with only --target, 0,0,3)",
+    )
+    parser.add_argument(
+        "--target",
+        type=_vector,
+        default=None,
+        metavar="X,Y,Z",
+        help="point looked at (default: the mesh's centre; with only --eye, 0,0,0)",
+    )
+    parser.add_argument(
+        "--direction",
+        type=_vector,
+        default=None,
+        metavar="X,Y,Z",
+        help="framed camera: direction from the mesh's centre to the eye (default 0,0,1, or "
+        "the normal of a flat mesh that 0,0,1 sees edge-on)",
+    )
     parser.add_argument("--up", type=_vector, default=(0.0, 1.0, 0.0), metavar="X,Y,Z")
     parser.add_argument("--fov-y", type=float, default=45.0, metavar="DEG")
-    parser.add_argument("--near", type=float, default=0.1)
-    parser.add_argument("--far", type=float, default=100.0)
     parser.add_argument(
-        "--ortho", type=float, default=None, metavar="SCALE", help="orthographic, half-height"
+        "--near", type=float, default=None, help="default: from the mesh (framed), else 0.1"
     )
-    parser.add_argument("--light", type=_vector, default=(2.0, 2.0, 3.0), metavar="X,Y,Z")
+    parser.add_argument(
+        "--far", type=float, default=None, help="default: from the mesh (framed), else 100"
+    )
+    parser.add_argument(
+        "--ortho",
+        type=float,
+        nargs="?",
+        const=0.0,
+        default=None,
+        metavar="SCALE",
+        help="orthographic camera of half-height SCALE (world units); --ortho alone fits the "
+        "framed mesh",
+    )
+    parser.add_argument(
+        "--light",
+        type=_vector,
+        default=None,
+        metavar="X,Y,Z",
+        help="point light position (default: above and right of the eye, following it)",
+    )
     parser.add_argument(
         "--directional", action="store_true", help="--light is a direction towards the light"
+    )
+    parser.add_argument(
+        "--views",
+        type=int,
+        default=0,
+        metavar="N",
+        help="render N views around the mesh (a turntable about --up) into one sheet",
     )
     parser.add_argument(
         "--method",
@@ -60,7 +108,14 @@ def add_parser(subparsers) -> None:
     parser.add_argument("--kd", type=float, default=0.7)
     parser.add_argument("--ks", type=float, default=0.4)
     parser.add_argument("--shininess", type=float, default=32.0)
-    parser.add_argument("--albedo", type=_vector, default=(0.8, 0.8, 0.8), metavar="R,G,B")
+    parser.add_argument(
+        "--albedo",
+        type=_vector,
+        default=None,
+        metavar="R,G,B",
+        help="surface colour (default: the file's vertex colours if it has some, else "
+        "0.8,0.8,0.8; given, it replaces them)",
+    )
     parser.add_argument("--shading", choices=("phong", "blinn-phong"), default="phong")
     parser.add_argument(
         "--no-antialias",
@@ -99,26 +154,46 @@ def add_parser(subparsers) -> None:
 
 
 def _scene(args):
-    """Camera, light and material (cheap, validated first), then the mesh."""
+    """Mesh, camera, light and material; the cheap checks (sizes, values, memory of the
+    pixel buffers) before the mesh is read, the camera and light that depend on it after."""
     import jaxnorm
     from jaxnorm._io import BUILTIN_MESHES
     from jaxnorm._memory import check_memory, render_memory
 
     if (args.mesh is None) == (args.builtin is None):
         raise ValueError("Give exactly one of MESH (a file) or --builtin NAME[:DETAIL].")
+    framed = args.eye is None and args.target is None
+    if not framed and args.direction is not None:
+        raise CommandError(
+            "--direction places a framed camera; it cannot be combined with --eye/--target."
+        )
+    if not framed and args.ortho == 0.0:
+        raise CommandError("--ortho without SCALE fits a framed camera; give SCALE with --eye.")
+    if args.views < 0:
+        raise CommandError(f"--views must be >= 0; got {args.views}.")
+    if args.views and (args.bench or args.compare):
+        raise CommandError("--views cannot be combined with --bench or --compare.")
+    # An explicit camera (OpenGL-like defaults for what is not given); for a framed one, a
+    # stand-in that checks the image size and lens before the mesh is read.
+    near = 0.1 if args.near is None else args.near
+    if framed and args.near is None and args.far is not None and 0 < args.far <= near:
+        near = args.far / 2  # the framed near plane is checked against --far at the end
     camera = jaxnorm.Camera(
-        args.eye,
-        args.target,
-        args.up,
+        (0.0, 0.0, 3.0) if args.eye is None else args.eye,
+        (0.0, 0.0, 0.0) if args.target is None else args.target,
+        args.up if not framed else (0.0, 1.0, 0.0),
         width=args.width,
         height=args.height,
         fov_y=args.fov_y,
-        near=args.near,
-        far=args.far,
-        ortho_scale=args.ortho,
+        near=near,
+        far=(100.0 if not framed else max(100.0, 2 * near)) if args.far is None else args.far,
+        ortho_scale=args.ortho or None,
     )
-    light = jaxnorm.Light(args.light, directional=args.directional)
-    material = jaxnorm.Material(args.ka, args.kd, args.ks, args.shininess, args.albedo)
+    light = None
+    if args.light is not None:
+        light = jaxnorm.Light(args.light, directional=args.directional)
+    albedo = (0.8, 0.8, 0.8) if args.albedo is None else args.albedo
+    material = jaxnorm.Material(args.ka, args.kd, args.ks, args.shininess, albedo)
     if args.builtin is not None:
         source = args.builtin
         if source.partition(":")[0] not in BUILTIN_MESHES:
@@ -129,10 +204,11 @@ def _scene(args):
         source = args.mesh
     # The pixel buffers alone, before the mesh is built (`builtin_mesh` checks its own size)
     # or read.
+    views = max(args.views, 1)
     check_memory(
-        f"A {args.width}x{args.height} render",
-        render_memory(args.width, args.height, 0),
-        "lower --width/--height",
+        f"A {args.width}x{args.height} render" + (f" of {views} views" if views > 1 else ""),
+        views * render_memory(args.width, args.height, 0),
+        "lower --width/--height" + (" or --views" if views > 1 else ""),
     )
     normals = args.normals
     if normals is not None:
@@ -140,8 +216,77 @@ def _scene(args):
             normals = float(normals)
         except ValueError:
             pass
-    mesh = jaxnorm.load_mesh(source, normals=normals)
+    # --albedo replaces the file's own colours.
+    mesh = jaxnorm.load_mesh(source, normals=normals, colours=args.albedo is None)
+    if framed:
+        camera = _framed_camera(args, mesh)
+    if light is None:
+        light = jaxnorm.Light.following(camera, directional=args.directional)
     return mesh, camera, light, material
+
+
+def _number(value) -> str:
+    """The shortest text that reads back as the same float32 (`0.1`, `2.5e+20`)."""
+    import numpy as np
+
+    return str(np.float32(value))
+
+
+def _framed_camera(args, mesh):
+    """`Camera.framing` of the mesh with the command line's size and lens, printed as the
+    flags that repeat it, and built from those printed numbers (so that repeating them gives
+    the same picture)."""
+    import numpy as np
+
+    import jaxnorm
+    from jaxnorm._camera import bounding_sphere, framing_direction
+
+    framing = jaxnorm.Camera.framing(
+        mesh,
+        width=args.width,
+        height=args.height,
+        direction=args.direction,
+        up=args.up,
+        fov_y=args.fov_y,
+        orthographic=args.ortho is not None,
+    )
+    values = {
+        "--eye": ",".join(_number(v) for v in np.asarray(framing.eye)),
+        "--target": ",".join(_number(v) for v in np.asarray(framing.target)),
+        "--up": ",".join(_number(v) for v in np.asarray(framing.up)),
+        "--fov-y": _number(args.fov_y),
+        "--near": _number(framing.near if args.near is None else args.near),
+        "--far": _number(framing.far if args.far is None else args.far),
+    }
+    if args.ortho is not None:
+        values["--ortho"] = _number(framing.ortho_scale if args.ortho == 0 else args.ortho)
+    _, radius = bounding_sphere(mesh)
+    flags = " ".join(f"{name} {value}" for name, value in values.items())
+    print(f"camera (framing the mesh's bounding sphere, radius {radius:.6g}): {flags}")
+    if args.direction is None:
+        direction = framing_direction(mesh, up=args.up)
+        if not np.array_equal(direction, [0.0, 0.0, 1.0]):
+            shown = ",".join(f"{v:.4g}" for v in direction)
+            print(
+                "jaxnorm render: note: the mesh is flat and the default direction 0,0,1 sees "
+                f"it edge-on; looking along its normal {shown} instead (--direction chooses)",
+                file=sys.stderr,
+            )
+
+    def vector(text):
+        return tuple(float(v) for v in text.split(","))
+
+    return jaxnorm.Camera(
+        vector(values["--eye"]),
+        vector(values["--target"]),
+        vector(values["--up"]),
+        width=args.width,
+        height=args.height,
+        fov_y=float(args.fov_y),
+        near=float(values["--near"]),
+        far=float(values["--far"]),
+        ortho_scale=float(values["--ortho"]) if "--ortho" in values else None,
+    )
 
 
 def _capacities(mesh, camera, cull: str):
@@ -166,12 +311,23 @@ def _check_outputs(args) -> None:
     from ._outputs import check_output_path
 
     if args.compare:
+        if importlib.util.find_spec("matplotlib") is None:
+            raise CommandError(
+                "--compare draws its sheet with matplotlib, which is not installed: pip install "
+                "matplotlib (or jaxnorm[pictures])."
+            )
         from matplotlib.backend_bases import FigureCanvasBase
 
         formats = tuple("." + ext for ext in FigureCanvasBase.get_supported_filetypes())
     else:
         formats = _IMAGE_FORMATS
     check_output_path("-o/--output", args.output, formats)
+    extension = os.path.splitext(args.output)[1].lower()
+    if not args.compare and extension != ".png" and importlib.util.find_spec("PIL") is None:
+        raise CommandError(
+            f"-o {args.output!r}: writing {extension} files needs Pillow, which is not "
+            "installed (pip install pillow); .png needs nothing more."
+        )
     if args.npy:
         # numpy.save appends .npy to a name without it
         npy = args.npy if args.npy.endswith(".npy") else args.npy + ".npy"
@@ -180,12 +336,20 @@ def _check_outputs(args) -> None:
             raise ValueError(f"-o and --npy name the same file {npy!r}; give two names.")
 
 
-# Extensions Pillow writes an RGB image to (its format is chosen by the extension).
+# PNG, written without extra packages; the others through Pillow (its format is chosen by
+# the extension).
 _IMAGE_FORMATS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".tga")
 
 
-def _save_png(path: str, image) -> None:
+def _save_image(path: str, image) -> None:
+    """Write a linear RGB `(H, W, 3)` float image as 8-bit (clipped to [0, 1], rounded)."""
     import numpy as np
+
+    from ._png import write_png
+
+    if os.path.splitext(path)[1].lower() == ".png":
+        write_png(path, image)
+        return
     from PIL import Image
 
     pixels = np.clip(np.asarray(image, dtype=np.float64), 0, 1)
@@ -207,9 +371,11 @@ def run(args: argparse.Namespace) -> int:
     method = method_from_spec(args.method)
     mesh, camera, light, material = _scene(args)
     options = _render_options(args)
+    if args.views:
+        return _views(args, mesh, camera, light, material, method, options)
     caps = _capacities(mesh, camera, args.cull)
     result = jaxnorm.render(mesh, camera, light, material, method, capacities=caps, **options)
-    _save_png(args.output, result.image)
+    _save_image(args.output, result.image)
     if args.npy:
         np.save(args.npy, np.asarray(result.image))
     covered = int(np.sum(result.coverage))
@@ -227,6 +393,90 @@ def run(args: argparse.Namespace) -> int:
     if args.bench:
         print(dumps(bench(mesh, camera, light, material, method, args.bench, options)))
     return 0
+
+
+def turntable(camera, count: int):
+    """`count` cameras like `camera`, its eye turned about the axis through the target along
+    `camera.up` by `360 k / count` degrees (`k = 0 .. count - 1`; view 0 is `camera`), stacked
+    into one batched `Camera` for `render_views`."""
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+
+    import jaxnorm
+
+    eye, target, up = (np.asarray(v, np.float64) for v in (camera.eye, camera.target, camera.up))
+    axis = up / np.linalg.norm(up)
+    offset = eye - target
+    views = []
+    for k in range(count):
+        angle = 2 * np.pi * k / count
+        # Rodrigues' rotation of the eye's offset about the axis.
+        turned = (
+            offset * np.cos(angle)
+            + np.cross(axis, offset) * np.sin(angle)
+            + axis * (axis @ offset) * (1 - np.cos(angle))
+        )
+        views.append(
+            jaxnorm.Camera(
+                target + turned,
+                target,
+                up,
+                width=camera.width,
+                height=camera.height,
+                fov_y=camera.fov_y,
+                near=camera.near,
+                far=camera.far,
+                ortho_scale=camera.ortho_scale if camera.orthographic else None,
+            )
+        )
+    return jax.tree_util.tree_map(lambda *v: jnp.stack(v), *views)
+
+
+def _views(args, mesh, camera, light, material, method, options) -> int:
+    """--views N: a turntable through `render_views` (one program for every view), tiled
+    into one sheet of ceil(sqrt(N)) columns, view 0 at the top left, row by row."""
+    import numpy as np
+
+    import jaxnorm
+
+    cameras = turntable(camera, args.views)
+    # The default light follows each view; a --light stays where it is in the world.
+    lights = jaxnorm.Light.following if args.light is None else light
+    if args.light is None and args.directional:
+        lights = _directional_following
+    result = jaxnorm.render_views(mesh, cameras, lights, material, method, **options)
+    images = np.asarray(result.image)
+    columns = math.ceil(math.sqrt(args.views))
+    rows = math.ceil(args.views / columns)
+    h, w = args.height, args.width
+    sheet = np.zeros((rows * h, columns * w, 3), images.dtype)
+    for k, image in enumerate(images):
+        r, c = divmod(k, columns)
+        sheet[r * h : (r + 1) * h, c * w : (c + 1) * w] = image
+    _save_image(args.output, sheet)
+    if args.npy:
+        np.save(args.npy, images)
+    covered = np.asarray(result.coverage).sum(axis=(1, 2))
+    print(
+        f"wrote {args.output}: {args.views} views of {w}x{h} in a {columns}x{rows} sheet, "
+        f"{mesh.num_faces} faces, pixels covered per view {covered.tolist()}, "
+        f"method {args.method}"
+    )
+    if not np.all(covered) and mesh.num_faces:
+        empty = np.flatnonzero(covered == 0).tolist()
+        print(
+            f"jaxnorm render: note: views {empty} (counting from 0) cover no pixel: the mesh "
+            "lies outside them (check --eye, --target, --near, --far)",
+            file=sys.stderr,
+        )
+    return 0
+
+
+def _directional_following(camera):
+    import jaxnorm
+
+    return jaxnorm.Light.following(camera, directional=True)
 
 
 def _render_options(args) -> dict:

@@ -21,6 +21,7 @@ from .._camera import viewport as viewport
 from .._io import opposite_vertices as opposite_vertices
 from ._antialias import antialias as antialias
 from ._capacities import capacities as capacities
+from ._pixel_colours import pixel_colours as pixel_colours
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities
 from ._rasterize import GBuffer as GBuffer

@@ -11,7 +11,7 @@ Each stage is a public function; `render` checks the inputs, runs the four in on
 turns the channels-first buffers into `(H, W, 3)` images once at the end.
 """
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import equinox as eqx
 import jax
@@ -26,6 +26,7 @@ from .._methods.linear import Linear
 from . import _raster
 from ._antialias import antialias_colour, check_topology
 from ._capacities import capacities as automatic_capacities
+from ._pixel_colours import pixel_colours
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
     Capacities,
@@ -105,7 +106,11 @@ def _render(
     normal = _raster.materialize(span_method_normals(gbuffer, methods, triangle_method))
     position = gbuffer.position.astype(dtype)
     covered = gbuffer.coverage
-    colour = shade(normal, position, camera.eye.astype(dtype), lights, material, shading)
+    # The mesh's own colours, where it has them, replace the material's albedo.
+    albedo = None if mesh.colours is None else pixel_colours(gbuffer, mesh).astype(dtype)
+    colour = shade(
+        normal, position, camera.eye.astype(dtype), lights, material, shading, albedo=albedo
+    )
     colour = jnp.where(covered[None], colour, 0).astype(dtype)
     if antialias:
         # One materialized image for the blend to read and update (else XLA may recompute
@@ -178,7 +183,9 @@ def render(
 
     **Arguments:**
 
-    - `mesh`: a `Mesh` (see `jaxnorm.load_mesh` for files, trimesh meshes, built-ins).
+    - `mesh`: a `Mesh` (see `jaxnorm.load_mesh` for files, trimesh meshes, built-ins). A
+      mesh with `colours` is shaded with them, interpolated over each triangle, instead of
+      `material.albedo`.
     - `camera`: a `Camera` (image size, OpenGL-style projection).
     - `lights`: a `Light` or a sequence of them.
     - `material`: a `Material` (default `Material()`).
@@ -311,7 +318,7 @@ def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, antialia
 def render_views(
     mesh: Mesh,
     cameras: Camera,
-    lights: Light | Sequence[Light],
+    lights: Light | Sequence[Light] | Callable[[Camera], Light | Sequence[Light]],
     material: Material | None = None,
     method: MethodLike | Sequence[MethodLike] = Linear(),
     *,
@@ -323,7 +330,10 @@ def render_views(
 
     **Arguments:**
 
-    - `mesh`, `lights`, `material`, `method`: as for `render` (shared by every view).
+    - `mesh`, `material`, `method`: as for `render` (shared by every view).
+    - `lights`: as for `render`, shared by every view; or a function of one view's (traced)
+      `Camera` returning them, for lights that move with the views, e.g.
+      `jaxnorm.Light.following` (a turntable lit from the front in every view).
     - `cameras`: a `Camera` whose array leaves have a leading batch axis `(B, ...)` (stack
       cameras of one image size with `jax.tree.map(lambda *v: jnp.stack(v), *cameras)`).
     - `devices`: devices to shard the views over (default `jax.devices()`); the batch is padded
@@ -376,8 +386,15 @@ def views_mesh(devices: Sequence[jax.Device] | None = None) -> jax.sharding.Mesh
 
 @eqx.filter_jit
 def _render_batch(mesh, cameras, lights, material, method, capacities, options):
+    per_view = not isinstance(lights, Light | Sequence)  # a function of the view's camera
     return jax.vmap(
         lambda camera: render(
-            mesh, camera, lights, material, method, capacities=capacities, **options
+            mesh,
+            camera,
+            lights(camera) if per_view else lights,
+            material,
+            method,
+            capacities=capacities,
+            **options,
         )
     )(cameras)

@@ -73,6 +73,34 @@ class Light(eqx.Module):
         self.directional = bool(directional)
 
 
+    @classmethod
+    def following(cls, camera, *, directional: bool = False) -> "Light":
+        """A white light that moves with `camera`: above and to the right of the eye, so
+        that whatever the camera looks at is lit from the front.
+
+        **Arguments:**
+
+        - `camera`: a `jaxnorm.Camera` (one view; inside `jax.vmap` over cameras, each
+          view's). Traced cameras work: `render_views(..., lights=Light.following)`.
+        - `directional`: a directional light along the same line instead of a point light.
+
+        **Returns:**
+
+        With `s`, `u` the camera's right and up axes, `f` its forward axis and `d` the
+        distance from eye to target: a point light at `eye + (2/3) d (s + u)` (for the camera
+        `eye = (0, 0, 3)`, `target = 0`, `up = +y`: the point `(2, 2, 3)`), or a directional
+        light towards `-f + (2/3) (s + u)`. Scale-free: a scene scaled by `k` with its camera
+        gets its light scaled by `k`.
+        """
+        view = camera.view_matrix()
+        right, up, back = view[0, :3], view[1, :3], view[2, :3]
+        offset = (2 / 3) * (right + up)
+        if directional:
+            return cls(back + offset, directional=True)
+        distance = dot(-back, camera.target - camera.eye)
+        return cls(camera.eye + distance * offset)
+
+
 class Material(eqx.Module):
     """Phong material: `colour = ka albedo + sum_lights c (kd max(N.L, 0) albedo + ks spec)`.
 
@@ -175,6 +203,8 @@ def shade(
     lights: Light | tuple[Light, ...],
     material: Material,
     model: AbstractShadingModel | None = None,
+    *,
+    albedo: Float[Array, "3 ..."] | None = None,
 ) -> Float[Array, "3 ..."]:
     """Phong-style colour of surface points (the shading stage of `jaxnorm.render`).
 
@@ -195,6 +225,8 @@ def shade(
     - `lights`: a `Light` or a tuple of them (each may hold several lights of one kind).
     - `material`: a `Material`.
     - `model`: an `AbstractShadingModel`; default `Phong()`.
+    - `albedo`: per-point RGB `(3, *batch)` used instead of `material.albedo` (the mesh's
+      vertex colours at the pixels, from `jaxnorm.renderer.pixel_colours`).
 
     **Returns:**
 
@@ -211,7 +243,11 @@ def shade(
         lights = (lights,)
     extra = (1,) * (normal.ndim - 1)
     view = normalize_exact(eye.reshape((3,) + extra) - position)
-    albedo = material.albedo.reshape((3,) + extra)
+    if albedo is None:
+        channel_albedo = [material.albedo[i] for i in range(3)]
+        albedo = material.albedo.reshape((3,) + extra)
+    else:
+        channel_albedo = [albedo[i] for i in range(3)]
     colour = material.ka * albedo
     # Per-pixel scalars scale each channel separately (not `s[None] * rgb`): the backward
     # pass of a broadcast over the channel axis is a reduction over it, which XLA's CPU
@@ -236,7 +272,7 @@ def shade(
             specular = material.ks * specular
             colour = colour + jnp.stack(
                 [
-                    colours[k, i] * (diffuse * material.albedo[i] + specular)
+                    colours[k, i] * (diffuse * channel_albedo[i] + specular)
                     for i in channels
                 ]
             )
