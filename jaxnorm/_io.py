@@ -215,6 +215,21 @@ class Mesh(eqx.Module):
         return cls(vertices, faces, corner, colours=_trimesh_colours(mesh) if colours else None)
 
 
+def _flatten_scene(scene):
+    """A `trimesh.Scene` (glTF/GLB, ...) as one `trimesh.Trimesh` in world coordinates: every
+    mesh with its node's transform applied, concatenated. Where some meshes have vertex or
+    face colours and others none, those get `Material`'s default albedo 0.8 (trimesh would
+    give them its own default grey, 0.4)."""
+    meshes = [g for g in scene.geometry.values() if hasattr(g, "faces")]
+    coloured = [getattr(getattr(g, "visual", None), "kind", None) in ("vertex", "face")
+                for g in meshes]
+    if any(coloured) and not all(coloured):
+        for mesh, has in zip(meshes, coloured):
+            if not has and getattr(mesh.visual, "kind", None) is None:
+                mesh.visual.vertex_colors = np.tile([204, 204, 204, 255], (len(mesh.vertices), 1))
+    return scene.to_geometry()
+
+
 def _trimesh_colours(mesh) -> np.ndarray | None:
     """`(F, 3, 3)` float32 corner colours in `[0, 1]` from a trimesh mesh's vertex or face
     colours, or `None` when it has none (trimesh's `visual.kind` is then not "vertex" or
@@ -432,6 +447,10 @@ def read_mesh_file(path: str):
     try:
         if strips:
             loaded = _ply_with_strips(data)
+        elif extension == ".off":
+            loaded = _read_off(data)
+        elif extension in (".glb", ".gltf"):
+            loaded = trimesh.load(path, force="scene", process=False)  # see _flatten_scene
         else:
             loaded = trimesh.load(path, force="mesh", process=False)
     except ImportError as error:  # ModuleNotFoundError included
@@ -459,9 +478,7 @@ def read_mesh_file(path: str):
             f"Mesh file {path!r} cannot be read as a mesh ({type(error).__name__}: {reason})."
         ) from None
     if isinstance(loaded, trimesh.Scene):
-        # glTF/GLB and other scenes: every mesh with its node's transform applied, in world
-        # coordinates, concatenated into one mesh.
-        loaded = loaded.to_geometry()
+        loaded = _flatten_scene(loaded)
     if not isinstance(loaded, trimesh.Trimesh):
         raise ValueError(
             f"Mesh file {path!r} holds no triangle mesh (trimesh read a "
@@ -564,6 +581,77 @@ def _ply_with_strips(data: bytes):
     kwargs["faces"] = faces
     kwargs.pop("metadata")
     return trimesh.Trimesh(**kwargs, process=False)
+
+
+def _read_off(data: bytes):
+    """An OFF file (Geomview's `[C][N]OFF`) as a `trimesh.Trimesh` (not yet processed).
+
+    Read here rather than by trimesh, whose reader fails on files mixing polygon sizes
+    (triangles beside quads, as most OFF files of polygon meshes do). Comments (`#`) and
+    blank lines are skipped; `COFF` vertex colours (`x y z r g b [a]`, integers 0-255 or
+    floats 0-1) and face colours after a face's indices are kept; `NOFF` normals are kept;
+    polygons are split into triangles fanned from their first corner. Raises `ValueError`
+    (malformed) or `IndexError` (an index beyond the vertices), which `read_mesh_file` turns
+    into its one-line errors."""
+    import trimesh
+
+    lines = []
+    for line in data.decode("utf-8").splitlines():
+        line = line.split("#", 1)[0].strip()
+        if line:
+            lines.append(line)
+    if not lines or not lines[0].split()[0].endswith("OFF"):
+        raise ValueError("the file does not start with OFF")
+    keyword, *rest = lines[0].split()
+    if keyword.lstrip("CN") != "OFF" or keyword.startswith("4") or "ST" in keyword:
+        raise ValueError(f"the OFF variant {keyword!r} is not supported (OFF, COFF, NOFF)")
+    counts = rest if rest else lines[1].split()
+    body = lines[1:] if rest else lines[2:]
+    num_vertices, num_faces = int(counts[0]), int(counts[1])
+    if len(body) < num_vertices + num_faces:
+        raise ValueError(
+            f"the header promises {num_vertices} vertices and {num_faces} faces; the file has "
+            f"{len(body)} lines of them"
+        )
+    rows = [np.array(line.split(), np.float64) for line in body[:num_vertices]]
+    if any(len(row) < 3 for row in rows):
+        raise ValueError("a vertex line has fewer than three coordinates")
+    vertices = np.array([row[:3] for row in rows])
+    normals = np.array([row[3:6] for row in rows]) if "N" in keyword else None
+    colour_from = 6 if "N" in keyword else 3
+    vertex_colours = None
+    if "C" in keyword:
+        vertex_colours = _colours_255([row[colour_from : colour_from + 4] for row in rows])
+    faces, face_colours = [], []
+    for line in body[num_vertices : num_vertices + num_faces]:
+        values = line.split()
+        corners = int(values[0])
+        index = np.array(values[1 : 1 + corners], np.int64)
+        if index.size != corners or corners < 3:
+            raise ValueError(f"the face line {line!r} does not list its {corners} corners")
+        if index.min() < 0 or index.max() >= num_vertices:
+            raise IndexError(f"a face uses vertex {int(index.max())} of {num_vertices}")
+        fan = np.stack([np.full(corners - 2, index[0]), index[1:-1], index[2:]], axis=1)
+        faces.append(fan)
+        extra = values[1 + corners :]
+        face_colours.append(np.repeat([extra[:4]], corners - 2, axis=0) if extra else None)
+    faces = np.concatenate(faces) if faces else np.zeros((0, 3), np.int64)
+    kwargs = {}
+    if vertex_colours is not None:
+        kwargs["vertex_colors"] = vertex_colours
+    elif face_colours and all(c is not None and len(c[0]) >= 3 for c in face_colours):
+        kwargs["face_colors"] = _colours_255(np.concatenate(face_colours).astype(np.float64))
+    return trimesh.Trimesh(vertices, faces, vertex_normals=normals, process=False, **kwargs)
+
+
+def _colours_255(rows) -> np.ndarray:
+    """OFF colours (`r g b [a]` rows, integers 0-255 or floats 0-1) as uint8 RGBA."""
+    rgba = np.ones((len(rows), 4))
+    values = np.array([np.r_[row, [255.0] * (4 - len(row))][:4] for row in rows], np.float64)
+    floats = np.all(values[:, :3] <= 1)
+    rgba = np.clip(np.round(values * 255) if floats else values, 0, 255)
+    rgba[:, 3] = 255
+    return rgba.astype(np.uint8)
 
 
 # An OBJ face line with a vertex index 0 (trimesh would silently read it as the last vertex).
