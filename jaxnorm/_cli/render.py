@@ -229,7 +229,7 @@ def _number(value) -> str:
     """The shortest text that reads back as the same float32 (`0.1`, `2.5e+20`)."""
     import numpy as np
 
-    return str(np.float32(value))
+    return str(np.float32(value) + np.float32(0))  # + 0: no "-0.0"
 
 
 def _framed_camera(args, mesh):
@@ -266,7 +266,7 @@ def _framed_camera(args, mesh):
     if args.direction is None:
         direction = framing_direction(mesh, up=args.up)
         if not np.array_equal(direction, [0.0, 0.0, 1.0]):
-            shown = ",".join(f"{v:.4g}" for v in direction)
+            shown = ",".join(f"{v + 0.0:.4g}" for v in direction)
             print(
                 "jaxnorm render: note: the mesh is flat and the default direction 0,0,1 sees "
                 f"it edge-on; looking along its normal {shown} instead (--direction chooses)",

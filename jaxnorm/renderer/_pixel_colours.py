@@ -40,7 +40,7 @@ def pixel_colours(gbuffer: GBuffer, mesh: Mesh) -> Float[Array, "3 H W"]:
     p = gbuffer.position.astype(a.dtype)
     e0, e1, ep = b - a, c - a, p - a
     scale, _ = power_of_two_scale(jnp.maximum(max_abs(e0), max_abs(e1)))
-    e0, e1, ep = e0 * scale, e1 * scale, ep * scale
+    e0, e1, ep = e0 * scale[None], e1 * scale[None], ep * scale[None]
     d00, d01, d11 = dot(e0, e0), dot(e0, e1), dot(e1, e1)
     d20, d21 = dot(ep, e0), dot(ep, e1)
     denominator = d00 * d11 - d01 * d01
@@ -49,7 +49,8 @@ def pixel_colours(gbuffer: GBuffer, mesh: Mesh) -> Float[Array, "3 H W"]:
     w0 = jnp.clip(1 - w1 - w2, 0, 1)
     total = w0 + w1 + w2
     # A degenerate triangle (no pixel should see one) averages its corners.
-    weights = jnp.where(total > 0, jnp.stack([w0, w1, w2]) / jnp.where(total > 0, total, 1), 1 / 3)
+    positive = (total > 0)[None]
+    weights = jnp.where(positive, jnp.stack([w0, w1, w2]) / jnp.where(positive, total, 1), 1 / 3)
     colours = jnp.moveaxis(mesh.colours.astype(a.dtype)[face], (-2, -1), (0, 1))  # (3c, rgb, H, W)
     rgb = jnp.sum(weights[:, None] * colours, axis=0)
     return jnp.where(covered[None], rgb, 0)
