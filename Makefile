@@ -48,9 +48,10 @@ $(VENV313)/.test-installed: pyproject.toml | $(PY313)
 
 # On Python 3.13 every package's tests run, compiled with XLA's default options (make test uses
 # its cheap compile options: tests/conftest.py); left to the full run on the default python3: the
-# experiment scripts' smoke runs and the float64 finite-difference checks through silhouettes,
-# the slowest compilations of the suite.
-PY313_SUBSET := --ignore=tests/experiments -k "not finite_differences and not through_silhouettes"
+# experiment scripts' smoke runs, the float64 finite-difference checks through silhouettes,
+# the slowest compilations of the suite, and the plain install (a fresh virtual environment).
+PY313_SUBSET := --ignore=tests/experiments \
+	-k "not finite_differences and not through_silhouettes and not plain_install"
 
 test-py313: $(VENV313)/.test-installed
 	$(PY313) -c "import jax, sys; print('Python', sys.version.split()[0], 'jax', jax.__version__)"

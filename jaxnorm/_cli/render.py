@@ -1,7 +1,6 @@
 """`jaxnorm render`: render a mesh with one method, benchmark it, or compare every method."""
 
 import argparse
-import importlib.util
 import math
 import os
 import sys
@@ -311,23 +310,12 @@ def _check_outputs(args) -> None:
     from ._outputs import check_output_path
 
     if args.compare:
-        if importlib.util.find_spec("matplotlib") is None:
-            raise CommandError(
-                "--compare draws its sheet with matplotlib, which is not installed: pip install "
-                "matplotlib (or jaxnorm[pictures])."
-            )
         from matplotlib.backend_bases import FigureCanvasBase
 
         formats = tuple("." + ext for ext in FigureCanvasBase.get_supported_filetypes())
     else:
         formats = _IMAGE_FORMATS
     check_output_path("-o/--output", args.output, formats)
-    extension = os.path.splitext(args.output)[1].lower()
-    if not args.compare and extension != ".png" and importlib.util.find_spec("PIL") is None:
-        raise CommandError(
-            f"-o {args.output!r}: writing {extension} files needs Pillow, which is not "
-            "installed (pip install pillow); .png needs nothing more."
-        )
     if args.npy:
         # numpy.save appends .npy to a name without it
         npy = args.npy if args.npy.endswith(".npy") else args.npy + ".npy"
@@ -336,20 +324,14 @@ def _check_outputs(args) -> None:
             raise ValueError(f"-o and --npy name the same file {npy!r}; give two names.")
 
 
-# PNG, written without extra packages; the others through Pillow (its format is chosen by
-# the extension).
+# Extensions Pillow writes an RGB image to (its format is chosen by the extension).
 _IMAGE_FORMATS = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".ppm", ".tga")
 
 
 def _save_image(path: str, image) -> None:
-    """Write a linear RGB `(H, W, 3)` float image as 8-bit (clipped to [0, 1], rounded)."""
+    """Write a linear RGB `(H, W, 3)` float image as 8-bit (clipped to [0, 1], rounded; no
+    gamma curve) with Pillow."""
     import numpy as np
-
-    from ._png import write_png
-
-    if os.path.splitext(path)[1].lower() == ".png":
-        write_png(path, image)
-        return
     from PIL import Image
 
     pixels = np.clip(np.asarray(image, dtype=np.float64), 0, 1)
