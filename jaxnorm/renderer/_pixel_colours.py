@@ -52,5 +52,9 @@ def pixel_colours(gbuffer: GBuffer, mesh: Mesh) -> Float[Array, "3 H W"]:
     positive = (total > 0)[None]
     weights = jnp.where(positive, jnp.stack([w0, w1, w2]) / jnp.where(positive, total, 1), 1 / 3)
     colours = jnp.moveaxis(mesh.colours.astype(a.dtype)[face], (-2, -1), (0, 1))  # (3c, rgb, H, W)
-    rgb = jnp.sum(weights[:, None] * colours, axis=0)
+    # Three products summed explicitly: `jnp.sum(weights[:, None] * colours, axis=0)` gave
+    # every channel the red one under jit on XLA's CPU backend (jax 0.10.2, images from
+    # spot.obj at 128x128; eager it is right): tests/renderer/test_render_colours.py.
+    rgb = weights[0][None] * colours[0] + weights[1][None] * colours[1]
+    rgb = rgb + weights[2][None] * colours[2]
     return jnp.where(covered[None], rgb, 0)
