@@ -259,9 +259,19 @@ def _framed_camera(args, mesh):
     }
     if args.ortho is not None:
         values["--ortho"] = _number(framing.ortho_scale if args.ortho == 0 else args.ortho)
-    _, radius = bounding_sphere(mesh)
+    centre, radius = bounding_sphere(mesh)
     flags = " ".join(f"{name} {value}" for name, value in values.items())
     print(f"camera (framing the mesh's bounding sphere, radius {radius:.6g}): {flags}")
+    # float32 vertices far from the origin, relative to the mesh's size, are coarse: the
+    # shading then shows the rounding as speckles.
+    step = float(np.spacing(np.float32(np.max(np.abs(centre)))))
+    if step > 1e-3 * radius:
+        print(
+            f"jaxnorm render: note: the mesh is small for its distance from the origin: float32 "
+            f"coordinates there are {step:.3g} apart, {100 * step / radius:.2g} % of its radius; "
+            "translate it towards the origin for a clean picture",
+            file=sys.stderr,
+        )
     if args.direction is None:
         direction = framing_direction(mesh, up=args.up)
         if not np.array_equal(direction, [0.0, 0.0, 1.0]):

@@ -181,3 +181,21 @@ def test_bad_framing_options(tmp_path, capsys, flags, fragment):
         "-o", str(tmp_path / "x.png"), *flags,
     )
     assert fragment in line, line
+
+
+def test_a_mesh_small_for_its_distance_from_the_origin_gets_a_note(tmp_path, capsys, monkeypatch):
+    import jaxnorm
+
+    def stop(*args, **kwargs):  # the note comes before the render: nothing to compile
+        raise ValueError("stopped before rendering")
+
+    monkeypatch.setattr(jaxnorm, "capacities", stop)  # called first, then render
+    monkeypatch.setattr(jaxnorm, "render", stop)
+    path = tmp_path / "speck.obj"
+    # 0.01 across at 1e3 from the origin: float32 steps there are 6e-5, 0.9 % of its radius.
+    path.write_text("v 1000 1000 1000\nv 1000.01 1000 1000\nv 1000 1000.01 1000\nf 1 2 3\n")
+    output = str(tmp_path / "x.png")
+    code = main(["render", str(path), "--width", "8", "--height", "8", "-o", output])
+    err = capsys.readouterr().err
+    assert code == 2 and "stopped before rendering" in err
+    assert "note: the mesh is small for its distance from the origin" in err
