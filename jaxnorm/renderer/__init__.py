@@ -25,6 +25,7 @@ from ._antialias import SilhouetteWalk as SilhouetteWalk
 from ._antialias import antialias as antialias
 from ._antialias import count_crossings as count_crossings
 from ._capacities import capacities as capacities
+from ._pixel_colours import pixel_colours as pixel_colours
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities
 from ._rasterize import GBuffer as GBuffer
