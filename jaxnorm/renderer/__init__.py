@@ -59,6 +59,7 @@ __all__ = [
     "CentreTriangle",
     "SilhouetteWalk",
     "count_crossings",
+    "pixel_colours",
     "SpanTable",
     "RenderResult",
     "views_mesh",
