@@ -26,9 +26,8 @@ JAXNORM = [
 ]
 RENDERER = [
     "look_at", "orthographic", "perspective", "viewport", "opposite_vertices",
-    "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "count_crossings", "pixel_colours",
-    "SpanTable",
-    "RenderResult", "views_mesh", "AbstractShadingModel",
+    "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "count_crossings",
+    "pixel_colours", "SpanTable", "RenderResult", "views_mesh", "AbstractShadingModel",
 ]
 PAPER = [
     "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",
