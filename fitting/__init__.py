@@ -50,4 +50,6 @@ from ._remez import remez as remez
 from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity
+from ._status import RESULTS as RESULTS
+from ._status import status_names as status_names
 from ._singularity import find_singularity as find_singularity

@@ -20,7 +20,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._chebyshev import from_unit
-from ._checks import check_coefficients, check_domain
+from ._checks import check_coefficients, check_domain, float64_dtype
 from ._expr import Expr
 from ._extrema import maximise_sampled
 from ._format_error import format_error
@@ -78,7 +78,7 @@ def error_bounds(
     """Maximum absolute and relative error of `p = horner(coefficients, .)` against `fn` on
     `[a, b]`, found by sampling `num_samples` equispaced points and refining the `num_peaks`
     largest local maxima of the sampled error by bisection on the sign of its derivative
-    (`optimistix.Bisection`). Computed in float64 when x64 is enabled.
+    (`optimistix.Bisection`). Computed in float64.
 
     This is a found maximum (never above the true one, up to rounding); for a guarantee use
     `certified_bound`. Raises `ValueError` if `fn` is not finite on a 1025-point grid of
@@ -99,7 +99,7 @@ def error_bounds(
     c = check_coefficients(coefficients)
     if num_samples < 3 or num_peaks < 1:
         raise ValueError("`num_samples` must be >= 3 and `num_peaks` >= 1.")
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     grid = jnp.linspace(a, b, 1025, dtype=dtype)
     f = jnp.asarray(fn(grid))
     if not bool(jnp.all(jnp.isfinite(f))):

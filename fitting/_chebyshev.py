@@ -23,7 +23,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from ._checks import check_degree_and_domain
+from ._checks import check_degree_and_domain, float64_dtype
 from ._polynomial import horner
 from ._result import AbstractResult
 from ._singularity import require_bounded
@@ -205,7 +205,7 @@ def chebyshev_interpolant(fn: Callable, a, b, degree: int) -> ChebyshevFit:
     """
     a, b = check_degree_and_domain(a, b, degree)
     n = degree + 1
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     t = jnp.asarray(first_kind_points(n), dtype=dtype)
     values = finite_values(fn, from_unit(t, a, b), "at a Chebyshev point", a, b)
     require_bounded(fn, a, b)
@@ -235,7 +235,7 @@ def chebyshev_series(fn: Callable, a, b, degree: int, *, num_points: int = 512) 
     a, b = check_degree_and_domain(a, b, degree)
     if num_points <= degree:
         raise ValueError(f"`num_points` ({num_points}) must exceed the degree ({degree}).")
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     t = jnp.asarray(first_kind_points(num_points), dtype=dtype)
     values = finite_values(fn, from_unit(t, a, b), "at a quadrature node", a, b)
     require_bounded(fn, a, b)

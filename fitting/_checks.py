@@ -32,3 +32,22 @@ def check_coefficients(coefficients) -> np.ndarray:
             f"powers); got {coefficients!r}."
         )
     return c
+
+
+def float64_dtype():
+    """`jnp.float64`, after checking that JAX computes in it: the one float64 rule of
+    `fitting`.
+
+    Every fit and error check of `fitting` computes in float64 (a float32 fit could not tell
+    the error of a shader polynomial from its own rounding), so each entry point calls this
+    first; without `jax_enable_x64` it raises instead of silently computing in float32.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    if not jax.config.jax_enable_x64:
+        raise ValueError(
+            "fitting computes in float64: enable it before calling, with "
+            "jax.config.update('jax_enable_x64', True) (or JAX_ENABLE_X64=1)."
+        )
+    return jnp.float64

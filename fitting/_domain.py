@@ -21,6 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._chebyshev import first_kind_points, from_unit, to_monomial, vandermonde
+from ._checks import float64_dtype
 from ._remez import remez_batch
 from ._result import AbstractResult
 
@@ -46,7 +47,7 @@ def batch_coefficients(
     """Ascending monomial coefficients, shape `(k, degree + 1)`, of the degree-`degree` fit by
     `method` (one of `RECOVERY_METHODS`) on each interval `[a_i, b_i]`; NaN rows where the fit
     failed."""
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     a = jnp.asarray(a, dtype)
     b = jnp.asarray(b, dtype)
     if method in ("minimax", "minimax_relative"):

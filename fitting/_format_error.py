@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import ArrayLike
 
-from ._checks import check_coefficients
+from ._checks import check_coefficients, float64_dtype
 from ._formats import AbstractFloatingFormat, Float32, Float64
 from ._polynomial import horner
 from ._result import AbstractResult
@@ -295,11 +295,7 @@ def format_error(
     format = _check_format(format)
     if isinstance(format, Float64):
         raise ValueError("format_error checks formats narrower than float64 (its reference).")
-    if not jax.config.jax_enable_x64:
-        raise ValueError(
-            "format_error needs a float64 reference: enable it with "
-            "jax.config.update('jax_enable_x64', True)."
-        )
+    float64_dtype()  # the float64 reference
     a, b = float(a), float(b)
     if not (math.isfinite(a) and math.isfinite(b) and a <= b):
         raise ValueError(f"Need finite a <= b; got [{a}, {b}].")

@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_domain
+from ._checks import check_domain, float64_dtype
 from ._result import AbstractResult
 from ._singularity import require_bounded
 
@@ -319,6 +319,7 @@ def check_problem(
 ) -> WeightedError:
     """Validate a linear minimax problem and build its weighted error (`ValueError`s name the
     problem)."""
+    float64_dtype()
     a, b = check_domain(a, b)
     if not isinstance(basis, AbstractBasis):
         raise ValueError(

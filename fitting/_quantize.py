@@ -27,7 +27,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._bounds import error_bounds
-from ._checks import check_coefficients, check_domain
+from ._checks import check_coefficients, check_domain, float64_dtype
 from ._polynomial import horner
 from ._result import AbstractResult
 
@@ -127,7 +127,7 @@ def best_quantized(
     # binary fraction), i.e. what `float("0.681")` gives.
     candidates = integers / scale
 
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     t = -np.cos(np.pi * np.arange(num_points) / (num_points - 1))
     x = jnp.asarray(0.5 * (a + b) + 0.5 * (b - a) * t, dtype)
     f = jnp.asarray(fn(x))

@@ -31,25 +31,30 @@ import jax
 import jax.numpy as jnp
 import lineax as lx
 import numpy as np
-import optimistix as optx
 from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._chebyshev import (
-    chebyshev_interpolant,
     clenshaw,
     finite_values,
     from_unit,
     to_monomial,
-    to_unit,
     vandermonde,
 )
-from ._checks import check_degree_and_domain
+from ._checks import check_degree_and_domain, float64_dtype
 from ._extrema import maximise_on_bracket, maximise_sampled, sign_change
+from ._linear_minimax import evaluate
 from ._polynomial import horner
 from ._result import AbstractResult
 from ._singularity import require_bounded
+from ._status import RESULTS, status_name
 
 Weight = Literal["absolute", "relative"] | Callable
+
+# The rounding noise of evaluating `w (f - p)` in a format of machine epsilon `eps` is taken
+# as `ROUNDING_ULPS eps max |w f|`: an error below it cannot be told from rounding (the
+# exchange counts extrema levelled within it as level, and a fit whose whole error is below
+# it reports `at_rounding_level`).
+ROUNDING_ULPS = 8
 
 
 class MinimaxResult(AbstractResult):
@@ -69,11 +74,21 @@ class MinimaxResult(AbstractResult):
       status (an upper bound on the optimal error): the larger of the exchange's extrema and a
       dense check (at least 4097 samples, the 32 largest peaks refined); for
       `weight="absolute"` the absolute error, for `"relative"` the relative error.
+    - `rounding_level`: the float64 rounding noise of evaluating `w (f - p)`,
+      `8 eps max |w f|` (`eps = 2^-52`); where `max_error` is below it (`at_rounding_level`),
+      float64 cannot tell the minimax error from rounding: the polynomial is returned all the
+      same, and `rounding_message` says so with the level.
     - `extrema`: the `n + 2` equioscillation points, increasing, shape `(n + 2,)`.
     - `extrema_errors`: the signed weighted error `w (f - p)` there (alternating signs).
     - `iterations`: Remez iterations used.
-    - `result`: an `optimistix.RESULTS` code: `successful`, `nonlinear_max_steps_reached`
-      (not converged), `nonfinite` (f, w or the solve produced inf / nan) or a lineax code.
+    - `result`: a `fitting.RESULTS` status (an `optimistix.RESULTS` subclass, each status
+      carrying its message): `successful`, `nonlinear_max_steps_reached` (not converged),
+      `nonfinite` (f, w or the solve produced inf / nan), `unbounded_between_samples` (the
+      levelled error exceeds every sampled `|w f|`) or a lineax code.
+    - `search`: with `remez(..., max_error=)`, the degree search as it went: one
+      `(degree, error, how)` row per degree considered, `how` being `"fit"` (the minimax
+      error of that degree's fit) or `"lower bound"` (a lower bound on it from the Chebyshev
+      interpolant, which ruled the degree out without a fit); empty otherwise.
     """
 
     coefficients: Float[Array, " n"]
@@ -81,10 +96,35 @@ class MinimaxResult(AbstractResult):
     domain: Float[Array, " 2"]
     levelled_error: Float[Array, ""]
     max_error: Float[Array, ""]
+    rounding_level: Float[Array, ""]
     extrema: Float[Array, " m"]
     extrema_errors: Float[Array, " m"]
     iterations: Int[Array, ""]
-    result: optx.RESULTS
+    result: RESULTS
+    search: tuple[tuple[int, float, str], ...] = eqx.field(static=True, default=())
+
+    @property
+    def degree(self) -> int:
+        """The polynomial's degree."""
+        return int(self.chebyshev_coefficients.shape[-1]) - 1
+
+    @property
+    def at_rounding_level(self) -> bool:
+        """Whether the whole error is below float64's rounding noise (unbatched)."""
+        return bool(self.max_error <= self.rounding_level)
+
+    @property
+    def rounding_message(self) -> str:
+        """One sentence when `at_rounding_level` (else empty): the error is at rounding level,
+        and that level."""
+        if not self.at_rounding_level:
+            return ""
+        return (
+            f"the error {float(self.max_error):.3g} is at float64 rounding level (evaluating "
+            f"w (f - p) in float64 has noise up to {float(self.rounding_level):.3g}): float64 "
+            f"cannot tell degree {self.degree}'s minimax error from rounding, and a lower "
+            "degree may do as well"
+        )
 
     def __call__(self, x: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
         """Evaluate the polynomial at `x` (any shape) with `fitting.horner`."""
@@ -93,60 +133,21 @@ class MinimaxResult(AbstractResult):
     @property
     def status(self) -> str:
         """The name of `result` (`"successful"`, `"nonlinear_max_steps_reached"`,
-        `"nonfinite"`, ...), for an unbatched result."""
+        `"nonfinite"`, `"unbounded_between_samples"`, ...), for an unbatched result."""
         return status_name(self.result)
 
     @property
     def status_message(self) -> str:
-        """One sentence: what `status` means for this fit and what to try (empty if
+        """What `status` means for this fit and what to try, with its numbers (empty if
         successful)."""
         status = self.status
         if status == "successful":
             return ""
-        reason = _STATUS_REASONS.get(status, "the exchange stopped early")
-        advice = _STATUS_ADVICE.get(status, "lower the degree or shorten the domain")
         return (
             f"Remez exchange stopped with status '{status}' after {int(self.iterations)} "
-            f"iterations: {reason} (max error of the returned polynomial "
-            f"{float(self.max_error):.6g}, levelled lower bound {float(self.levelled_error):.6g}); "
-            f"{advice}."
+            f"iterations (max error of the returned polynomial {float(self.max_error):.6g}, "
+            f"levelled lower bound {float(self.levelled_error):.6g}): {RESULTS[self.result]}"
         )
-
-
-_STATUS_REASONS = {
-    "nonlinear_max_steps_reached": "the error was not levelled within the allowed iterations",
-    "nonfinite": "f, the weight or the levelled linear solve produced inf or NaN, or f is "
-    "unbounded between the samples",
-    "singular": "the levelled linear system is singular",
-    "breakdown": "the levelled linear solve broke down",
-}
-_STATUS_ADVICE = {
-    "nonlinear_max_steps_reached": "raise max_steps, lower the degree, shorten the domain or "
-    "fit the absolute instead of the relative error",
-    "nonfinite": "choose a domain on which f is finite and bounded, or lower the degree",
-}
-
-
-def status_name(result: optx.RESULTS) -> str:
-    """The name of an (unbatched) `optimistix.RESULTS` value, e.g. `"successful"`."""
-    for name in _STATUS_NAMES:
-        if bool(result == getattr(optx.RESULTS, name)):
-            return name
-    return "unknown"
-
-
-_STATUS_NAMES = (
-    "successful",
-    "nonlinear_max_steps_reached",
-    "nonfinite",
-    "singular",
-    "breakdown",
-    "stagnation",
-    "max_steps_reached",
-    "conlim",
-    "nonfinite_input",
-    "nonlinear_divergence",
-)
 
 
 class _RemezState(eqx.Module):
@@ -158,7 +159,7 @@ class _RemezState(eqx.Module):
     max_error: Float[Array, ""]
     iteration: Int[Array, ""]
     converged: jax.Array
-    result: optx.RESULTS
+    result: RESULTS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -249,7 +250,7 @@ def _remez_loop(
         signed = signs * values
         dense_max = jnp.max(jnp.abs(jax.vmap(lambda u: error(q, u))(dense)))
         max_error = jnp.maximum(jnp.max(values), dense_max)
-        floor = 8 * eps * jnp.max(jnp.abs(w * f))
+        floor = ROUNDING_ULPS * eps * jnp.max(jnp.abs(w * f))
         spread = max_error - jnp.min(values)
         converged = spread <= rtol * max_error + floor
         finite = (
@@ -258,10 +259,10 @@ def _remez_loop(
             & jnp.all(jnp.isfinite(signed))
             & jnp.isfinite(max_error)
         )
-        result = optx.RESULTS.where(
+        result = RESULTS.where(
             finite,
-            optx.RESULTS.promote(solution.result),
-            optx.RESULTS.nonfinite,
+            RESULTS.promote(solution.result),
+            RESULTS.nonfinite,
         )
         return _RemezState(
             references=jnp.where(finite, new_t, t),
@@ -277,9 +278,7 @@ def _remez_loop(
 
     def cond(state: _RemezState):
         return (
-            ~state.converged
-            & (state.iteration < max_steps)
-            & (state.result == optx.RESULTS.successful)
+            ~state.converged & (state.iteration < max_steps) & (state.result == RESULTS.successful)
         )
 
     t0 = jnp.asarray(-np.cos(np.pi * np.arange(m) / (m - 1)), dtype=dtype)
@@ -293,12 +292,12 @@ def _remez_loop(
         max_error=jnp.asarray(jnp.inf, dtype),
         iteration=jnp.asarray(0),
         converged=jnp.asarray(False),
-        result=optx.RESULTS.successful,
+        result=RESULTS.successful,
     )
     final = jax.lax.while_loop(cond, body, init)
-    result = optx.RESULTS.where(
-        (final.result == optx.RESULTS.successful) & ~final.converged,
-        optx.RESULTS.nonlinear_max_steps_reached,
+    result = RESULTS.where(
+        (final.result == RESULTS.successful) & ~final.converged,
+        RESULTS.nonlinear_max_steps_reached,
         final.result,
     )
     q = final.chebyshev_coefficients
@@ -306,16 +305,23 @@ def _remez_loop(
     # unconverged (or wildly oscillating) error that misses maxima. Report the maximum of the
     # returned polynomial from a dense check, whatever the status.
     max_error = final.max_error
+    grid = jnp.linspace(-1.0, 1.0, max(4097, 64 * m) if dense_check else 32 * m, dtype=dtype)
     if dense_check:
-        check = jnp.linspace(-1.0, 1.0, max(4097, 64 * m), dtype=dtype)
-        _, dense_max = maximise_sampled(lambda u: jnp.abs(error(q, u)), check, 32)
+        _, dense_max = maximise_sampled(lambda u: jnp.abs(error(q, u)), grid, 32)
         max_error = jnp.maximum(max_error, dense_max)
+    # |E| <= E* <= max |w f| (the zero polynomial), so a levelled error above every sampled
+    # |w f| proves that |w f| is larger between the samples than on them: a singularity (or a
+    # spike narrower than the grid) that the sampling missed. Never report that as success.
+    scale = jnp.max(jnp.abs(w_t(grid) * f_t(grid)))
+    unbounded = final.levelled > scale * (1 + 1e-6) + jnp.finfo(dtype).tiny
+    result = RESULTS.where(unbounded, RESULTS.unbounded_between_samples, result)
     return MinimaxResult(
         coefficients=to_monomial(q, a, b),
         chebyshev_coefficients=q,
         domain=jnp.stack([a, b]),
         levelled_error=final.levelled,
         max_error=max_error,
+        rounding_level=ROUNDING_ULPS * eps * scale,
         extrema=x_of(final.extrema),
         extrema_errors=final.extrema_errors,
         iterations=final.iteration,
@@ -323,9 +329,18 @@ def _remez_loop(
     )
 
 
+def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
+    # Inside the compiled program: raises the status's message at run time (batched: if any
+    # fit failed), as optimistix's `throw=True` does.
+    if not throw:
+        return fit
+    return fit.result.error_if(fit, fit.result != RESULTS.successful)
+
+
 @eqx.filter_jit
-def _remez_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples):
-    return _remez_loop(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples)
+def _remez_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw):
+    fit = _remez_loop(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples)
+    return _thrown(fit, throw)
 
 
 # Each exchange step costs O(degree^2) evaluations (a bisection per piece, each evaluation
@@ -339,50 +354,47 @@ def default_rtol(dtype) -> float:
     return 1e-13 if jnp.finfo(dtype).bits >= 64 else 1e-5
 
 
-def _check_degree_for_precision(fn, weight_fn, a, b, degree, dtype) -> None:
-    """Raise if `f` is already reproduced to rounding level by a lower degree: then the
-    minimax error is below the noise of evaluating it and Remez cannot level it."""
-    eps = float(jnp.finfo(dtype).eps)
-    x = jnp.linspace(a, b, 2049, dtype=dtype)
-    f = fn(x)
-    w = weight_fn(x)
-    scale = float(jnp.max(jnp.abs(w * f)))
-    floor = 1000 * eps * max(scale, float(jnp.finfo(dtype).tiny))
-    t = to_unit(x, a, b)
+def _search_lower_bound(
+    fn: Callable, weight_fn: Callable, a: float, b: float, degree: int
+) -> float:
+    """A lower bound on the weighted minimax error of `degree`, from the Chebyshev
+    interpolant `I_n f` (first-kind points, computed on the host): `E*_n >= |w (f - I_n f)| /
+    (1 + Lambda_n max w / min w)`, since `f - I_n f = (f - p*) - I_n (f - p*)` and Chebyshev
+    interpolation has Lebesgue constant `Lambda_n <= 1 + (2 / pi) log(n + 1)`. The maximum is
+    found on 2049 samples (so the bound is itself found, not certified)."""
+    n = degree + 1
+    nodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    values = np.asarray(evaluate(fn, from_unit(nodes, a, b)), np.float64)
+    q = np.polynomial.chebyshev.chebfit(nodes, values, degree)
+    t = np.linspace(-1.0, 1.0, 2049)
+    x = from_unit(t, a, b)
+    w = np.asarray(evaluate(weight_fn, x), np.float64)
+    f = np.asarray(evaluate(fn, x), np.float64)
+    error = float(np.max(np.abs(w * (f - np.polynomial.chebyshev.chebval(t, q)))))
+    lebesgue = 1 + 2 / np.pi * math.log(n)
+    return error / (1 + lebesgue * float(np.max(w) / np.min(w)))
 
-    def interpolation_error_at(d):
-        q = chebyshev_interpolant(fn, a, b, d).chebyshev_coefficients
-        return float(jnp.max(jnp.abs(w * (f - clenshaw(q, t)))))
 
-    interpolation_error = interpolation_error_at(degree)
-    if interpolation_error <= floor:
-        lowest = degree
-        while lowest > 0:
-            if interpolation_error_at(lowest - 1) > floor:
-                break
-            lowest -= 1
-        advice = f"use degree <= {lowest - 1}" if lowest > 0 else "f is constant to rounding"
-        raise ValueError(
-            f"Degree {degree} is too high for {jnp.dtype(dtype).name}: already at degree {lowest} "
-            f"the Chebyshev interpolant matches f on [{a}, {b}] to within rounding "
-            f"({interpolation_error:.3g} <= {floor:.3g}), so the minimax error cannot be "
-            f"levelled; {advice}."
-        )
+# The highest degree `remez(..., max_error=)` tries unless `degree` says otherwise.
+SEARCH_MAX_DEGREE = 64
 
 
 def remez(
     fn: Callable,
     a: float,
     b: float,
-    degree: int,
+    degree: int | None = None,
     *,
     weight: Weight = "absolute",
+    max_error: float | None = None,
+    progress: Callable[[int, float, str], None] | None = None,
     rtol: float | None = None,
     max_steps: int = 64,
     num_samples: int = 33,
     throw: bool = True,
 ) -> MinimaxResult:
-    """Minimax polynomial of degree `degree` for `fn` on `[a, b]` by the Remez exchange.
+    """Minimax polynomial of degree `degree` for `fn` on `[a, b]` by the Remez exchange; with
+    `max_error`, the one of the smallest degree whose error meets it.
 
     **Arguments:**
 
@@ -390,40 +402,59 @@ def remez(
       example `fitting.Expr("1/sqrt(2+z)")` or `jnp.exp`); must be finite on `[a, b]` and,
       for the extrema search, differentiable almost everywhere.
     - `a`, `b`: the interval, floats, `a < b`.
-    - `degree`: `0 <= n <= 512`.
+    - `degree`: `0 <= n <= 512`; with `max_error`, the highest degree tried (default 64).
     - `weight`: `"absolute"` (minimise `max |f - p|`), `"relative"` (minimise
       `max |f - p| / |f|`, needs `f != 0` on `[a, b]`), or a positive function `w(x)`
       (minimise `max |w (f - p)|`).
-    - `rtol`: levelling tolerance (default `1e-13` in float64, `1e-5` in float32).
+    - `max_error`: search the degree: fit degrees upward from the lowest one that a lower
+      bound (from the Chebyshev interpolant) does not rule out, until `max_error` (of the
+      chosen weight) is met; `result.search` holds the table of degree against error.
+    - `progress`: called with `(degree, error, how)` for each row of the search as it goes
+      (`how`: `"fit"` or `"lower bound"`), e.g. to print the table.
+    - `rtol`: levelling tolerance (default `1e-13`).
     - `max_steps`: Remez iterations allowed.
     - `num_samples`: samples per piece used to bracket each extremum before bisection.
-    - `throw`: raise `ValueError` (naming the status and what to try) unless successful; with
-      `False`, inspect `result.status` / `result.result` and `result.status_message`.
+    - `throw`: raise unless successful, from inside the compiled exchange
+      (`result.error_if`, as optimistix does): an `equinox.EquinoxRuntimeError` with the
+      status's message; with `False`, inspect `result.status` / `result.result` and
+      `result.status_message`.
 
     **Returns:**
 
-    A `MinimaxResult`.
+    A `MinimaxResult`. At high degree, where float64 cannot tell the minimax error from
+    rounding (`exp` on `[-1, 1]` beyond degree 14), the polynomial is returned all the same,
+    with `result.at_rounding_level` true and `result.rounding_message` giving the level.
 
     **Raises:**
 
-    `ValueError` before tracing when `a >= b`, `degree` is not a non-negative integer, `fn`
-    is not finite somewhere on a dense grid of `[a, b]` (a singularity, e.g. `z = -2` for
-    `1/sqrt(2+z)`), `fn` is a `fitting.Expr` with a pole or singularity anywhere in `[a, b]`,
-    between the samples included (interval arithmetic, `1/z` on `[-1, 2]`),
-    `weight="relative"` and `f` vanishes, or `degree` is too high for the precision (a lower
-    degree already fits to rounding level). With `throw=True` (the default) also after the
-    exchange, unless it was successful: the message names the status and what to try. A
-    levelled error above every sampled `|w f|` proves that `f` is larger between the samples
-    than on them (a singularity the samples missed, for callables without an interval form):
-    the status is then `nonfinite`, never `successful`.
+    `ValueError` before tracing when float64 is off (`fitting` computes in float64), `a >= b`,
+    `degree` is not a non-negative integer, `fn` is not finite or not real somewhere on a
+    dense grid of `[a, b]` (the message names the stretch where, e.g. `z <= 0` for `log`),
+    `fn` is a `fitting.Expr` with a pole or singularity anywhere in `[a, b]`, between the
+    samples included (interval arithmetic, `1/z` on `[-1, 2]`), `weight="relative"` and `f`
+    vanishes, or, with `max_error`, no degree up to the highest meets it (below the rounding
+    level, or beyond the degree limit: the message gives the best error found). With
+    `throw=True` (the default) an `equinox.EquinoxRuntimeError` after the exchange unless it
+    was successful. A levelled error above every sampled `|w f|` proves that `f` is larger
+    between the samples than on them (a singularity the samples missed, for callables without
+    an interval form): the status is then `unbounded_between_samples`, never `successful`.
 
     **Example:**
 
     ```python
     fit = fitting.remez(fitting.Expr("1/sqrt(2+z)"), math.sqrt(2), 2.0, 2)
     fit.coefficients, fit.max_error
+    rel = fitting.remez(fitting.Expr("exp(z)"), -1.0, 1.0, max_error=1e-9, weight="relative")
+    rel.degree, rel.search
     ```
     """
+    dtype = float64_dtype()
+    if max_error is not None:
+        return _degree_search(
+            fn, a, b, degree, weight, max_error, progress, rtol, max_steps, num_samples, throw
+        )
+    if degree is None:
+        raise ValueError("Give `degree`, or `max_error` to search for the smallest degree.")
     a, b = check_degree_and_domain(a, b, degree)
     if degree > MAX_DEGREE:
         raise ValueError(
@@ -435,26 +466,12 @@ def remez(
         raise ValueError(f"`max_steps` must be a positive integer; got {max_steps!r}.")
     if max_steps < 1 or num_samples < 3:
         raise ValueError("`max_steps` must be >= 1 and `num_samples` >= 3.")
-    weight_fn = _weight_function(fn, weight)
-    dtype = jnp.result_type(float)
-    grid = jnp.linspace(a, b, 4097, dtype=dtype)
-    f = finite_values(fn, grid, "on a dense grid", a, b)
-    require_bounded(fn, a, b)
-    if isinstance(weight, str) and weight == "relative":
-        if bool(jnp.any(f == 0)) or bool(jnp.any(jnp.sign(f) != jnp.sign(f[0]))):
-            raise ValueError(
-                "weight='relative' needs f != 0 on the whole domain, but f vanishes on "
-                f"[{a}, {b}]; use weight='absolute' or a domain without zeros."
-            )
-    w = jnp.asarray(weight_fn(grid))
-    if w.shape != grid.shape or not bool(jnp.all(jnp.isfinite(w) & (w > 0))):
-        raise ValueError("The weight must be finite and positive on the whole domain.")
-    _check_degree_for_precision(fn, weight_fn, a, b, degree, dtype)
+    weight_fn = _checked_weight(fn, weight, a, b)
     if rtol is None:
         rtol = default_rtol(dtype)
     if not (0 < rtol < 1 and math.isfinite(rtol)):
         raise ValueError(f"`rtol` must lie in (0, 1); got {rtol}.")
-    fit = _remez_jit(
+    return _remez_jit(
         fn,
         weight_fn,
         jnp.asarray(a, dtype),
@@ -464,16 +481,86 @@ def remez(
         jnp.asarray(rtol, dtype),
         jnp.asarray(max_steps),
         int(num_samples),
+        bool(throw),
     )
-    # |E| <= E* <= max |w f| (the zero polynomial), so a levelled error above every sampled
-    # |w f| proves that |w f| is larger between the samples than on them: a singularity (or a
-    # spike narrower than the grid) that the sampling missed. Never report that as success.
-    sampled_scale = float(jnp.max(jnp.abs(w * f)))
-    if float(fit.levelled_error) > sampled_scale * (1 + 1e-6) + float(jnp.finfo(dtype).tiny):
-        fit = eqx.tree_at(lambda r: r.result, fit, optx.RESULTS.nonfinite)
-    if throw and fit.status != "successful":
-        raise ValueError(fit.status_message)
-    return fit
+
+
+def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callable:
+    """The weight function, after checking `fn` and the weight on a dense grid of `[a, b]`."""
+    weight_fn = _weight_function(fn, weight)
+    grid = np.linspace(a, b, 4097)
+    f = finite_values(fn, jnp.asarray(grid), "on a dense grid", a, b)
+    require_bounded(fn, a, b)
+    if isinstance(weight, str) and weight == "relative":
+        if bool(jnp.any(f == 0)) or bool(jnp.any(jnp.sign(f) != jnp.sign(f[0]))):
+            raise ValueError(
+                "weight='relative' needs f != 0 on the whole domain, but f vanishes on "
+                f"[{a!r}, {b!r}]; use weight='absolute' or a domain without zeros."
+            )
+    w = jnp.asarray(weight_fn(jnp.asarray(grid)))
+    if w.shape != grid.shape or not bool(jnp.all(jnp.isfinite(w) & (w > 0))):
+        raise ValueError("The weight must be finite and positive on the whole domain.")
+    return weight_fn
+
+
+def _degree_search(fn, a, b, top, weight, max_error, progress, rtol, max_steps, samples, throw):
+    """`remez(..., max_error=)`: the smallest degree up to `top` meeting `max_error`."""
+    top = SEARCH_MAX_DEGREE if top is None else top
+    a, b = check_degree_and_domain(a, b, top)
+    max_error = float(max_error)
+    if not (math.isfinite(max_error) and max_error > 0):
+        raise ValueError(f"`max_error` must be a positive finite number; got {max_error!r}.")
+    weight_fn = _checked_weight(fn, weight, a, b)
+    x = np.linspace(a, b, 4097)
+    scale = float(np.max(np.abs(evaluate(weight_fn, x) * evaluate(fn, x))))
+    level = ROUNDING_ULPS * float(jnp.finfo(jnp.float64).eps) * scale
+    if max_error < level:
+        raise ValueError(
+            f"max_error = {max_error:.3g} is below what float64 can reach for this function: "
+            f"evaluating w (f - p) in float64 has rounding noise up to {level:.3g} "
+            f"({ROUNDING_ULPS} eps max |w f|); ask for at least that."
+        )
+    rows: list[tuple[int, float, str]] = []
+
+    def record(row):
+        rows.append(row)
+        if progress is not None:
+            progress(*row)
+
+    best = None
+    for degree in range(top + 1):
+        bound = _search_lower_bound(fn, weight_fn, a, b, degree)
+        if bound > max_error:
+            record((degree, bound, "lower bound"))
+            continue
+        fit = remez(
+            fn,
+            a,
+            b,
+            degree,
+            weight=weight,
+            rtol=rtol,
+            max_steps=max_steps,
+            num_samples=samples,
+            throw=throw,
+        )
+        error = float(fit.max_error)
+        record((degree, error, "fit"))
+        if best is None or error < float(best.max_error):
+            best = fit
+        if error <= max_error:
+            return dataclasses.replace(fit, search=tuple(rows))
+        if fit.at_rounding_level:
+            break
+    found = (
+        f"the best is {float(best.max_error):.3g} at degree {best.degree}"
+        if best is not None
+        else f"every degree's lower bound is above it (degree {top}: {rows[-1][1]:.3g})"
+    )
+    raise ValueError(
+        f"No degree up to {top} meets max_error = {max_error:.3g} for this function on "
+        f"[{a!r}, {b!r}]: {found}; allow a higher degree (degree=...) or a larger max_error."
+    )
 
 
 def remez_batch(
@@ -486,14 +573,20 @@ def remez_batch(
     rtol: float | None = None,
     max_steps: int = 64,
     num_samples: int = 17,
+    throw: bool = True,
 ) -> MinimaxResult:
     """`remez` for many intervals at once (vmapped, one compilation), without the Python-level
-    checks: every `[a_i, b_i]` must satisfy `a_i < b_i` and keep `fn` finite. Inspect
-    `result.result` (shape `(k,)`) for failures; fields gain a leading axis `k`. For speed
-    (coefficients of thousands of intervals) `max_error` is the exchange's own maximum, without
-    `remez`'s dense check: exact for a converged fit, possibly low for an unconverged one.
+    checks: every `[a_i, b_i]` must satisfy `a_i < b_i` and keep `fn` finite. Fields gain a
+    leading axis `k`; `result.result` has shape `(k,)` (`fitting.status_names` names each).
+    For speed (coefficients of thousands of intervals) `max_error` is the exchange's own
+    maximum, without `remez`'s dense check: exact for a converged fit, possibly low for an
+    unconverged one.
+
+    `throw=True` raises from inside the compiled program (an `equinox.EquinoxRuntimeError`
+    with the status's message) if any interval's fit is not successful; with `False`, inspect
+    `result.result`.
     """
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     a = jnp.asarray(a, dtype)
     b = jnp.asarray(b, dtype)
     if a.ndim != 1 or a.shape != b.shape:
@@ -501,14 +594,24 @@ def remez_batch(
     if rtol is None:
         rtol = default_rtol(dtype)
     return _remez_batch_jit(
-        fn, _weight_function(fn, weight), a, b, int(degree), float(rtol), max_steps, num_samples
+        fn,
+        _weight_function(fn, weight),
+        a,
+        b,
+        int(degree),
+        float(rtol),
+        max_steps,
+        num_samples,
+        bool(throw),
     )
 
 
 @eqx.filter_jit
-def _remez_batch_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples):
-    return jax.vmap(
-        lambda lo, hi: _remez_loop(
+def _remez_batch_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw):
+    def one(lo, hi):
+        fit = _remez_loop(
             fn, weight_fn, lo, hi, degree, rtol, max_steps, num_samples, dense_check=False
         )
-    )(a, b)
+        return _thrown(fit, throw)
+
+    return jax.vmap(one)(a, b)

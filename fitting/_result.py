@@ -10,16 +10,16 @@ from typing import Any
 
 import equinox as eqx
 import numpy as np
-import optimistix as optx
+
+from ._status import RESULTS, status_names
 
 
 def _plain(value: Any) -> Any:
     if isinstance(value, AbstractResult):
         return value.to_dict()
-    if isinstance(value, optx.RESULTS):
-        from ._remez import status_name
-
-        return status_name(value)
+    if isinstance(value, RESULTS):
+        names = status_names(value)
+        return str(names[()]) if names.shape == () else names.tolist()
     if isinstance(value, dict):
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
