@@ -34,6 +34,8 @@ from ._formats import Fixed as Fixed
 from ._formats import Float16 as Float16
 from ._formats import Float32 as Float32
 from ._formats import Float64 as Float64
+from ._formats import evaluation_format as evaluation_format
+from ._formats import horner_source as horner_source
 from ._fpminimax import FormatFit as FormatFit
 from ._fpminimax import fpminimax as fpminimax
 from ._linear_minimax import AbstractBasis as AbstractBasis
@@ -50,6 +52,6 @@ from ._remez import remez as remez
 from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity
+from ._singularity import find_singularity as find_singularity
 from ._status import RESULTS as RESULTS
 from ._status import status_names as status_names
-from ._singularity import find_singularity as find_singularity

@@ -315,9 +315,7 @@ def float32_error(
             f"[{a}, {b}] holds {count} float32 numbers, more than max_count = {max_count}; "
             "pass a larger max_count or a shorter interval."
         )
-    result = format_error(
-        fn, c, a, b, Float32(), compiled=True, max_count=max_count, chunk=chunk
-    )
+    result = format_error(fn, c, a, b, Float32(), compiled=True, max_count=max_count, chunk=chunk)
     return Float32Error(
         result.max_abs_error,
         result.argmax_abs,

@@ -367,3 +367,39 @@ class Decimal(AbstractFormat):
 
 
 FLOATING_FORMATS: tuple[type[AbstractFloatingFormat], ...] = (Float16, BFloat16, Float32, Float64)
+
+
+def evaluation_format(formats) -> AbstractFloatingFormat:
+    """The floating format a shader computes a polynomial with these coefficient `formats` in:
+    the widest of them when all are floating, else float32 (fixed-point and decimal
+    coefficients are stored, not computed in)."""
+    formats = tuple(formats)
+    if formats and all(isinstance(f, AbstractFloatingFormat) for f in formats):
+        return max(formats, key=lambda f: f.precision)
+    return Float32()
+
+
+def horner_source(
+    coefficients: ArrayLike,
+    format: AbstractFloatingFormat,
+    language: str = "glsl",
+    variable: str = "z",
+) -> str:
+    """One line of shader code computing `p = c_0 + c_1 z + ...` by Horner's rule in the
+    floating `format`: `language` `"glsl"` (`float p = 0.68066406 + z * (...);`) or `"c"`
+    (exact hexadecimal literals with the type's suffix), the ascending `coefficients` written
+    as `format` stores them. Zero coefficients (absent monomials) are left out: adding an
+    exact 0 changes nothing, so the line computes what Horner over every power computes."""
+    if not isinstance(format, AbstractFloatingFormat):
+        raise ValueError(f"horner_source needs a floating format; got {format!r}.")
+    if language not in ("glsl", "c"):
+        raise ValueError(f"`language` must be 'glsl' or 'c'; got {language!r}.")
+    stored = [float(format.round(c)) for c in np.ravel(np.asarray(coefficients, np.float64))]
+    if not stored:
+        raise ValueError("horner_source needs at least one coefficient.")
+    texts = [format.literal(c)[language] for c in stored]
+    expr = texts[-1]
+    for text, c in zip(texts[-2::-1], stored[-2::-1]):
+        expr = f"{variable} * ({expr})" if c == 0 else f"{text} + {variable} * ({expr})"
+    kind = format.glsl_type if language == "glsl" else format.c_type
+    return f"{kind} p = {expr};"

@@ -34,13 +34,19 @@ from collections.abc import Callable, Mapping, Sequence
 import equinox as eqx
 import numpy as np
 
-from ._formats import AbstractFloatingFormat, AbstractFormat
+from ._formats import (
+    AbstractFloatingFormat,
+    AbstractFormat,
+    evaluation_format,
+    horner_source,
+)
 from ._lattice import close_vectors, lll_reduce
 from ._linear_minimax import (
     AbstractBasis,
     MonomialBasis,
     WeightedError,
     check_problem,
+    dense_coefficients,
     dense_points,
     solve,
 )
@@ -50,9 +56,14 @@ from ._result import AbstractResult
 class FormatFit(AbstractResult):
     """Result of `fitting.fpminimax` (Python numbers and tuples).
 
-    - `indices`: every coefficient's basis index (monomial exponent), increasing, fixed
-      ones included; `formats`: the format of each.
-    - `coefficients`: the best coefficients found, values of their formats.
+    - `coefficients`: the best coefficients found, values of their formats, in `fitting`'s one
+      coefficient layout: `c_0 .. c_top` indexed by basis index (monomial exponent), zeros
+      where a monomial is absent (an even-only fit of degree 6 has 7, of which `c_1, c_3, c_5`
+      are 0), so they go to `fitting.format_error`, `horner` and `error_bounds` as they are.
+      The same layout for `naive_coefficients` and `minimax_coefficients`.
+    - `indices`: the basis indices allowed (free and fixed), increasing.
+    - `formats`: the format of each coefficient `c_0 .. c_top` (an absent one, an exact 0,
+      takes the format of the first allowed).
     - `error`: their maximum weighted error over `[a, b]` (found: dense sampling plus
       refinement); `argmax`: where.
     - `naive_coefficients`, `naive_error`: each minimax coefficient rounded to its format.
@@ -81,8 +92,8 @@ class FormatFit(AbstractResult):
     candidates: int = eqx.field(static=True)
 
     def dense(self, which: str = "best") -> np.ndarray:
-        """Coefficients `0 .. max index` in the fit's basis, zeros where absent; `which` is
-        `"best"`, `"naive"` or `"minimax"`."""
+        """`coefficients` (`which="best"`), `naive_coefficients` or `minimax_coefficients` as
+        a numpy array (they are already dense, `c_0 .. c_top`)."""
         values = {
             "best": self.coefficients,
             "naive": self.naive_coefficients,
@@ -90,9 +101,16 @@ class FormatFit(AbstractResult):
         }
         if which not in values:
             raise ValueError(f"`which` must be 'best', 'naive' or 'minimax'; got {which!r}.")
-        out = np.zeros(max(self.indices) + 1)
-        out[list(self.indices)] = values[which]
-        return out
+        return np.asarray(values[which], np.float64)
+
+    def source(self, language: str = "glsl", variable: str = "z") -> str:
+        """A ready line of shader code evaluating the best coefficients by Horner's rule in
+        the evaluation format (the widest floating format among the coefficients', float32
+        if none is floating): `language` `"glsl"` (`float p = ...;`) or `"c"`, the literals
+        written exactly as the format stores them (`fitting.horner_source`)."""
+        if self.basis != "monomial":
+            raise ValueError("source() writes Horner's rule: monomial basis only.")
+        return horner_source(self.coefficients, evaluation_format(self.formats), language, variable)
 
 
 def _neighbours(fmt: AbstractFormat, value: float, steps: np.ndarray) -> np.ndarray:
@@ -281,7 +299,7 @@ def fpminimax(
             )
     free_formats = [by_index[j] for j in problem.indices]
     minimax = solve(problem, rtol=1e-7, max_steps=30)
-    c_star = np.asarray(minimax.coefficients)
+    c_star = np.asarray(minimax.coefficients)[list(problem.indices)]
     naive = np.array([float(f.round(c)) for f, c in zip(free_formats, c_star)])
     if not np.all(np.isfinite(naive)):
         raise ValueError("A minimax coefficient overflows its format; use a wider format.")
@@ -313,12 +331,12 @@ def fpminimax(
     def with_fixed(free: np.ndarray) -> tuple[float, ...]:
         values = dict(zip(problem.indices, (float(v) for v in free)))
         values.update(fixed_values)
-        return tuple(values[j] for j in indices)
+        return tuple(dense_coefficients(values).tolist())
 
     weight_label = weight if isinstance(weight, str) else "weighted"
     return FormatFit(
         indices=indices,
-        formats=formats,
+        formats=tuple(by_index.get(j, formats[0]) for j in range(max(indices) + 1)),
         coefficients=with_fixed(best),
         error=float(found),
         argmax=float(argmax),

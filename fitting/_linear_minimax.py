@@ -113,8 +113,12 @@ def evaluate(fn: Callable, x: np.ndarray) -> np.ndarray:
 class LinearMinimax(AbstractResult):
     """Result of `linear_minimax` (numpy arrays and Python numbers).
 
-    - `indices`: the free basis indices `j` (increasing); `coefficients`: their `c_j`.
-    - `fixed`: `{j: value}` of the fixed coefficients.
+    - `coefficients`: every coefficient `c_0 .. c_top` in the basis, indexed by its basis
+      index (the monomial exponent), ascending: zeros where a monomial is absent, the fixed
+      values where fixed, so that they go to `fitting.horner`, `format_error` and
+      `error_bounds` as they are (the one coefficient layout of `fitting`).
+    - `indices`: the free basis indices `j` (increasing).
+    - `fixed`: `(j, value)` pairs of the fixed coefficients.
     - `basis`: the basis label; `domain`: `(a, b)`.
     - `error`: the maximum weighted error found over `[a, b]` (an upper bound on `E*` up to
       sampling); `lower_bound`: the linear program's optimum on the final reference set (a
@@ -137,13 +141,19 @@ class LinearMinimax(AbstractResult):
     converged: bool = eqx.field(static=True)
 
     def full_coefficients(self) -> np.ndarray:
-        """All coefficients `0 .. max index`, ascending, zeros where absent."""
-        top = max(list(self.indices) + [j for j, _ in self.fixed])
-        out = np.zeros(top + 1)
-        out[list(self.indices)] = self.coefficients
-        for j, v in self.fixed:
-            out[j] = v
-        return out
+        """`coefficients` (kept for code written when they held the free ones only)."""
+        return np.asarray(self.coefficients)
+
+
+def dense_coefficients(
+    values: Mapping[int, float] | Sequence[tuple[int, float]],
+) -> np.ndarray:
+    """`{index: value}` -> coefficients `0 .. max index`, zeros where absent."""
+    values = dict(values)
+    out = np.zeros(max(values) + 1)
+    for j, v in values.items():
+        out[j] = v
+    return out
 
 
 class WeightedError(eqx.Module):
@@ -406,6 +416,7 @@ def alternating_extrema(
 def _lp_correction(residual: np.ndarray, design: np.ndarray) -> tuple[np.ndarray, float]:
     """`d` minimising `max_i |residual_i - (design d)_i|` and that minimum."""
     from scipy.optimize import linprog  # imported when first needed: keeps `import fitting` light
+
     scale = float(np.max(np.abs(residual)))
     if scale == 0:
         return np.zeros(design.shape[1]), 0.0
@@ -476,7 +487,9 @@ def solve(problem: WeightedError, *, rtol: float, max_steps: int) -> LinearMinim
     points, signed = alternating_extrema(points, signed, 1e-3)
     return LinearMinimax(
         indices=problem.indices,
-        coefficients=coefficients,
+        coefficients=dense_coefficients(
+            [*zip(problem.indices, coefficients.tolist()), *problem.fixed]
+        ),
         fixed=problem.fixed,
         basis=problem.basis.label,
         domain=(problem.a, problem.b),

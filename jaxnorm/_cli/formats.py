@@ -156,13 +156,10 @@ def evaluation_format(args, formats):
         if not isinstance(fmt, fitting.AbstractFloatingFormat):
             raise CommandError("--evaluate must be a floating format (float32, float16, ...).")
         return fmt
-    floating = [f for f in formats if isinstance(f, fitting.AbstractFloatingFormat)]
-    if len(floating) == len(formats):
-        return max(floating, key=lambda f: f.precision)
-    return fitting.Float32()
+    return fitting.evaluation_format(formats)
 
 
-def shader_errors(expr, coefficients, a, b, fmt, args, basis=None) -> dict:
+def shader_errors(expr, coefficients, a, b, fmt, args, basis=None, quick=False) -> dict:
     """Errors of `coefficients` as a shader computes them: over the reals (found and, for
     monomials, certified) and in `fmt` (Horner's rule, or Clenshaw's for the Chebyshev basis;
     separate and fused multiply-add; exhaustive or sampled per binade), with a certified upper
@@ -182,7 +179,7 @@ def shader_errors(expr, coefficients, a, b, fmt, args, basis=None) -> dict:
         "evaluation_format": fmt.label,
         "evaluation": "Horner" if monomial else "Clenshaw",
     }
-    if monomial:
+    if monomial and not quick:
         certified = fitting.certified_bound(expr, coefficients, a, b)
         out["reals_certified_abs"] = certified.abs_upper
         out["reals_certified_rel"] = certified.rel_upper
@@ -208,7 +205,7 @@ def shader_errors(expr, coefficients, a, b, fmt, args, basis=None) -> dict:
         out[f"{key}_checked"] = result.count
         out[f"{key}_values_in_domain"] = result.total
         out[f"{key}_note"] = result.note
-    if monomial:
+    if monomial and not quick:
         # |p_fmt - f| <= |p - f| + |p_fmt - p|: certified over the reals plus Horner's rounding.
         rounding = fitting.horner_rounding_bound(coefficients, a, b, fmt)
         upper = out["reals_certified_abs"] + rounding
@@ -261,24 +258,124 @@ def literal_rows(fmt_list, coefficients) -> list[dict]:
 
 
 def source_lines(coefficients, fmt) -> dict:
-    """A Horner expression for C and GLSL computing in the floating format `fmt`, ascending
-    `coefficients` written as `fmt` stores them (exactly, for coefficients of narrower
-    formats)."""
-    stored = [float(fmt.round(c)) for c in coefficients]
-    literals = [fmt.literal(c) for c in stored]
+    """The Horner line for C and GLSL computing in the floating format `fmt`
+    (`fitting.horner_source`)."""
+    import fitting
 
-    def horner(texts):
-        # Zero coefficients (absent monomials) are left out: adding an exact 0 changes
-        # nothing, so this computes what Horner over every power computes.
-        expr = texts[-1]
-        for t, c in zip(texts[-2::-1], stored[-2::-1]):
-            expr = f"z * ({expr})" if c == 0 else f"{t} + z * ({expr})"
-        return expr
+    return {lang: fitting.horner_source(coefficients, fmt, lang) for lang in ("c", "glsl")}
 
+
+# The error in the shader's format is called far above the error over the reals past this
+# ratio: then the headline warns and names the degree that does best in that format.
+_FAR_ABOVE = 4.0
+
+
+def _headline(errors: dict, fmt, kind: str, reals: float) -> dict:
+    """The error the shader computes: the best coefficients by Horner's rule in `fmt`, the
+    worse of separate and fused multiply-adds."""
+    if "horner_abs" not in errors:  # float64: the error over the reals is the shader's
+        return {
+            "format": fmt.label,
+            "kind": kind,
+            "error": reals,
+            "reals": reals,
+            "far_above_reals": False,
+        }
+    error = max(errors[f"horner_{kind}"], errors[f"horner_fma_{kind}"])
     return {
-        "c": f"{fmt.c_type} p = {horner([lit['c'] for lit in literals])};",
-        "glsl": f"{fmt.glsl_type} p = {horner([lit['glsl'] for lit in literals])};",
+        "format": fmt.label,
+        "kind": kind,
+        "error": error,
+        "reals": reals,
+        "far_above_reals": bool(error > _FAR_ABOVE * reals),
     }
+
+
+def _best_degree_in_format(monomials, fixed, fit_of, in_format) -> dict:
+    """Refit with each shorter prefix of the allowed monomials; the degree whose error in the
+    shader's format is lowest."""
+    free = [j for j in monomials if j not in fixed]
+    rows = []
+    for count in range(1, len(free) + 1):
+        candidate = fit_of(free[:count])
+        rows.append((max(candidate.indices), in_format(candidate)))
+    degree, error = min(rows, key=lambda row: (row[1], row[0]))
+    return {"best_degree": degree, "best_degree_error": error, "by_degree": rows}
+
+
+def _format_degree_search(args, monomials, fixed, fit_of, in_format, search: list):
+    """`--max-error` with `--format`: the fewest allowed monomials (lowest degree) whose
+    error in the shader's format meets it; the table goes to stderr as it goes."""
+    free = [j for j in monomials if j not in fixed]
+    progress = DegreeTable(args.max_error, "error in the format")
+    best = None
+    for count in range(1, len(free) + 1):
+        candidate = fit_of(free[:count])
+        error = in_format(candidate)
+        search.append({"degree": max(candidate.indices), "error": error, "how": "fit"})
+        progress.row(max(candidate.indices), error, "fit", count / len(free))
+        if best is None or error < best[1]:
+            best = (candidate, error)
+        if error <= args.max_error:
+            progress.close()
+            return candidate
+    progress.close()
+    raise CommandError(
+        f"no degree up to {max(monomials)} meets --max-error {args.max_error:g} in the shader's "
+        f"format: the best is {best[1]:.4g} at degree {max(best[0].indices)}; the format's "
+        "rounding limits what any degree can reach: use a wider --format or --evaluate, or a "
+        "larger --max-error."
+    )
+
+
+class DegreeTable:
+    """The degree search's table, printed to stderr as it goes: one row per degree, and on a
+    terminal a progress bar redrawn under the rows."""
+
+    def __init__(self, target: float, what: str):
+        import sys
+
+        self.stream = sys.stderr
+        self.tty = self.stream.isatty()
+        self.target = target
+        print(f"degree search for max error {target:g} ({what}):", file=self.stream)
+        print(f"  {'degree':>6}  {'error':>12}  how", file=self.stream)
+
+    def row(self, degree: int, error: float, how: str, done: float | None = None) -> None:
+        mark = "meets" if error <= self.target else ""
+        text = "lower bound, no fit" if how == "lower bound" else "fit"
+        if self.tty:
+            self.stream.write("\r\033[K")
+        print(f"  {degree:>6}  {error:>12.4g}  {text}  {mark}".rstrip(), file=self.stream)
+        if self.tty and done is not None:
+            width = 30
+            filled = int(round(width * min(max(done, 0.0), 1.0)))
+            self.stream.write(f"  [{'#' * filled}{'.' * (width - filled)}] degree {degree}")
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.tty:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+
+
+def _print_headline(headline: dict, weight: str) -> None:
+    name = "relative" if headline["kind"] == "rel" else "absolute"
+    print(
+        f"  max {name} error as the shader computes it ({headline['format']} Horner, with or "
+        f"without FMA): {headline['error']:.4g}"
+    )
+    if headline["far_above_reals"]:
+        print(
+            f"  warning: evaluating in {headline['format']} costs "
+            f"{headline['error'] / headline['reals']:.3g}x the error over the reals "
+            f"({headline['reals']:.4g}); the format's rounding, not the degree, limits it"
+        )
+        if "best_degree" in headline:
+            print(
+                f"  warning: degree {headline['best_degree']} does best in "
+                f"{headline['format']}: {headline['best_degree_error']:.4g}"
+            )
 
 
 def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
@@ -304,12 +401,38 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         if args.relative:
             raise CommandError("give --relative or --weight, not both.")
         weight = fitting.Expr(args.weight)
-    fit = fitting.fpminimax(expr, a, b, monomials, formats, fixed=fixed, weight=weight, basis=basis)
+    fmt = evaluation_format(args, formats)
+    kind = "rel" if weight == "relative" else "abs"
+
+    one_format = len(set(formats)) == 1
+
+    def fit_of(allowed):
+        # Fewer monomials (the degree search) need a single format for every coefficient.
+        chosen = formats[0] if one_format else formats
+        return fitting.fpminimax(
+            expr, a, b, allowed, chosen, fixed=fixed, weight=weight, basis=basis
+        )
+
+    def in_format(candidate):
+        # The error the shader sees: the coefficients evaluated in `fmt`, with or without
+        # fused multiply-adds (the compiler decides), in the fit's weight (abs for --weight).
+        if isinstance(fmt, fitting.Float64):
+            return candidate.error
+        errors = shader_errors(expr, candidate.dense(), a, b, fmt, args, basis, quick=True)
+        return max(errors[f"horner_{kind}"], errors[f"horner_fma_{kind}"])
+
+    search = []
+    if getattr(args, "max_error", None) is not None and not one_format:
+        raise CommandError(
+            "--max-error searches the degree with one --format for every coefficient."
+        )
+    if getattr(args, "max_error", None) is not None:
+        fit = _format_degree_search(args, monomials, fixed, fit_of, in_format, search)
+    else:
+        fit = fit_of(monomials)
     top = max(fit.indices)
     labels = [f"c{j}" for j in range(top + 1)]
-    by_index = dict(zip(fit.indices, fit.formats))
-    # Absent monomials are exact zeros in every format.
-    full_formats = [by_index.get(j, fit.formats[0]) for j in range(top + 1)]
+    full_formats = list(fit.formats)
     best, naive, minimax = fit.dense("best"), fit.dense("naive"), fit.dense("minimax")
     literals = literal_rows(full_formats, best)
     out = {
@@ -332,7 +455,6 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         },
         "candidates_scored": fit.candidates,
     }
-    fmt = evaluation_format(args, full_formats)
     if fit.basis == "monomial":
         out["source"] = source_lines(best, fmt)
     else:
@@ -345,6 +467,12 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         "naive": shader_errors(expr, naive, a, b, fmt, args, basis),
         "minimax_float64": shader_errors(expr, minimax, a, b, fitting.Float64(), args, basis),
     }
+    headline = _headline(out["errors"]["best"], fmt, kind, fit.error)
+    if headline["far_above_reals"] and not search and one_format:
+        headline.update(_best_degree_in_format(monomials, fixed, fit_of, in_format))
+    out["headline"] = headline
+    if search:
+        out["degree_search"] = search
     if args.json:
         reasons = {
             f"errors.{k}.{name}": why
@@ -367,6 +495,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
             f"  {labels[j]:5} {lit['c']:{hex_width}} {lit['glsl']:24} {naive[j]:24.17g} "
             f"{minimax[j]:24.17g}"
         )
+    _print_headline(headline, out["weight"])
     print(
         f"  {out['weight']} error over the reals: best {fit.error:.4g}, naive rounding "
         f"{fit.naive_error:.4g}, float64 minimax {fit.minimax_error:.4g} (lower bound for "

@@ -6,13 +6,14 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import lineax as lx
 import optimistix as optx
 import pytest
 from scipy.optimize import brentq, linprog
 
 import fitting
 
-SUCCESS = optx.RESULTS.successful
+SUCCESS = fitting.RESULTS.successful
 
 
 class Trig(eqx.Module):
@@ -184,8 +185,6 @@ def test_errors():
         fitting.remez(f, -2.0, 0.0, 2)
     with pytest.raises(ValueError, match="a < b"):
         fitting.remez(f, 2.0, 1.0, 2)
-    with pytest.raises(ValueError, match="too high for float64"):
-        fitting.remez(fitting.Expr("z**2 + 1"), 0.0, 1.0, 3)
     with pytest.raises(ValueError, match="f != 0"):
         fitting.remez(jnp.sin, -1.0, 1.0, 2, weight="relative")
     with pytest.raises(ValueError, match="weight"):
@@ -196,8 +195,49 @@ def test_errors():
 
 def test_non_convergence_status_and_throw():
     fit = fitting.remez(jnp.exp, -1.0, 1.0, 6, max_steps=1, throw=False)
-    assert fit.result == optx.RESULTS.nonlinear_max_steps_reached
+    assert fit.result == fitting.RESULTS.nonlinear_max_steps_reached
     assert int(fit.iterations) == 1
     assert fit.status == "nonlinear_max_steps_reached" and "max_steps" in fit.status_message
-    with pytest.raises(ValueError, match="nonlinear_max_steps_reached.*raise max_steps"):
+    # The status's own message, raised from inside the compiled exchange.
+    with pytest.raises(eqx.EquinoxRuntimeError, match="did not level the error.*raise max_steps"):
         fitting.remez(jnp.exp, -1.0, 1.0, 6, max_steps=1)
+    assert fit.to_dict()["result"] == "nonlinear_max_steps_reached"
+
+
+def test_remez_batch_statuses_and_throw():
+    a, b = np.array([-1.0, 0.0, 1.0]), np.array([1.0, 0.5, 3.0])
+    fits = fitting.remez_batch(jnp.exp, a, b, 6, rtol=1e-13, num_samples=33)
+    assert list(fitting.status_names(fits.result)) == ["successful"] * 3
+    for k in range(3):
+        one = fitting.remez(jnp.exp, float(a[k]), float(b[k]), 6)
+        np.testing.assert_allclose(fits.coefficients[k], one.coefficients, rtol=1e-9, atol=1e-14)
+    stopped = fitting.remez_batch(jnp.exp, a, b, 6, max_steps=1, throw=False)
+    assert fitting.status_names(stopped.result).tolist() == ["nonlinear_max_steps_reached"] * 3
+    assert stopped.to_dict()["result"] == ["nonlinear_max_steps_reached"] * 3
+    with pytest.raises(eqx.EquinoxRuntimeError, match="did not level the error"):
+        fitting.remez_batch(jnp.exp, a, b, 6, max_steps=1)
+
+
+def test_statuses_are_one_enumeration_with_their_messages():
+    assert issubclass(fitting.RESULTS, optx.RESULTS)
+    assert fitting.RESULTS[fitting.RESULTS.successful] == ""
+    for name in ("nonlinear_max_steps_reached", "nonfinite", "unbounded_between_samples"):
+        message = fitting.RESULTS[getattr(fitting.RESULTS, name)]
+        assert "; " in message and len(message) > 60, name  # what happened; what to try
+    # A status of lineax's linear solve becomes one of fitting's, with lineax's message.
+    singular = fitting.RESULTS.promote(lx.RESULTS.singular)
+    assert fitting.status_names(singular) == "singular"
+
+
+def test_float64_is_required_in_one_place():
+    with jax.enable_x64(False):
+        for call in (
+            lambda: fitting.remez(jnp.exp, -1.0, 1.0, 3),
+            lambda: fitting.remez_batch(jnp.exp, [0.0], [1.0], 3),
+            lambda: fitting.error_bounds(jnp.exp, [1.0, 1.0], 0.0, 1.0),
+            lambda: fitting.chebyshev_interpolant(jnp.exp, 0.0, 1.0, 3),
+            lambda: fitting.fpminimax(jnp.exp, 0.0, 1.0, 2, fitting.Float32()),
+            lambda: fitting.format_error(jnp.exp, [1.0, 1.0], 0.0, 1.0, fitting.Float16()),
+        ):
+            with pytest.raises(ValueError, match="fitting computes in float64.*jax_enable_x64"):
+                call()
