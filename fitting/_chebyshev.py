@@ -173,14 +173,35 @@ def finite_values(fn: Callable, x: Array, what: str, a: float, b: float) -> Arra
             f"`fn` must be scalar and elementwise: fn(x) for x of shape {x.shape} gave shape "
             f"{values.shape}."
         )
+    if jnp.iscomplexobj(values):
+        raise ValueError(
+            f"f must be real on [{a!r}, {b!r}]; fn returned {values.dtype} values ({what})."
+        )
     bad = ~jnp.isfinite(values)
     if bool(jnp.any(bad)):
         where = float(x[jnp.argmax(bad)])
         raise ValueError(
-            f"f is not finite at z = {where!r} in [{a}, {b}] ({what}); choose a domain on "
-            "which f is finite."
+            f"f is not finite at z = {where!r} in [{a!r}, {b!r}] ({what}): {_stretch(x, bad)}; "
+            "choose a domain on which f is finite."
         )
     return values
+
+
+def _stretch(x: Array, bad: Array) -> str:
+    """Where on the sample `x` f is not finite, in words: the first run of bad samples, from
+    its first to its last point (`"on z in [-1, 0]"`), with the other runs counted."""
+    bad = np.asarray(bad)
+    x = np.asarray(x)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(np.int8), [0]])))
+    starts, stops = edges[::2], edges[1::2] - 1
+    first = f"[{float(x[starts[0]])!r}, {float(x[stops[0]])!r}]"
+    if stops[0] > starts[0]:
+        text = f"f is not finite on the whole stretch z in {first} of the samples"
+    else:
+        text = "f is not finite at that sample only"
+    if starts.shape[0] > 1:
+        text += f" (and on {starts.shape[0] - 1} more stretches)"
+    return text
 
 
 def chebyshev_interpolant(fn: Callable, a, b, degree: int) -> ChebyshevFit:

@@ -14,6 +14,7 @@ keywords, strings, comprehensions, lambdas, `^`, ...) is rejected with a message
 
 import ast
 import dataclasses
+import difflib
 import math
 
 import jax.numpy as jnp
@@ -40,9 +41,13 @@ _MAX_INTEGER_POWER = 64
 _BINARY = {ast.Add: "add", ast.Sub: "sub", ast.Mult: "mul", ast.Div: "div", ast.Pow: "pow"}
 
 
-def _reject(what: str, text: str) -> ValueError:
+def _reject(what: str, text: str, name: str | None = None) -> ValueError:
+    hint = ""
+    if name is not None:
+        close = difflib.get_close_matches(name, [*FUNCTIONS, *CONSTANTS, "z"], n=1, cutoff=0.6)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
     return ValueError(
-        f"Formula {text!r}: {what} is not allowed. Use numbers, the variable z, pi, e, "
+        f"Formula {text!r}: {what} is not allowed.{hint} Use numbers, the variable z, pi, e, "
         f"+ - * / ** and the functions {', '.join(sorted(FUNCTIONS))}."
     )
 
@@ -61,8 +66,8 @@ def _leaf(node: ast.AST, text: str, variable: str | None) -> tuple:
     if node.id in CONSTANTS:
         return ("const", CONSTANTS[node.id])
     if variable is None:
-        raise _reject(f"the name {node.id!r} (this formula must be a constant)", text)
-    raise _reject(f"the name {node.id!r}", text)
+        raise _reject(f"the name {node.id!r} (this formula must be a constant)", text, node.id)
+    raise _reject(f"the name {node.id!r}", text, node.id)
 
 
 def _check_inner(node: ast.AST, text: str) -> None:
@@ -77,8 +82,9 @@ def _check_inner(node: ast.AST, text: str) -> None:
             raise _reject(f"the operator {type(node.op).__name__}", text)
     elif isinstance(node, ast.Call):
         if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-            name = node.func.id if isinstance(node.func, ast.Name) else type(node.func).__name__
-            raise _reject(f"the function {name!r}", text)
+            if isinstance(node.func, ast.Name):
+                raise _reject(f"the function {node.func.id!r}", text, node.func.id)
+            raise _reject(f"the function {type(node.func).__name__!r}", text)
         if node.keywords or len(node.args) != 1:
             raise _reject(f"calling {node.func.id} with other than one positional argument", text)
     else:

@@ -66,9 +66,38 @@ def _describe(error: BaseException) -> str:
     return one_line(error) or type(error).__name__
 
 
+# Options whose values are formulas or numbers, which may start with '-' (`--domain
+# -pi/4,pi/4`, `--coeffs -0.5,1`): argparse would take such a value for an option.
+_SIGNED_VALUES = ("--domain", "--coeffs", "--function", "--weight", "--fix", "--max-error")
+
+
+def attach_signed_values(argv: list[str]) -> list[str]:
+    """`["--domain", "-1,1"]` -> `["--domain=-1,1"]` for the options of `_SIGNED_VALUES`, so
+    that both spellings work; a following `--option` is left alone."""
+    out: list[str] = []
+    k = 0
+    while k < len(argv):
+        token = argv[k]
+        following = argv[k + 1] if k + 1 < len(argv) else None
+        if (
+            token in _SIGNED_VALUES
+            and following is not None
+            and following.startswith("-")
+            and not following.startswith("--")
+            and following != "-"
+        ):
+            out.append(f"{token}={following}")
+            k += 2
+            continue
+        out.append(token)
+        k += 1
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the `jaxnorm` command line; returns the exit status (0 success, 2 bad input or
     environment, 1 internal error, 130 interrupted)."""
+    argv = attach_signed_values(sys.argv[1:] if argv is None else list(argv))
     args = build_parser().parse_args(argv)
     prefix = f"jaxnorm {args.command}: error:"
     try:

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     jax.config.update("jax_enable_x64", True)
     import fitting
 
-    from .fit import parse_domain
+    from .fit import infinite_relative_note, parse_domain
 
     expr = fitting.Expr(args.function)
     a, b = parse_domain(args.domain)
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
         print(dumps(out, reasons, indent=2))
         return 0
     print(f"p(z) = {' + '.join(f'{c:g} z^{k}' for k, c in enumerate(coefficients))}")
-    print(f"against {args.function} on [{a:.17g}, {b:.17g}]")
+    print(f"against {args.function} on [{a!r}, {b!r}]")
     print(f"  {'':32} {'abs error':>12} {'rel error':>12}")
     print(f"  {'found max (reals)':32} {out['max_abs_error']:12.6g} {out['max_rel_error']:12.6g}")
     print(
@@ -122,7 +122,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"  {fmt} values: {shader['horner_method']}, {shader['horner_note']}")
     if formatted["not_representable"]:
         print(
-            f"  not values of the format (rounded as stored): "
-            f"{', '.join(formatted['not_representable'])}"
+            f"  rounded to the format as a shader stores them (the decimals given are not the "
+            f"format's own literals): {', '.join(formatted['not_representable'])}"
         )
+    note = infinite_relative_note(out["max_rel_error"], out["argmax_rel"])
+    if note:
+        print(f"  note: {note}")
     return 0

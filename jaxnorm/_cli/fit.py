@@ -22,7 +22,7 @@ def add_parser(subparsers) -> None:
         "--domain",
         required=True,
         metavar="A,B",
-        help="interval, formulas allowed: 'sqrt(2),2' (negative A: --domain=-1,1)",
+        help="interval, formulas allowed: 'sqrt(2),2', '-pi/4,pi/4' or '[1,4]'",
     )
     parser.add_argument(
         "--degree", type=int, metavar="N", help="polynomial degree (required unless --monomials)"
@@ -50,15 +50,45 @@ def add_parser(subparsers) -> None:
 
 
 def parse_domain(text: str) -> tuple[float, float]:
-    """`"A,B"` with constant formulas `A`, `B` -> floats."""
+    """`"A,B"` (or the closed interval written `"[A,B]"`) with constant formulas `A`, `B` ->
+    floats."""
     import fitting
 
-    parts = text.split(",")
+    inner = text.strip()
+    if inner.startswith("[") and inner.endswith("]"):
+        inner = inner[1:-1]
+    elif inner[:1] in "[(" or inner[-1:] in ")]" and inner.count("(") < inner.count(")"):
+        raise ValueError(
+            f"--domain takes a closed interval 'A,B' or '[A,B]'; got {text!r} (an open "
+            "bracket is not supported: the fit covers both ends)."
+        )
+    parts = inner.split(",")
     if len(parts) != 2:
         raise ValueError(
             f"--domain must be 'A,B' (two formulas separated by a comma); got {text!r}."
         )
     return fitting.parse_constant(parts[0]), fitting.parse_constant(parts[1])
+
+
+def infinite_relative_note(max_rel: float, where: float | None) -> str | None:
+    """Why a relative error is infinite (`None` if it is finite)."""
+    if max_rel < float("inf"):
+        return None
+    at = f" at z = {where!r}" if where is not None else ""
+    return (
+        f"the relative error is infinite because f vanishes{at} on the domain while p does "
+        "not, so |f - p| / |f| is unbounded there (fit --relative only where f != 0)"
+    )
+
+
+def zero_of(expr, a: float, b: float) -> float | None:
+    """A point of `[a, b]` where `expr` is 0 (the dense sample's smallest |f|)."""
+    import numpy as np
+
+    z = np.linspace(a, b, 65537)
+    f = np.abs(np.asarray(expr(z), np.float64))
+    k = int(np.argmin(f))
+    return float(z[k]) if f[k] == 0 or k in (0, z.shape[0] - 1) or f[k] < 1e-12 else None
 
 
 # The printed monomial coefficients may be this much worse than the fit (in its Chebyshev
@@ -109,7 +139,7 @@ def _monomial_errors(expr, fit, weight, a, b, degree):
     alternative = "--basis chebyshev prints the fit in the Chebyshev basis, which stays accurate"
     if not np.all(np.isfinite(c)):
         raise CommandError(
-            f"At degree {degree} on [{a:.17g}, {b:.17g}] the monomial coefficients exceed the "
+            f"At degree {degree} on [{a!r}, {b!r}] the monomial coefficients exceed the "
             f"float64 range (|c_k| > {np.finfo(np.float64).max:.3g}), so they cannot be "
             f"printed; {alternative}, or lower --degree."
         )
@@ -135,7 +165,7 @@ def _monomial_errors(expr, fit, weight, a, b, degree):
     excess, printed = ratio()
     if excess > _REFUSE_RATIO:
         raise CommandError(
-            f"At degree {degree} on [{a:.17g}, {b:.17g}] the monomial coefficients cannot "
+            f"At degree {degree} on [{a!r}, {b!r}] the monomial coefficients cannot "
             f"represent the fit: rounded to float64 (|c_k| up to {size:.3g}) they give a max "
             f"{weight} error of {printed:.3g} against {target:.3g} for the fit itself (they are "
             f"refused beyond {_REFUSE_RATIO:g}x; float64 Horner rounding alone may reach "
@@ -222,11 +252,11 @@ def run(args: argparse.Namespace) -> int:
         print(dumps(out, reasons, indent=2))
         return 0
     print(
-        f"minimax ({weight} error) of {args.function} on [{a:.17g}, {b:.17g}], degree {args.degree}"
+        f"minimax ({weight} error) of {args.function} on [{a!r}, {b!r}], degree {args.degree}"
     )
     print(f"  iterations       {out['iterations']}")
     if args.basis == "chebyshev":
-        print(f"  p(z) = sum_k q_k T_k(t),  t = (2 z - ({a:.17g}) - ({b:.17g})) / ({b - a:.17g})")
+        print(f"  p(z) = sum_k q_k T_k(t),  t = (2 z - ({a!r}) - ({b!r})) / ({b - a!r})")
         for k, c in enumerate(printed):
             print(f"  q{k:<15} {c: .17g}")
     else:
@@ -234,6 +264,9 @@ def run(args: argparse.Namespace) -> int:
             print(f"  c{k:<15} {c: .17g}")
     print(f"  max abs error    {out['max_abs_error']:.6g}   (of the coefficients printed)")
     print(f"  max rel error    {out['max_rel_error']:.6g}")
+    reason = infinite_relative_note(out["max_rel_error"], zero_of(expr, a, b))
+    if reason:
+        print(f"  note: {reason}")
     if note:
         print(f"  note: {note}")
     print("  equioscillation points and weighted errors:")

@@ -484,7 +484,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
     shape = "T_k(t)" if fit.basis == "chebyshev" else "z^k"
     print(
         f"best coefficients of {shape} in {', '.join(sorted(set(out['formats'])))} for "
-        f"{args.function} on [{a:.17g}, {b:.17g}] ({out['weight']} error; lattice search + "
+        f"{args.function} on [{a!r}, {b!r}] ({out['weight']} error; lattice search + "
         f"polish, {fit.candidates} candidates)"
     )
     hex_width = max(len(lit["c"]) for lit in literals) + 1
@@ -550,8 +550,14 @@ def run_bounds(args: argparse.Namespace, expr, a: float, b: float, coefficients)
     out = {
         "formats": given,
         "stored_coefficients": stored,
+        # A decimal such as 0.119 is how GLSL writes the float32 nearest to it (the shortest
+        # decimal that rounds to it, what `fmt.literal` prints): that is the format's value
+        # written as a literal, not a coefficient the format cannot hold. Only a decimal
+        # that is not the shortest literal of its rounded value is reported.
         "not_representable": [
-            f"c{k}" for k, (c, s) in enumerate(zip(coefficients, stored)) if c != s
+            f"c{k}"
+            for k, (f, c, s) in enumerate(zip(formats, coefficients, stored))
+            if c != s and float(f.literal(s)["decimal"]) != c
         ],
         "literals": {f"c{k}": f.literal(s) for k, (f, s) in enumerate(zip(formats, stored))},
         "shader": shader_errors(expr, stored, a, b, fmt, args),
