@@ -111,13 +111,19 @@ def _check_format(format) -> AbstractFloatingFormat | None:
     )
 
 
-def _reproduction(expr: Expr | None, domain_text, coefficients, format, fma) -> str:
+def _reproduction(expr: Expr | None, domain_text, coefficients, format, fma, mode) -> str:
+    """The `jaxnorm bounds` command that prints the same figures: values attached with `=`
+    (a domain or coefficient may start with '-'), and in the exhaustive mode an exhaustive
+    limit as large as this helper's, so that the command checks every value too (its default
+    samples float32 beyond 2^23 values)."""
     function = shlex.quote(expr.text) if expr is not None else "EXPR"
     domain = shlex.quote(",".join(domain_text))
     coeffs = ",".join(repr(float(c)) for c in coefficients)
-    command = f"jaxnorm bounds --function {function} --domain {domain} --coeffs {coeffs}"
+    command = f"jaxnorm bounds --function {function} --domain={domain} --coeffs={coeffs}"
     if format is not None and not isinstance(format, Float32):  # float32 is the default
         command += f" --format {format.label}"
+    if mode == "exhaustive" and isinstance(format, Float32):  # 16-bit formats always are
+        command += f" --exhaustive-limit {MAX_EXHAUSTIVE}"
     notes = []
     if fma:
         notes.append("see its fused multiply-add figures")
@@ -217,7 +223,9 @@ def assert_error_bound(
     (a, b), domain_text = _domain(domain)
     c = np.asarray(coefficients, np.float64)
     function = expr if expr is not None else fn
-    reproduce = _reproduction(expr, domain_text, c.ravel() if c.ndim else [c], format, fma)
+    reproduce = _reproduction(
+        expr, domain_text, c.ravel() if c.ndim else [c], format, fma, mode
+    )
 
     with jax.enable_x64(True):
         found = error_bounds(function, c, a, b)

@@ -45,9 +45,10 @@ def test_printed_eq9_fails_the_stated_bound_and_names_the_worst_point(mode):
     assert f"in {'float32 Horner' if mode == 'exhaustive' else 'float64'})" in message
     assert "--format" not in message  # float32 is the command's default
     assert "relative error" not in message  # only the asserted bound is reported
+    limit = " --exhaustive-limit 134217728" if mode == "exhaustive" else ""
     assert message.rstrip().endswith(
-        "reproduce: jaxnorm bounds --function '1/sqrt(2+z)' --domain 'sqrt(2),2.0' "
-        "--coeffs 0.681,-0.119,0.014"
+        "reproduce: jaxnorm bounds --function '1/sqrt(2+z)' --domain='sqrt(2),2.0' "
+        "--coeffs=0.681,-0.119,0.014" + limit
     )
 
 
@@ -65,6 +66,30 @@ def test_the_reproduction_command_prints_the_same_figures(format, fma):
         assert main(shlex.split(command, comments=True)[1:] + ["--json"]) == 0
     figures = json.loads(out.getvalue())
     key = f"{format.label}_{'fma_' if fma else ''}max"
+    assert _error(message, "absolute") == pytest.approx(figures[f"{key}_abs_error"], 1e-5)
+    assert _error(message, "relative") == pytest.approx(figures[f"{key}_rel_error"], 1e-5)
+
+
+@pytest.mark.parametrize(
+    "function, coefficients, domain, format",
+    [
+        # A negative domain, written as a user writes it.
+        ("sin(z)", [0.0, 0.99, 0.0, -0.16], ("-pi/4", "pi/4"), fitting.Float16()),
+        # More float32 values (10.5 million) than the command samples by default (2^23).
+        ("1/sqrt(2+z)", [0.7, -0.1, 0.01], (1.0, 2.5), fitting.Float32()),
+    ],
+)
+def test_the_reproduction_command_checks_the_same_values(function, coefficients, domain, format):
+    with pytest.raises(AssertionError) as info:
+        assert_error_bound(function, coefficients, domain, abs=1e-9, rel=1e-9, format=format)
+    message = str(info.value)
+    command = message.split("reproduce: ", 1)[1].strip()
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        assert main(shlex.split(command)[1:] + ["--json"]) == 0
+    figures = json.loads(out.getvalue())
+    assert figures["shader"]["horner_method"] == "exhaustive"
+    key = f"{format.label}_max"
     assert _error(message, "absolute") == pytest.approx(figures[f"{key}_abs_error"], 1e-5)
     assert _error(message, "relative") == pytest.approx(figures[f"{key}_rel_error"], 1e-5)
 
@@ -108,7 +133,7 @@ def test_a_python_callable_is_sampled_and_the_command_asks_for_its_formula():
     message = str(info.value)
     assert "mode 'sampled'" in message and "against f on" in message
     assert "relative error 0.002 exceeds the bound 4e-05" in message
-    assert "--function EXPR --domain 1.4142135623730951,2.0" in message
+    assert "--function EXPR --domain=1.4142135623730951,2.0" in message
     assert "write its formula in place of EXPR" in message
 
 
