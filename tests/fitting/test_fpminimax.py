@@ -5,6 +5,7 @@ by experiments/sollya_fpminimax.py), against brute force on small cases, and the
 import itertools
 import json
 import math
+import re
 import pathlib
 
 import jax.numpy as jnp
@@ -68,11 +69,13 @@ def test_matches_or_beats_sollya_fpminimax(case):
     )
     # The answer is in its formats, honours the constraints ...
     assert fit.indices == tuple(indices)
+    assert len(fit.coefficients) == len(fit.formats) == max(indices) + 1
     for value, fmt in zip(fit.coefficients, fit.formats):
         assert fmt.contains(value)
     for j, v in fixed.items():
-        assert fit.coefficients[fit.indices.index(j)] == v
-    mine = fit.dense()
+        assert fit.coefficients[j] == v
+    assert all(fit.coefficients[j] == 0 for j in range(max(indices) + 1) if j not in indices)
+    mine = np.asarray(fit.coefficients)
     # ... and is at least as good as Sollya's, measured the same independent way. Sollya's
     # floating formats have unbounded exponents: a coefficient below the IEEE format's range
     # (atan's c0 = 1.8e-8 in "float16") is rounded to what IEEE storage holds.
@@ -124,10 +127,10 @@ def _brute_force(text, a, b, indices, fmt, centre, radius, relative=False):
 def test_small_cases_match_brute_force(text, a, b, monomials, fmt, weight):
     fit = fitting.fpminimax(fitting.Expr(text), a, b, monomials, fmt, weight=weight)
     indices = list(fit.indices)
-    centre = [fit.naive_coefficients[i] for i in range(len(indices))]
+    centre = [fit.naive_coefficients[j] for j in indices]
     relative = weight == "relative"
     err, c = _brute_force(text, a, b, indices, fmt, centre, 4, relative)
-    mine = _dense_error(text, fit.dense(), a, b, relative, count=20001)
+    mine = _dense_error(text, fit.coefficients, a, b, relative, count=20001)
     assert mine <= err * (1 + 1e-9)
     # Naive rounding is what the brute force's centre is.
     assert fit.naive_error >= fit.error
@@ -210,3 +213,29 @@ def test_fpminimax_rejects_bad_input():
     # A pole between the samples (none of the Chebyshev-spaced points is 0.3).
     with pytest.raises(ValueError, match="pole"):
         fitting.fpminimax(fitting.Expr("1/(z-0.3)"), -1.0, 2.0, 2, fitting.Float32())
+
+
+def test_even_only_coefficients_go_to_format_error_as_they_are():
+    # One coefficient layout: c_0 .. c_6 with zeros at the odd powers, so passing them on as
+    # the README does gives the fit's own error, not that of a wrong polynomial.
+    cos = fitting.Expr("cos(z)")
+    fit = fitting.fpminimax(cos, -1.0, 1.0, (0, 2, 4, 6), fitting.Float32())
+    assert len(fit.coefficients) == 7 and fit.coefficients[1::2] == (0.0, 0.0, 0.0)
+    assert fit.indices == (0, 2, 4, 6) and len(fit.formats) == 7
+    checked = fitting.format_error(cos, fit.coefficients, -1.0, 1.0, fitting.Float16())
+    assert checked.max_abs_error < 2e-3  # float16 rounding of values near 1, not 0.71
+    found = fitting.error_bounds(cos, fit.coefficients, -1.0, 1.0)
+    assert float(found.max_abs_error) == pytest.approx(fit.error, rel=1e-6)
+    np.testing.assert_array_equal(fit.dense(), np.asarray(fit.coefficients))
+    # The same layout from the linear minimax underneath.
+    lm = fitting.linear_minimax(cos, -1.0, 1.0, (0, 2, 4, 6))
+    assert lm.coefficients.shape == (7,) and np.all(lm.coefficients[1::2] == 0)
+    # A ready GLSL line computes exactly these float32 coefficients by Horner's rule.
+    glsl = fit.source()
+    assert glsl.startswith("float p = ") and glsl.endswith(";") and "z * (z * (" in glsl
+    literals = [float(t) for t in re.findall(r"-?\d\.\d*(?:e-?\d+)?", glsl)]
+    assert [c for c in fit.coefficients if c != 0] == [
+        float(np.float32(v)) for v in literals
+    ]
+    assert fit.source("c").startswith("float p = 0x")
+    assert fitting.horner_source(fit.coefficients, fitting.Float32()) == glsl
