@@ -49,6 +49,7 @@ from ._quantize import QuantizedFit as QuantizedFit
 from ._quantize import best_quantized as best_quantized
 from ._remez import MinimaxResult as MinimaxResult
 from ._remez import remez as remez
+from ._remez import SEARCH_MAX_DEGREE as SEARCH_MAX_DEGREE
 from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity

@@ -133,6 +133,13 @@ class CertifiedBound(AbstractResult):
     libm_functions: tuple[str, ...] = eqx.field(static=True)
 
 
+# Adaptive refinement of `certified_bound`: split cells whose bound exceeds the largest error
+# found at a midpoint by this factor, for at most this many rounds and cells.
+_SLACK = 1.0001
+_MAX_ROUNDS = 48
+_MAX_CELLS = 2**17
+
+
 def certified_bound(
     expr: Expr | str,
     coefficients: Float[ArrayLike, " n"],
@@ -158,8 +165,11 @@ def certified_bound(
     formula and on Horner's form of `p`. Every interval operation rounds outward, so each
     enclosure contains the exact real value (the only assumption: libm accuracy, see
     `CertifiedBound.libm_functions`). The bound is the maximum over cells of the right-hand
-    side, computed with upward rounding. Relative: `|e(x)| / |f(x)| <= (that cell's bound) /
-    min |F(X_k)|`. The overestimate is `O(max|e''| r^2)`, negligible for thousands of cells.
+    side, computed with upward rounding; cells whose bound exceeds the largest error found
+    at a midpoint by more than 0.01 % are bisected (at most 48 rounds, 2^17 cells), which
+    keeps the relative bound tight next to a zero of `f`. Relative: `|e(x)| / |f(x)| <=
+    (that cell's bound) / min |F(X_k)|`. The overestimate is `O(max|e''| r^2)`, negligible for
+    thousands of cells.
     If `f` is undefined somewhere on a cell (sqrt of a negative, division by 0), the enclosure
     is `[-inf, inf]` and the bound is `inf`: never a silently finite number.
 
@@ -191,10 +201,6 @@ def certified_bound(
     edges[0], edges[-1] = lo_end, hi_end
     edges = np.maximum.accumulate(edges)
     cell_lo, cell_hi = edges[:-1], edges[1:]
-    mid = 0.5 * (cell_lo + cell_hi)
-    mid = np.clip(mid, cell_lo, cell_hi)
-    radius = np.maximum(mid - cell_lo, cell_hi - mid)
-    radius = np.nextafter(radius, np.inf)
 
     def polynomial(x: Taylor1) -> Taylor1:
         out = Taylor1.constant(Interval.real(np.full_like(x.value.lo, c[-1])))
@@ -202,18 +208,52 @@ def certified_bound(
             out = out * x + Taylor1.constant(Interval.real(np.full_like(x.value.lo, coefficient)))
         return out
 
-    with np.errstate(all="ignore"):
-        at_mid = Taylor1.variable(Interval.point(mid))
-        on_cell = Taylor1.variable(Interval(cell_lo, cell_hi))
-        e_mid = (expr.taylor1(at_mid) - polynomial(at_mid)).value
-        f_cell = expr.taylor1(on_cell).value
-        e_slope = (expr.taylor1(on_cell) - polynomial(on_cell)).derivative
-        bound = np.nextafter(
-            e_mid.magnitude() + np.nextafter(e_slope.magnitude() * radius, np.inf), np.inf
+    def cells(lo, hi):
+        """Per cell: the abs bound, the rel bound, and the error and |f| at its midpoint
+        (estimates of the true maxima, to decide where to split)."""
+        mid = np.clip(0.5 * (lo + hi), lo, hi)
+        radius = np.nextafter(np.maximum(mid - lo, hi - mid), np.inf)
+        with np.errstate(all="ignore"):
+            at_mid = Taylor1.variable(Interval.point(mid))
+            on_cell = Taylor1.variable(Interval(lo, hi))
+            f_mid = expr.taylor1(at_mid).value
+            e_mid = (expr.taylor1(at_mid) - polynomial(at_mid)).value
+            f_cell = expr.taylor1(on_cell).value
+            e_slope = (expr.taylor1(on_cell) - polynomial(on_cell)).derivative
+            bound = np.nextafter(
+                e_mid.magnitude() + np.nextafter(e_slope.magnitude() * radius, np.inf), np.inf
+            )
+            bound = np.where(np.isnan(bound), np.inf, bound)
+            f_min = f_cell.mignitude()
+            rel = np.where(f_min > 0, np.nextafter(bound / f_min, np.inf), np.inf)
+            found_rel = e_mid.mignitude() / f_mid.magnitude()
+        return bound, rel, e_mid.mignitude(), np.where(np.isfinite(found_rel), found_rel, 0.0)
+
+    bound, rel, found_abs, found_rel = cells(cell_lo, cell_hi)
+    # Adaptive refinement: where a cell's bound exceeds the largest error found at a midpoint
+    # by more than `_SLACK`, split it in two, until none does or the budget is spent. The
+    # uniform cells are tight for the absolute error; near a zero of f (relative error on
+    # [1e-6, b]) the first cell's |f| varies by orders of magnitude, and bisection towards
+    # the zero brings the relative bound down to the found error.
+    for _ in range(_MAX_ROUNDS):
+        loose = ((bound > _SLACK * found_abs.max()) & (bound > 0)) | (
+            np.isfinite(rel) & (rel > _SLACK * found_rel.max())
         )
-        bound = np.where(np.isnan(bound), np.inf, bound)
-        f_min = f_cell.mignitude()
-        rel = np.where(f_min > 0, np.nextafter(bound / f_min, np.inf), np.inf)
+        loose &= np.nextafter(cell_lo, np.inf) < cell_hi  # a cell of one float stays
+        count = int(loose.sum())
+        if count == 0 or cell_lo.shape[0] + count > _MAX_CELLS:
+            break
+        lo, hi = cell_lo[loose], cell_hi[loose]
+        middle = np.clip(0.5 * (lo + hi), lo, hi)
+        new_lo, new_hi = np.concatenate([lo, middle]), np.concatenate([middle, hi])
+        parts = cells(new_lo, new_hi)
+        keep = ~loose
+        cell_lo = np.concatenate([cell_lo[keep], new_lo])
+        cell_hi = np.concatenate([cell_hi[keep], new_hi])
+        bound, rel, found_abs, found_rel = (
+            np.concatenate([old[keep], new])
+            for old, new in zip((bound, rel, found_abs, found_rel), parts)
+        )
     return CertifiedBound(float(bound.max()), float(rel.max()), expr.uses_libm)
 
 

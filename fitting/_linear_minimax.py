@@ -156,6 +156,32 @@ def dense_coefficients(
     return out
 
 
+# Where a relative error at x = 0 is evaluated instead of its limit: far below any float64
+# spacing of a domain, so that `x^j / |f(x)|` is the limit for zeros of order <= 3 without
+# underflow (`x^3 = 1e-300`).
+_LIMIT_OFFSET = 1e-100
+
+
+def removable_zero(fn: Callable, a: float, b: float, lowest: int, x: np.ndarray) -> bool:
+    """Whether `f` vanishes on the sample `x` of `[a, b]` only at `0`, where `f(z) / z^lowest`
+    has a finite non-zero limit and keeps its sign on `[a, b]`: then the relative error of a
+    polynomial whose powers are all `>= lowest` is continuous, a removable zero."""
+    if lowest < 1 or not (a <= 0 <= b):
+        return False
+    f = evaluate(fn, x)
+    zero = f == 0
+    if np.any(zero & (x != 0)):
+        return False
+    inside = _LIMIT_OFFSET if b > 0 else -_LIMIT_OFFSET
+    keep = x != 0
+    z = np.concatenate([x[keep], [inside]])
+    g = np.concatenate([f[keep], evaluate(fn, np.array([inside]))]) / z**lowest
+    if not np.all(np.isfinite(g)):
+        return False
+    magnitude = np.abs(g)
+    return bool(np.all(np.sign(g) == np.sign(g[0])) and magnitude.min() > 1e-8 * magnitude.max())
+
+
 class WeightedError(eqx.Module):
     """`e(x) = w(x) (f(x) - P(x) - sum_j c_j phi_j(x))` for the problem of `linear_minimax`;
     also used to score candidate coefficients (`values`, `maximum`)."""
@@ -170,8 +196,19 @@ class WeightedError(eqx.Module):
     relative: bool = eqx.field(static=True)
 
     def parts(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`(w (f - P), w Phi, f)` at points `x`: the target, the design matrix, `f`."""
+        """`(w (f - P), w Phi, f)` at points `x`: the target, the design matrix, `f`.
+
+        A relative error at a zero of `f` at `x = 0` is taken as its limit (a removable zero
+        when every monomial vanishes there at least as fast as `f`, as odd-only fits of
+        `tan` on `[0, b]`): the point is moved `_LIMIT_OFFSET` into the domain, so close that
+        the rows are the limit to the last bit.
+        """
         f = evaluate(self.fn, x)
+        if self.relative:
+            at_zero = (f == 0) & (x == 0)
+            if np.any(at_zero):
+                x = np.where(at_zero, _LIMIT_OFFSET if self.b > 0 else -_LIMIT_OFFSET, x)
+                f = evaluate(self.fn, x)
         if self.relative:
             w = 1 / np.abs(f)
         elif self.weight is None:
@@ -382,10 +419,15 @@ def check_problem(
     # Poles between the samples (formulas only: interval arithmetic).
     require_bounded(fn, a, b)
     if relative and (np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0]))):
-        raise ValueError(
-            f"weight='relative' needs f != 0 on [{a}, {b}], but f vanishes there; use "
-            "'absolute' or a domain without zeros."
-        )
+        powers = [*free, *(j for j, v in fixed.items() if v != 0)]
+        lowest = min(powers)
+        if not (basis.label == "monomial" and removable_zero(fn, a, b, lowest, x)):
+            raise ValueError(
+                f"weight='relative' needs f != 0 on [{a!r}, {b!r}], but f vanishes there; use "
+                "'absolute', a domain without zeros, or, for a zero of order k at z = 0, "
+                "monomials z^j with j >= k only (odd-only for tan or sin), whose relative "
+                "error has a finite limit there."
+            )
     if weight_fn is not None:
         w = evaluate(weight_fn, x)
         if not np.all(np.isfinite(w) & (w > 0)):

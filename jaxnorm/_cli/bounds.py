@@ -120,10 +120,17 @@ def run(args: argparse.Namespace) -> int:
             )
         print(f"  {'certified, ' + fmt + ' Horner':32} {shader['horner_certified_abs']:12.6g}")
         print(f"  {fmt} values: {shader['horner_method']}, {shader['horner_note']}")
-    if formatted["not_representable"]:
+    literals = formatted["format_literals"]
+    rounded = [c for c in formatted["not_representable"] if c not in literals]
+    if literals:
         print(
-            f"  rounded to the format as a shader stores them (the decimals given are not the "
-            f"format's own literals): {', '.join(formatted['not_representable'])}"
+            f"  {', '.join(literals)}: decimal literals of values of the format (the shortest "
+            "decimals that round to them, as GLSL writes them), checked as the shader stores them"
+        )
+    if rounded:
+        print(
+            f"  {', '.join(rounded)}: not values of the format, rounded to the nearest as a "
+            "shader stores them"
         )
     note = infinite_relative_note(out["max_rel_error"], out["argmax_rel"])
     if note:

@@ -4,7 +4,7 @@ import argparse
 
 from . import CommandError
 from ._json import dumps
-from .formats import add_fit_options, run_fit
+from .formats import DegreeTable, add_fit_options, run_fit
 
 
 def add_parser(subparsers) -> None:
@@ -25,7 +25,19 @@ def add_parser(subparsers) -> None:
         help="interval, formulas allowed: 'sqrt(2),2', '-pi/4,pi/4' or '[1,4]'",
     )
     parser.add_argument(
-        "--degree", type=int, metavar="N", help="polynomial degree (required unless --monomials)"
+        "--degree",
+        type=int,
+        metavar="N",
+        help="polynomial degree (required unless --monomials or --max-error; with --max-error "
+        "the highest degree tried)",
+    )
+    parser.add_argument(
+        "--max-error",
+        type=float,
+        metavar="E",
+        help="find the smallest degree whose max error (absolute, --relative, or in the "
+        "--format the shader computes in) is at most E; prints the table of degree against "
+        "error as it goes (stderr, with a progress bar on a terminal)",
     )
     parser.add_argument(
         "--relative",
@@ -145,7 +157,9 @@ def _monomial_errors(expr, fit, weight, a, b, degree):
         )
     found = fitting.error_bounds(expr, c, a, b)
     max_abs, max_rel = float(found.max_abs_error), float(found.max_rel_error)
-    target = float(fit.max_error)
+    # At rounding level the fit's error is noise: judge the printed coefficients against the
+    # rounding level instead (their own rounding is of that size too).
+    target = max(float(fit.max_error), float(fit.rounding_level))
 
     def ratio():
         printed = max_rel if weight == "relative" else max_abs
@@ -199,14 +213,35 @@ def run(args: argparse.Namespace) -> int:
         )
     # Without --format, --basis chebyshev prints the Remez fit's own Chebyshev coefficients
     # q_k of T_k(t), t = (2z - A - B) / (B - A): accurate at any degree.
-    if args.degree is None:
-        raise CommandError("--degree N is required (or --format with --monomials).")
+    if args.degree is None and args.max_error is None:
+        raise CommandError(
+            "--degree N is required (or --max-error E, or --format with --monomials)."
+        )
     weight = "relative" if args.relative else "absolute"
     if args.max_steps < 1:
         raise CommandError(f"--max-steps must be >= 1; got {args.max_steps}.")
-    fit = fitting.remez(
-        expr, a, b, args.degree, weight=weight, max_steps=args.max_steps, throw=False
-    )
+    if args.max_error is not None:
+        table = DegreeTable(args.max_error, f"max {weight} error")
+        top = args.degree if args.degree is not None else fitting.SEARCH_MAX_DEGREE
+        try:
+            fit = fitting.remez(
+                expr,
+                a,
+                b,
+                args.degree,
+                weight=weight,
+                max_steps=args.max_steps,
+                throw=False,
+                max_error=args.max_error,
+                progress=lambda d, e, how: table.row(d, e, how, (d + 1) / (top + 1)),
+            )
+        finally:
+            table.close()
+        args.degree = fit.degree
+    else:
+        fit = fitting.remez(
+            expr, a, b, args.degree, weight=weight, max_steps=args.max_steps, throw=False
+        )
     if fit.status != "successful":
         unrelative = " or the absolute error (no --relative)" if args.relative else ""
         advice = {
@@ -242,8 +277,12 @@ def run(args: argparse.Namespace) -> int:
         "extrema_errors": np.asarray(fit.extrema_errors).tolist(),
         "iterations": int(fit.iterations),
         "status": fit.status,
+        "rounding_level": float(fit.rounding_level),
+        "at_rounding_level": fit.at_rounding_level,
         "note": note,
     }
+    if fit.search:
+        out["degree_search"] = [{"degree": d, "error": e, "how": how} for d, e, how in fit.search]
     if args.json:
         reasons = {
             "max_rel_error": "infinite: f vanishes on the domain, so the relative error is "
@@ -251,9 +290,7 @@ def run(args: argparse.Namespace) -> int:
         }
         print(dumps(out, reasons, indent=2))
         return 0
-    print(
-        f"minimax ({weight} error) of {args.function} on [{a!r}, {b!r}], degree {args.degree}"
-    )
+    print(f"minimax ({weight} error) of {args.function} on [{a!r}, {b!r}], degree {args.degree}")
     print(f"  iterations       {out['iterations']}")
     if args.basis == "chebyshev":
         print(f"  p(z) = sum_k q_k T_k(t),  t = (2 z - ({a!r}) - ({b!r})) / ({b - a!r})")
@@ -269,6 +306,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  note: {reason}")
     if note:
         print(f"  note: {note}")
+    if fit.at_rounding_level:
+        print(f"  note: {fit.rounding_message}")
     print("  equioscillation points and weighted errors:")
     for x, e in zip(out["extrema"], out["extrema_errors"]):
         print(f"    z = {x: .12f}   {e: .6e}")

@@ -550,14 +550,16 @@ def run_bounds(args: argparse.Namespace, expr, a: float, b: float, coefficients)
     out = {
         "formats": given,
         "stored_coefficients": stored,
-        # A decimal such as 0.119 is how GLSL writes the float32 nearest to it (the shortest
-        # decimal that rounds to it, what `fmt.literal` prints): that is the format's value
-        # written as a literal, not a coefficient the format cannot hold. Only a decimal
-        # that is not the shortest literal of its rounded value is reported.
         "not_representable": [
+            f"c{k}" for k, (c, s) in enumerate(zip(coefficients, stored)) if c != s
+        ],
+        # A decimal such as 0.119 is how GLSL writes the float32 nearest to it (the shortest
+        # decimal that rounds to it, what `fmt.literal` prints, and what `jaxnorm fit`
+        # prints): such a coefficient is the format's value written as a literal.
+        "format_literals": [
             f"c{k}"
             for k, (f, c, s) in enumerate(zip(formats, coefficients, stored))
-            if c != s and float(f.literal(s)["decimal"]) != c
+            if c != s and float(f.literal(s)["decimal"]) == c
         ],
         "literals": {f"c{k}": f.literal(s) for k, (f, s) in enumerate(zip(formats, stored))},
         "shader": shader_errors(expr, stored, a, b, fmt, args),

@@ -184,6 +184,8 @@ def test_bounds_format_reports_rounding_and_is_exhaustive(capsys):
     assert code == 0
     data = _strict_json(out)
     assert data["not_representable"] == ["c0", "c1", "c2"]
+    # 0.681, -0.119 and 0.014 are how float16 writes the values they round to.
+    assert data["format_literals"] == ["c0", "c1", "c2"]
     f16 = fitting.Float16()
     assert data["stored_coefficients"] == [float(f16.round(c)) for c in (0.681, -0.119, 0.014)]
     assert data["float16_method"] == "exhaustive" and data["float16_count"] == 600

@@ -206,11 +206,14 @@ def test_non_convergence_status_and_throw():
 
 def test_remez_batch_statuses_and_throw():
     a, b = np.array([-1.0, 0.0, 1.0]), np.array([1.0, 0.5, 3.0])
-    fits = fitting.remez_batch(jnp.exp, a, b, 6, rtol=1e-13, num_samples=33)
+    fits = fitting.remez_batch(jnp.exp, a, b, 6)
     assert list(fitting.status_names(fits.result)) == ["successful"] * 3
     for k in range(3):
         one = fitting.remez(jnp.exp, float(a[k]), float(b[k]), 6)
-        np.testing.assert_allclose(fits.coefficients[k], one.coefficients, rtol=1e-9, atol=1e-14)
+        # The same minimax: the error equal to 1e-9, the coefficients (flat directions of the
+        # error) to 1e-7.
+        assert float(fits.max_error[k]) == pytest.approx(float(one.max_error), rel=1e-9)
+        np.testing.assert_allclose(fits.coefficients[k], one.coefficients, rtol=1e-7)
     stopped = fitting.remez_batch(jnp.exp, a, b, 6, max_steps=1, throw=False)
     assert fitting.status_names(stopped.result).tolist() == ["nonlinear_max_steps_reached"] * 3
     assert stopped.to_dict()["result"] == ["nonlinear_max_steps_reached"] * 3
@@ -241,3 +244,49 @@ def test_float64_is_required_in_one_place():
         ):
             with pytest.raises(ValueError, match="fitting computes in float64.*jax_enable_x64"):
                 call()
+
+
+def test_high_degree_returns_the_polynomial_at_rounding_level():
+    # exp on [-1, 1] at degree 20: float64 cannot tell the minimax error (~1e-27) from the
+    # rounding of evaluating it; the polynomial is returned and says so, with the level.
+    fit = fitting.remez(jnp.exp, -1.0, 1.0, 20)
+    assert fit.status == "successful" and fit.at_rounding_level
+    eps = np.finfo(np.float64).eps
+    assert float(fit.rounding_level) == pytest.approx(8 * eps * math.e, rel=1e-6)
+    assert "rounding level" in fit.rounding_message and "4.83e-15" in fit.rounding_message
+    x = np.linspace(-1.0, 1.0, 10001)
+    assert np.max(np.abs(np.exp(x) - np.asarray(fit(jnp.asarray(x))))) < 1e-14
+    assert not fitting.remez(jnp.exp, -1.0, 1.0, 4).at_rounding_level
+
+
+def test_degree_search_finds_the_smallest_degree():
+    rows = []
+    fit = fitting.remez(jnp.exp, -1.0, 1.0, max_error=1e-4, progress=lambda *r: rows.append(r))
+    # exp's minimax errors on [-1, 1]: 5.5e-4 at degree 4 (test above), 4.5e-5 at degree 5.
+    assert fit.degree == 5 and float(fit.max_error) <= 1e-4
+    assert rows == list(fit.search) and rows[-1][0] == 5 and rows[-1][2] == "fit"
+    for degree, error, how in rows[:-1]:
+        assert error > 1e-4 and degree < 5
+    # A lower bound is never above the degree's minimax error (degree 4, fitted above).
+    degree4 = float(fitting.remez(jnp.exp, -1.0, 1.0, 4).max_error)
+    assert rows[4][1] <= degree4 and (rows[4][2] == "fit" or rows[4][1] > 0.3 * degree4)
+    assert [r[0] for r in rows] == list(range(6))
+    with pytest.raises(ValueError, match="below what float64 can reach.*rounding noise"):
+        fitting.remez(jnp.exp, -1.0, 1.0, max_error=1e-20)
+    with pytest.raises(ValueError, match="No degree up to 3 meets.*lower bound is above it"):
+        fitting.remez(jnp.exp, -1.0, 1.0, 3, max_error=1e-6)
+    with pytest.raises(ValueError, match="`max_error` must be a positive"):
+        fitting.remez(jnp.exp, -1.0, 1.0, max_error=-1.0)
+    with pytest.raises(ValueError, match="Give `degree`"):
+        fitting.remez(jnp.exp, -1.0, 1.0)
+
+
+def test_bad_functions_name_the_problem():
+    with pytest.raises(ValueError, match="must be real"):
+        fitting.remez(lambda z: jnp.sqrt(z.astype(jnp.complex128)), -1.0, 1.0, 2)
+    with pytest.raises(ValueError, match=r"whole stretch z in \[-1.0, 0.0\]"):
+        fitting.remez(fitting.Expr("log(z)"), -1.0, 1.0, 2)
+    with pytest.raises(ValueError, match="not finite at z"):
+        fitting.remez(lambda z: jnp.where(z > 0.5, jnp.nan, z), 0.0, 1.0, 2)
+    with pytest.raises(ValueError, match="Did you mean 'sqrt'"):
+        fitting.Expr("sqr(z)")
