@@ -47,9 +47,9 @@ from ._linear_minimax import linear_minimax as linear_minimax
 from ._polynomial import horner as horner
 from ._quantize import QuantizedFit as QuantizedFit
 from ._quantize import best_quantized as best_quantized
+from ._remez import SEARCH_MAX_DEGREE as SEARCH_MAX_DEGREE
 from ._remez import MinimaxResult as MinimaxResult
 from ._remez import remez as remez
-from ._remez import SEARCH_MAX_DEGREE as SEARCH_MAX_DEGREE
 from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity

@@ -23,7 +23,7 @@ from ._chebyshev import from_unit
 from ._checks import check_coefficients, check_domain, float64_dtype
 from ._expr import Expr
 from ._extrema import maximise_sampled
-from ._format_error import format_error
+from ._format_error import FormatEvaluation, format_error
 from ._formats import Float32
 from ._interval import Interval, Taylor1
 from ._polynomial import horner
@@ -283,26 +283,9 @@ def keys_to_float32(keys: np.ndarray) -> np.ndarray:
     return bits.view(np.float32)
 
 
-class Float32Error(AbstractResult):
-    """The exact maximum error over every float32 in `[a, b]` (see `float32_error`).
-
-    - `max_abs_error`, `argmax_abs`: `max |p32(x) - f(x)|` and the float32 `x` attaining it,
-      with `p32` strict IEEE float32 Horner (every multiply and add rounded separately).
-    - `max_rel_error`, `argmax_rel`: `max |p32(x) - f(x)| / |f(x)|` and where.
-    - `jit_max_abs_error`, `jit_max_rel_error`: the same with `fitting.horner` compiled by
-      XLA on the default backend, as the renderer runs it; XLA may fuse a multiply and the
-      following add into one FMA (one rounding), so these can differ from the strict values
-      by about one float32 ulp.
-    - `count`: how many float32 numbers were checked.
-    """
-
-    max_abs_error: float = eqx.field(static=True)
-    argmax_abs: float = eqx.field(static=True)
-    max_rel_error: float = eqx.field(static=True)
-    argmax_rel: float = eqx.field(static=True)
-    jit_max_abs_error: float = eqx.field(static=True)
-    jit_max_rel_error: float = eqx.field(static=True)
-    count: int = eqx.field(static=True)
+# `float32_error` computes what `format_error(..., Float32(), compiled=True)` computes and
+# returns the same type, under the same field names; the old name stays for user code.
+Float32Error = FormatEvaluation
 
 
 def float32_error(
@@ -313,7 +296,7 @@ def float32_error(
     *,
     max_count: int = 2**27,
     chunk: int = 2**22,
-) -> Float32Error:
+) -> FormatEvaluation:
     """Exact maximum absolute and relative error over every float32 `x` in `[a, b]` of
     `p32(x) = horner(float32(coefficients), x)` evaluated in float32 (one multiply and one add
     per degree, as a shader does), against `fn(x)` evaluated in float64.
@@ -336,7 +319,8 @@ def float32_error(
 
     **Returns:**
 
-    A `Float32Error` (Python floats).
+    A `FormatEvaluation` (Python floats; `fitting.Float32Error` is the same type), with
+    `compiled_max_abs_error` and `compiled_max_rel_error` set.
 
     **Raises:**
 
@@ -355,13 +339,4 @@ def float32_error(
             f"[{a}, {b}] holds {count} float32 numbers, more than max_count = {max_count}; "
             "pass a larger max_count or a shorter interval."
         )
-    result = format_error(fn, c, a, b, Float32(), compiled=True, max_count=max_count, chunk=chunk)
-    return Float32Error(
-        result.max_abs_error,
-        result.argmax_abs,
-        result.max_rel_error,
-        result.argmax_rel,
-        result.compiled_max_abs_error,
-        result.compiled_max_rel_error,
-        result.count,
-    )
+    return format_error(fn, c, a, b, Float32(), compiled=True, max_count=max_count, chunk=chunk)

@@ -18,7 +18,9 @@ import difflib
 import math
 
 import jax.numpy as jnp
+import jax.scipy.special
 import numpy as np
+import scipy.special
 
 from ._interval import Interval, Taylor1
 
@@ -33,6 +35,7 @@ FUNCTIONS = {
     "atan": (jnp.arctan, True),
     "arctan": (jnp.arctan, True),
     "abs": (jnp.abs, False),
+    "erf": (jax.scipy.special.erf, True),
 }
 CONSTANTS = {"pi": math.pi, "e": math.e}
 _MAX_LENGTH = 1000
@@ -344,6 +347,8 @@ class _NumpyOps:
 
     @staticmethod
     def call(name, u):
+        if name == "erf":
+            return float(scipy.special.erf(np.float64(u)))
         numpy_name = {"atan": "arctan"}.get(name, name)
         with np.errstate(all="ignore"):
             return getattr(np, numpy_name)(np.float64(u))

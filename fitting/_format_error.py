@@ -14,6 +14,7 @@ float32 fast path (the same IEEE operations).
 """
 
 import math
+import warnings
 from collections.abc import Callable
 
 import equinox as eqx
@@ -143,7 +144,8 @@ def clenshaw_in_format(
 
 
 class FormatEvaluation(AbstractResult):
-    """The error of a polynomial evaluated in a floating format (see `format_error`).
+    """The error of a polynomial evaluated in a floating format (see `format_error`; also
+    the result of `float32_error`, whose old type name `Float32Error` is this type).
 
     - `format`: the format's label; `fma`: whether multiply-adds were fused.
     - `max_abs_error`, `argmax_abs`, `value_at_argmax_abs`: `max |p_fmt(x) - f(x)|`, the format
@@ -178,6 +180,22 @@ class FormatEvaluation(AbstractResult):
     @property
     def exhaustive(self) -> bool:
         return self.method == "exhaustive"
+
+    @property
+    def jit_max_abs_error(self) -> float | None:
+        """Deprecated name of `compiled_max_abs_error` (from `Float32Error`)."""
+        warnings.warn(
+            "`jit_max_abs_error` is now `compiled_max_abs_error`", DeprecationWarning, stacklevel=2
+        )
+        return self.compiled_max_abs_error
+
+    @property
+    def jit_max_rel_error(self) -> float | None:
+        """Deprecated name of `compiled_max_rel_error` (from `Float32Error`)."""
+        warnings.warn(
+            "`jit_max_rel_error` is now `compiled_max_rel_error`", DeprecationWarning, stacklevel=2
+        )
+        return self.compiled_max_rel_error
 
 
 def _segments(first: int, last: int, block: int) -> list[tuple[int, int]]:

@@ -8,7 +8,7 @@ Rounding model (what the proof relies on):
 - `+ - * /` and `sqrt` are IEEE 754 correctly rounded, so the exact result lies within half an
   ulp of the computed one; widening each computed endpoint outward by one ulp (`nextafter`)
   therefore contains it.
-- `exp, log, sin, cos, tan, arctan` and `x**n` come from the platform libm / numpy, which is
+- `exp, log, sin, cos, tan, arctan, erf` and `x**n` come from the platform libm / numpy, which is
   not guaranteed correctly rounded. We widen their endpoints by `_LIBM_ULPS = 4` ulps, which
   covers every mainstream libm (glibc documents <= 1-2 ulp for these functions in double); a
   bound that involves them is rigorous under that assumption, and `Interval` says which
@@ -19,7 +19,10 @@ negative interval, division by an interval containing 0) is represented by `lo =
 hi = +inf`, which makes any bound built on it infinite (never silently finite).
 """
 
+import math
+
 import numpy as np
+import scipy.special
 
 _LIBM_ULPS = 4
 _INF = np.inf
@@ -61,6 +64,9 @@ def _sum_up(x: np.ndarray, y: np.ndarray) -> np.ndarray:
         s = x + y
     error = _sum_error(x, y, s)
     return np.where(error <= 0, s, _up(s))
+
+
+_TWO_OVER_SQRT_PI = 2 / math.sqrt(math.pi)
 
 
 class Interval:
@@ -161,6 +167,12 @@ class Interval:
 
     def arctan(self) -> "Interval":
         return Interval(_down(np.arctan(self.lo), _LIBM_ULPS), _up(np.arctan(self.hi), _LIBM_ULPS))
+
+    def erf(self) -> "Interval":
+        # Increasing; |erf| <= 1.
+        lo = np.maximum(_down(scipy.special.erf(self.lo), _LIBM_ULPS), -1.0)
+        hi = np.minimum(_up(scipy.special.erf(self.hi), _LIBM_ULPS), 1.0)
+        return Interval(lo, hi)
 
     def _periodic_extreme(self, phase: float) -> np.ndarray:
         """True where the interval (conservatively) contains `phase + 2 pi k` for some k."""
@@ -296,6 +308,12 @@ class Taylor1:
         t = self.value.tan()
         one = Interval(1.0)
         return Taylor1(t, (one + t.integer_power(2)) * self.derivative)
+
+    def erf(self):
+        # erf'(x) = 2 / sqrt(pi) exp(-x^2); the constant enclosed by its neighbours.
+        scale = Interval(np.nextafter(_TWO_OVER_SQRT_PI, 0.0), np.nextafter(_TWO_OVER_SQRT_PI, 2.0))
+        slope = scale * (-self.value.integer_power(2)).exp()
+        return Taylor1(self.value.erf(), slope * self.derivative)
 
     def arctan(self):
         one = Interval(1.0)

@@ -33,7 +33,7 @@ def _plain(value: Any) -> Any:
 
 class AbstractResult(eqx.Module):
     """Base of every result `fitting` returns (`MinimaxResult`, `ChebyshevFit`,
-    `ErrorBounds`, `CertifiedBound`, `Float32Error`, `QuantizedFit`, `DomainRecovery`,
+    `ErrorBounds`, `CertifiedBound`, `QuantizedFit`, `DomainRecovery`,
     `FormatEvaluation`, `FormatFit`, `LinearMinimax`)."""
 
     def to_dict(self) -> dict[str, Any]:

@@ -99,7 +99,7 @@ def _errors(expr, coefficients, a, b, *, certify=False, exhaustive=False) -> dic
         f32 = float32_error(expr, coefficients, a, b)
         out["float32_max_abs_error"] = f32.max_abs_error
         out["float32_max_rel_error"] = f32.max_rel_error
-        out["float32_jit_max_abs_error"] = f32.jit_max_abs_error
+        out["float32_jit_max_abs_error"] = f32.compiled_max_abs_error
     return out
 
 

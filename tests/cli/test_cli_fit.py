@@ -83,7 +83,9 @@ def test_bounds_json(capsys):
         (["fit", "--function", "1/sqrt(2+z)", "--domain", "2,1", "--degree", "2"], "a < b"),
         (["fit", "--function", "open('x')", "--domain", "0,1", "--degree", "2"], "not allowed"),
         (["fit", "--function", "z", "--domain", "0,1,2", "--degree", "2"], "A,B"),
-        (["fit", "--function", "z**2", "--domain", "0,1", "--degree", "4"], "too high"),
+        (["fit", "--function", "sqr(z)", "--domain", "0,1", "--degree", "2"], "mean 'sqrt'"),
+        (["fit", "--function", "log(z)", "--domain", "-1,1", "--degree", "2"], "z in [-1.0, 0.0]"),
+        (["fit", "--function", "z", "--domain", "(0,1)", "--degree", "2"], "closed interval"),
         (["bounds", "--function", "z", "--domain", "0,1", "--coeffs", "1,,2"], "--coeffs"),
     ],
 )

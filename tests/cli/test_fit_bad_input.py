@@ -126,11 +126,57 @@ def test_json_has_no_infinity(capsys):
     assert data["max_abs_error"] > 0 and data["status"] == "successful"
 
 
+# A negative domain in either spelling, or as a closed interval "[A,B]", is the same fit; the
+# domain is echoed as the shortest decimal that is the float, and an infinite relative error
+# comes with its reason.
+def test_domain_spellings_echo_and_the_reason_for_inf(capsys):
+    outputs = [
+        _run(capsys, *SHARED, *domain, "--json")
+        for domain in (["--domain", "-pi/4,0"], ["--domain=-pi/4,0"], ["--domain", "[-pi/4, 0]"])
+    ]
+    assert all(code == 0 for code, _, _ in outputs)
+    assert outputs[0][1] == outputs[1][1] == outputs[2][1]
+    code, out, _ = _run(capsys, *SHARED, "--domain", "-pi/4,0")
+    assert "on [-0.7853981633974483, 0.0]" in out
+    assert "max rel error    inf" in out
+    assert "relative error is infinite because f vanishes at z = 0.0" in out
+    code, out, _ = _run(capsys, *SHARED, "--domain", "0.1,0.7")
+    assert "on [0.1, 0.7]" in out and "0.69999999999999996" not in out
+
+
+def test_rounding_level_is_said_plainly_with_the_level(capsys):
+    # exp(z) - 1 on [0, 1e-3] at degree 6: the minimax error (~1e-27) is far below float64's
+    # rounding noise (8 eps max |f| = 1.8e-18): the polynomial is printed all the same.
+    code, out, _ = _run(capsys, *SHARED, "--domain=0,1e-3", "--json")
+    data = _strict_json(out)
+    assert code == 0 and data["status"] == "successful" and data["at_rounding_level"]
+    level = 8 * np.finfo(float).eps * np.expm1(1e-3)
+    assert data["rounding_level"] == pytest.approx(level, rel=1e-6)
+    np.testing.assert_allclose(data["coefficients"][:3], [0.0, 1.0, 0.5], atol=1e-12)
+    code, out, _ = _run(capsys, *SHARED, "--domain=0,1e-3")
+    assert "note: the error" in out and "rounding level" in out and f"{level:.3g}" in out
+
+
+def test_max_error_searches_the_degree_and_shows_the_table(capsys):
+    code, out, err = _run(capsys, *SHARED, "--domain=0,1", "--max-error", "1e-6", "--json")
+    assert code == 0, err
+    data = _strict_json(out)
+    # exp(z) - 1 on [0, 1]: degree 5 has 1.1e-6 (above), degree 6 has 5e-8.
+    assert data["degree"] == 6 and data["fit_max_error"] <= 1e-6
+    search = data["degree_search"]
+    assert [row["degree"] for row in search] == list(range(7))
+    assert all(row["error"] > 1e-6 for row in search[:-1])
+    assert "degree search for max error 1e-06" in err and "meets" in err.splitlines()[-1]
+    assert len(err.strip().splitlines()) == 2 + 7  # title, header, one row per degree
+    message = _error(capsys, *SHARED, "--domain=0,1", "--max-error", "1e-30")
+    assert "below what float64 can reach" in message
+
+
 # Argument errors, the same convention.
 @pytest.mark.parametrize(
     "argv, fragment",
     [
-        (["--function=z", "--domain", "-1,1", "--degree", "1"], "--domain=-1"),
+        (["--function=z", "--domain", "--degree", "1"], "--domain=-1"),
         (["--function=z", "--domain=0,1", "--degree", "1.5"], "invalid int value"),
         (["--function=z", "--domain=0,1", "--degree", "2", "--basis", "hermite"], "--basis"),
         (["--function=z", "--domain=0,nan", "--degree", "2"], "name 'nan'"),

@@ -81,7 +81,7 @@ def test_float32_exhaustive_matches_numpy_loop():
     assert out.max_abs_error == worst
     assert out.argmax_abs == worst_x
     # XLA may fuse multiply-add (one rounding instead of two): within a float32 ulp of 0.5.
-    assert abs(out.jit_max_abs_error - worst) <= float(np.spacing(np.float32(0.5)))
+    assert abs(out.compiled_max_abs_error - worst) <= float(np.spacing(np.float32(0.5)))
 
 
 def test_float32_error_refuses_huge_intervals():

@@ -43,8 +43,11 @@ def test_float32_error_is_format_error_in_float32():
     assert full.exhaustive and short.count == full.count == 2001
     assert (short.max_abs_error, short.argmax_abs) == (full.max_abs_error, full.argmax_abs)
     assert (short.max_rel_error, short.argmax_rel) == (full.max_rel_error, full.argmax_rel)
-    assert short.jit_max_abs_error == full.compiled_max_abs_error
-    assert short.jit_max_rel_error == full.compiled_max_rel_error
+    # One type, one name for each field.
+    assert type(short) is fitting.FormatEvaluation is fitting.Float32Error
+    assert short.to_dict() == full.to_dict()
+    with pytest.warns(DeprecationWarning, match="compiled_max_abs_error"):
+        assert short.jit_max_abs_error == full.compiled_max_abs_error
 
 
 def test_compiled_needs_the_monomial_basis():

@@ -5,8 +5,8 @@ by experiments/sollya_fpminimax.py), against brute force on small cases, and the
 import itertools
 import json
 import math
-import re
 import pathlib
+import re
 
 import jax.numpy as jnp
 import numpy as np

@@ -5,8 +5,8 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import numpy as np
 import lineax as lx
+import numpy as np
 import optimistix as optx
 import pytest
 from scipy.optimize import brentq, linprog
