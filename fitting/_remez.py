@@ -22,6 +22,7 @@ By de la Vallee Poussin's theorem `|E| <= E* <= max |e|` at every step, so the g
 """
 
 import dataclasses
+import logging
 import math
 from collections.abc import Callable
 from typing import Literal
@@ -51,9 +52,11 @@ from ._status import RESULTS, status_name
 Weight = Literal["absolute", "relative"] | Callable
 
 # The rounding noise of evaluating `w (f - p)` in a format of machine epsilon `eps` is taken
-# as `ROUNDING_ULPS eps max |w f|`: an error below it cannot be told from rounding (the
-# exchange counts extrema levelled within it as level, and a fit whose whole error is below
-# it reports `at_rounding_level`).
+# as `ROUNDING_ULPS eps max |w| (|f| + sum_k |q_k|)` (`f` rounded to an ulp or so, Clenshaw's
+# sum of the Chebyshev coefficients `q_k` to a few ulps of `sum |q_k|`, both scaled by the
+# weight, which is large next to a zero of f in a relative fit): an error below it cannot be
+# told from rounding (the exchange counts extrema levelled within it as level, and a fit
+# whose whole error is below it reports `at_rounding_level`).
 ROUNDING_ULPS = 8
 
 
@@ -75,9 +78,10 @@ class MinimaxResult(AbstractResult):
       dense check (at least 4097 samples, the 32 largest peaks refined); for
       `weight="absolute"` the absolute error, for `"relative"` the relative error.
     - `rounding_level`: the float64 rounding noise of evaluating `w (f - p)`,
-      `8 eps max |w f|` (`eps = 2^-52`); where `max_error` is below it (`at_rounding_level`),
-      float64 cannot tell the minimax error from rounding: the polynomial is returned all the
-      same, and `rounding_message` says so with the level.
+      `8 eps max |w| (|f| + sum_k |q_k|)` (`eps = 2^-52`, `q_k` the Chebyshev coefficients);
+      where `max_error` is below it (`at_rounding_level`), float64 cannot tell the minimax
+      error from rounding: the polynomial is returned all the same, and `rounding_message`
+      says so with the level.
     - `extrema`: the `n + 2` equioscillation points, increasing, shape `(n + 2,)`.
     - `extrema_errors`: the signed weighted error `w (f - p)` there (alternating signs).
     - `iterations`: Remez iterations used.
@@ -199,9 +203,11 @@ def _remez_loop(
     max_steps: int | Int[Array, ""],
     num_samples: int,
     dense_check: bool = True,
+    f_noise: float | Float[Array, ""] = 0.0,
 ) -> MinimaxResult:
     """The jit-able, vmap-able core (no Python-level checks). `dense_check`: also take
-    `max_error` from a dense check of the returned polynomial (a few thousand evaluations)."""
+    `max_error` from a dense check of the returned polynomial (a few thousand evaluations).
+    `f_noise`: the measured noise of evaluating `f` beyond an ulp of `|f|` (`_f_noise`)."""
     n = degree + 1  # number of coefficients
     m = degree + 2  # number of references
     dtype = jnp.result_type(a, b)
@@ -250,7 +256,9 @@ def _remez_loop(
         signed = signs * values
         dense_max = jnp.max(jnp.abs(jax.vmap(lambda u: error(q, u))(dense)))
         max_error = jnp.maximum(jnp.max(values), dense_max)
-        floor = ROUNDING_ULPS * eps * jnp.max(jnp.abs(w * f))
+        floor = ROUNDING_ULPS * jnp.max(
+            jnp.abs(w) * (eps * (jnp.abs(f) + jnp.sum(jnp.abs(q))) + f_noise)
+        )
         spread = max_error - jnp.min(values)
         converged = spread <= rtol * max_error + floor
         finite = (
@@ -312,7 +320,9 @@ def _remez_loop(
     # |E| <= E* <= max |w f| (the zero polynomial), so a levelled error above every sampled
     # |w f| proves that |w f| is larger between the samples than on them: a singularity (or a
     # spike narrower than the grid) that the sampling missed. Never report that as success.
-    scale = jnp.max(jnp.abs(w_t(grid) * f_t(grid)))
+    w_grid, f_grid = w_t(grid), f_t(grid)
+    scale = jnp.max(jnp.abs(w_grid * f_grid))
+    noise = jnp.max(jnp.abs(w_grid) * (eps * (jnp.abs(f_grid) + jnp.sum(jnp.abs(q))) + f_noise))
     unbounded = final.levelled > scale * (1 + 1e-6) + jnp.finfo(dtype).tiny
     result = RESULTS.where(unbounded, RESULTS.unbounded_between_samples, result)
     return MinimaxResult(
@@ -321,7 +331,7 @@ def _remez_loop(
         domain=jnp.stack([a, b]),
         levelled_error=final.levelled,
         max_error=max_error,
-        rounding_level=ROUNDING_ULPS * eps * scale,
+        rounding_level=ROUNDING_ULPS * noise,
         extrema=x_of(final.extrema),
         extrema_errors=final.extrema_errors,
         iterations=final.iteration,
@@ -337,10 +347,87 @@ def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
     return fit.result.error_if(fit, fit.result != RESULTS.successful)
 
 
-@eqx.filter_jit
-def _remez_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw):
-    fit = _remez_loop(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples)
+# XLA's CPU options for the exchange: without LLVM optimisation and with the classic loop
+# emitters the program compiles about 4x faster (1.2 s instead of 5 s for a degree-8 fit on a
+# 2-core machine), which is most of a first fit's time, while it runs a few milliseconds
+# slower; the same IEEE operations either way. A GPU or TPU backend ignores them.
+_COMPILER_OPTIONS = {
+    "xla_backend_optimization_level": 0,
+    "xla_cpu_use_fusion_emitters": False,
+}
+
+
+def _quiet_callback(record: logging.LogRecord) -> bool:
+    return record.getMessage() != "jax.pure_callback failed"
+
+
+def _fast_compiling(body: Callable) -> Callable:
+    """`eqx.filter_jit(body)` with `_COMPILER_OPTIONS` on the CPU: array leaves of every
+    argument are traced (a new domain, tolerance or random function of the same structure
+    does not recompile), everything else is static."""
+
+    def split(args):
+        return eqx.partition(args, eqx.is_array)
+
+    def run(dynamic, static):
+        return body(*eqx.combine(dynamic, static.tree))
+
+    compiled = {
+        backend: jax.jit(run, static_argnums=1, **options)
+        for backend, options in (
+            ("cpu", {"compiler_options": _COMPILER_OPTIONS}),
+            ("other", {}),
+        )
+    }
+
+    def call(*args):
+        dynamic, static = split(args)
+        backend = "cpu" if jax.default_backend() == "cpu" else "other"
+        # What `eqx.filter_jit` does for `error_if` under a plain `jax.jit`: the failed
+        # callback is not logged, and the error is raised as an `EquinoxRuntimeError` with
+        # the status's message only.
+        logger = logging.getLogger("jax._src.callback")
+        logger.addFilter(_quiet_callback)
+        try:
+            return compiled[backend](dynamic, _Static(static))
+        except jax.errors.JaxRuntimeError as error:
+            text = str(error)
+            marker = "_EquinoxRuntimeError: "
+            if marker not in text:
+                raise
+            message = text.split(marker, 1)[1].split("\n\n", 1)[0].strip()
+            raise eqx.EquinoxRuntimeError(message) from None
+        finally:
+            logger.removeFilter(_quiet_callback)
+
+    call.compiled = compiled
+    return call
+
+
+@dataclasses.dataclass(frozen=True)
+class _Static:
+    """The non-array part of the arguments as a hashable static argument (compared by the
+    pytree's structure and leaves; functions by identity or their own equality)."""
+
+    tree: object
+
+    def _key(self):
+        leaves, treedef = jax.tree_util.tree_flatten(self.tree, is_leaf=lambda x: x is None)
+        return treedef, tuple(leaves)
+
+    def __hash__(self):
+        return hash(self._key())
+
+    def __eq__(self, other):
+        return isinstance(other, _Static) and self._key() == other._key()
+
+
+def _remez_body(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw, f_noise):
+    fit = _remez_loop(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, f_noise=f_noise)
     return _thrown(fit, throw)
+
+
+_remez_jit = _fast_compiling(_remez_body)
 
 
 # Each exchange step costs O(degree^2) evaluations (a bisection per piece, each evaluation
@@ -482,7 +569,24 @@ def remez(
         jnp.asarray(max_steps),
         int(num_samples),
         bool(throw),
+        jnp.asarray(_f_noise(fn, a, b), dtype),
     )
+
+
+def _f_noise(fn: Callable, a: float, b: float) -> float:
+    """How much the evaluation of `f` is off beyond an ulp of `|f|`, measured: half the
+    largest second difference `|f(x - u) - 2 f(x) + f(x + u)|` over 4097 points at a spacing
+    `u` of 4 ulps of `x`, which is `f'' u^2` (nothing) for a smooth `f` computed to an ulp and
+    the size of the rounding for one that is not (`exp(z) - 1` near 0 rounds to ulps of
+    `exp(z)`, not of `f`). Kinks (`|z|`) give `u |f'|` jumps, an ulp or so."""
+    x = np.linspace(a, b, 4097)
+    u = 4 * np.spacing(np.maximum(np.abs(x), np.finfo(np.float64).tiny))
+    lo, hi = np.maximum(x - u, a), np.minimum(x + u, b)
+    values = evaluate(fn, np.concatenate([lo, x, hi]))
+    f_lo, f_x, f_hi = np.split(values, 3)
+    second = np.abs(f_lo - 2 * f_x + f_hi) / 2
+    excess = second - 2 * np.finfo(np.float64).eps * np.abs(f_x)
+    return float(max(0.0, np.max(excess)))
 
 
 def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callable:
@@ -606,8 +710,7 @@ def remez_batch(
     )
 
 
-@eqx.filter_jit
-def _remez_batch_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw):
+def _remez_batch_body(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw):
     def one(lo, hi):
         fit = _remez_loop(
             fn, weight_fn, lo, hi, degree, rtol, max_steps, num_samples, dense_check=False
@@ -615,3 +718,6 @@ def _remez_batch_jit(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, 
         return _thrown(fit, throw)
 
     return jax.vmap(one)(a, b)
+
+
+_remez_batch_jit = _fast_compiling(_remez_batch_body)

@@ -150,8 +150,11 @@ def test_rounding_level_is_said_plainly_with_the_level(capsys):
     code, out, _ = _run(capsys, *SHARED, "--domain=0,1e-3", "--json")
     data = _strict_json(out)
     assert code == 0 and data["status"] == "successful" and data["at_rounding_level"]
-    level = 8 * np.finfo(float).eps * np.expm1(1e-3)
-    assert data["rounding_level"] == pytest.approx(level, rel=1e-6)
+    # 8 (eps (max |f| + sum |q_k|) + noise): exp(z) - 1 rounds to ulps of exp(z) ~ 1, not of
+    # f ~ 1e-3, and the measured noise says so.
+    eps = np.finfo(float).eps
+    level = data["rounding_level"]
+    assert 8 * eps * 0.5 <= level <= 8 * eps * 2 and data["fit_max_error"] <= level
     np.testing.assert_allclose(data["coefficients"][:3], [0.0, 1.0, 0.5], atol=1e-12)
     code, out, _ = _run(capsys, *SHARED, "--domain=0,1e-3")
     assert "note: the error" in out and "rounding level" in out and f"{level:.3g}" in out

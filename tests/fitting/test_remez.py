@@ -172,9 +172,11 @@ def test_chebyshev_fits_are_not_better_than_minimax():
 def test_new_domain_does_not_recompile():
     f = fitting.Expr("exp(z)")
     fitting.remez(f, 0.0, 1.0, 3)
-    before = fitting._remez._remez_jit._cached._cache_size()
+    compiled = fitting._remez._remez_jit.compiled["cpu"]
+    before = compiled._cache_size()
     fitting.remez(f, 0.5, 2.0, 3)
-    assert fitting._remez._remez_jit._cached._cache_size() == before
+    fitting.remez(f, 0.5, 2.0, 3, rtol=1e-12, max_steps=40)
+    assert compiled._cache_size() == before
 
 
 def test_errors():
@@ -251,9 +253,12 @@ def test_high_degree_returns_the_polynomial_at_rounding_level():
     # rounding of evaluating it; the polynomial is returned and says so, with the level.
     fit = fitting.remez(jnp.exp, -1.0, 1.0, 20)
     assert fit.status == "successful" and fit.at_rounding_level
+    # 8 max |w| (eps (|f| + sum |q_k|) + noise): exp's Chebyshev coefficients are positive
+    # and sum to exp(1) (T_k(1) = 1), and jnp.exp is accurate to an ulp or two.
     eps = np.finfo(np.float64).eps
-    assert float(fit.rounding_level) == pytest.approx(8 * eps * math.e, rel=1e-6)
-    assert "rounding level" in fit.rounding_message and "4.83e-15" in fit.rounding_message
+    level = float(fit.rounding_level)
+    assert 16 * eps * math.e <= level <= 1.5 * 16 * eps * math.e
+    assert "rounding level" in fit.rounding_message and f"{level:.3g}" in fit.rounding_message
     x = np.linspace(-1.0, 1.0, 10001)
     assert np.max(np.abs(np.exp(x) - np.asarray(fit(jnp.asarray(x))))) < 1e-14
     assert not fitting.remez(jnp.exp, -1.0, 1.0, 4).at_rounding_level
