@@ -338,10 +338,14 @@ class DegreeTable:
         self.stream = sys.stderr
         self.tty = self.stream.isatty()
         self.target = target
-        print(f"degree search for max error {target:g} ({what}):", file=self.stream)
-        print(f"  {'degree':>6}  {'error':>12}  how", file=self.stream)
+        self.title = f"degree search for max error {target:g} ({what}):"
+        self.started = False
 
     def row(self, degree: int, error: float, how: str, done: float | None = None) -> None:
+        if not self.started:  # the title only once there is a row (not before an error)
+            print(self.title, file=self.stream)
+            print(f"  {'degree':>6}  {'error':>12}  how", file=self.stream)
+            self.started = True
         mark = "meets" if error <= self.target else ""
         text = "lower bound, no fit" if how == "lower bound" else "fit"
         if self.tty:

@@ -115,9 +115,11 @@ def test_remez_refuses_poles_and_never_reports_success():
         fitting.remez(fitting.Expr("1/z"), -1.0, 2.0, 2)
     # A plain callable has no interval form; the levelled error exceeding every sampled |f|
     # still proves the samples missed something (it used to be 'successful', c0 ~ 9e15).
+    # That failure has its own status (it used to be reported as the generic 'nonfinite').
     fit = fitting.remez(_reciprocal, -1.0, 2.0, 2, throw=False)
-    assert fit.status == "nonfinite"
-    with pytest.raises(ValueError, match="'nonfinite'.*unbounded between the samples"):
+    assert fit.status == "unbounded_between_samples"
+    assert "above every sampled |w f|" in fit.status_message
+    with pytest.raises(eqx.EquinoxRuntimeError, match="larger between the samples"):
         fitting.remez(_reciprocal, -1.0, 2.0, 2)
 
 
