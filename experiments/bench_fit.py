@@ -1,7 +1,24 @@
-"""Time degree-2 and degree-8 Remez fits after compilation (medians), not a test.
+"""Time `fitting.remez` (first fit of a new function, repeated fits) on the hard cases of
+`experiments/sollya_remez.py`, side by side with Sollya's `remez` in the same run, and the
+`jaxnorm fit` / `jaxnorm bounds` commands end to end against `python -c "import jax"`. Not a
+test.
 
-Usage: python experiments/bench_fit.py [--repeats 20]
-Writes experiments/results/bench_fit.json with machine and versions.
+Usage: python experiments/bench_fit.py [--repeats 5] [--sollya-repeats 3] [--cases NAME ...]
+
+Writes experiments/results/bench_fit.json (every timing, the machine and versions) and prints
+the table. Sollya (Debian package `sollya`) is skipped with a note where it is missing.
+
+What is timed, as a user meets it:
+
+- **first fit**: `fitting.remez` of a function this process has not fitted before, after one
+  warm-up fit of another function; split by JAX's own monitoring events into tracing,
+  lowering to MLIR and XLA compilation (of every program it compiles), the rest being the
+  host-side checks and the run;
+- **repeated**: the median of `--repeats` further calls with the same arguments;
+- **Sollya**: the median of `--sollya-repeats` `remez` calls inside one Sollya session (its
+  `time(...)`, without the interpreter's start-up), degree and weight as ours;
+- **commands**: `jaxnorm fit` and `jaxnorm bounds` in a fresh process, against a fresh
+  `python -c "import jax"` (medians of 3).
 """
 
 import argparse
@@ -9,57 +26,165 @@ import json
 import math
 import pathlib
 import platform
+import shutil
 import statistics
+import subprocess
+import sys
 import time
 
 import jax
 
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from sollya_fpminimax import run_sollya  # noqa: E402
+from sollya_remez import CASES, _sollya  # noqa: E402
+
+
+def sollya_times(cases, repeats: int) -> dict | None:
+    """Median seconds of Sollya's `remez` per case name (`None` without Sollya)."""
+    if shutil.which("sollya") is None:
+        return None
+    lines = ["prec = 165!;"]
+    for name, _, f, a, b, degree, weight in cases:
+        lines.append(f"f = {f}; I = [{_sollya(a)}; {_sollya(b)}];")
+        call = f"remez(1, {degree}, I, 1/f)" if weight == "relative" else f"remez(f, {degree}, I)"
+        for _ in range(repeats):
+            lines.append(f'write("T {name};", time(p = {call}), "\\n");')
+    lines.append("quit;")
+    _, output = run_sollya("\n".join(lines) + "\n")
+    times: dict[str, list[float]] = {}
+    for line in output.splitlines():
+        if line.startswith("T "):
+            name, seconds = line[2:].split(";")
+            times.setdefault(name, []).append(float(seconds))
+    return {name: statistics.median(values) for name, values in times.items()}
+
+
+class CompileClock:
+    """Seconds JAX spends tracing, lowering and compiling, from its monitoring events (summed
+    over every program compiled while `measure` runs)."""
+
+    EVENTS = {
+        "/jax/core/compile/jaxpr_trace_duration": "trace_s",
+        "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower_s",
+        "/jax/core/compile/backend_compile_duration": "compile_s",
+    }
+
+    def __init__(self):
+        self.totals = dict.fromkeys(self.EVENTS.values(), 0.0)
+        jax.monitoring.register_event_duration_secs_listener(self._listen)
+
+    def _listen(self, event, duration, **_):
+        if event in self.EVENTS:
+            self.totals[self.EVENTS[event]] += duration
+
+    def measure(self, call):
+        before = dict(self.totals)
+        start = time.perf_counter()
+        jax.block_until_ready(call())
+        total = time.perf_counter() - start
+        parts = {k: self.totals[k] - before[k] for k in self.totals}
+        parts["other_s"] = total - sum(parts.values())  # checks on the host and the run
+        return total, parts
+
+
+def command_times(repeats: int = 3) -> dict:
+    python = sys.executable
+    root = HERE.parent
+
+    def median_of(argv):
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            subprocess.run(argv, cwd=root, check=True, capture_output=True)
+            times.append(time.perf_counter() - start)
+        return statistics.median(times)
+
+    cli = [python, "-c", "import sys; from jaxnorm._cli import main; sys.exit(main(sys.argv[1:]))"]
+    eq9 = ["--function", "1/sqrt(2+z)", "--domain", "sqrt(2),2"]
+    return {
+        "import_jax_s": median_of([python, "-c", "import jax"]),
+        "jaxnorm_fit_s": median_of([*cli, "fit", *eq9, "--degree", "2"]),
+        "jaxnorm_fit_float32_s": median_of(
+            [*cli, "fit", *eq9, "--degree", "2", "--format", "float32"]
+        ),
+        "jaxnorm_bounds_s": median_of([*cli, "bounds", *eq9, "--coeffs", "0.681,-0.119,0.014"]),
+    }
+
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--sollya-repeats", type=int, default=3)
+    parser.add_argument("--cases", nargs="*", help="case names (default: all)")
+    parser.add_argument("--no-commands", action="store_true", help="skip the command timings")
     parser.add_argument("--out", default="experiments/results")
     args = parser.parse_args()
     jax.config.update("jax_enable_x64", True)
     import fitting
 
-    cases = [
-        ("1/sqrt(2+z) on [sqrt2, 2]", fitting.Expr("1/sqrt(2+z)"), math.sqrt(2), 2.0, 2),
-        # On [sqrt2, 2] degree 8 is below rounding; a wider interval makes it a real fit.
-        ("1/sqrt(2+z) on [-1.5, 2]", fitting.Expr("1/sqrt(2+z)"), -1.5, 2.0, 8),
-        ("exp on [-1, 1]", fitting.Expr("exp(z)"), -1.0, 1.0, 2),
-        ("exp on [-1, 1]", fitting.Expr("exp(z)"), -1.0, 1.0, 8),
-    ]
+    cases = [c for c in CASES if not args.cases or c[0] in args.cases]
+    sollya = sollya_times(cases, args.sollya_repeats)
+    # One warm-up fit, so that "first fit" is the first of a *new* function in a running
+    # process (the process-wide start-up of jax is not counted).
+    fitting.remez(fitting.Expr("cos(z) + z"), 0.0, 1.0, 3)
+    clock = CompileClock()
     rows = []
-    for name, fn, a, b, degree in cases:
-        # The public entry point, as a user calls it: each timed call includes its host-side
-        # argument checks; the exchange loop is compiled on the first call and reused.
-        start = time.perf_counter()
-        out = fitting.remez(fn, a, b, degree)
-        jax.block_until_ready(out)
-        first_call = time.perf_counter() - start
+    for name, text, _, a_text, b_text, degree, weight in cases:
+        a, b = fitting.parse_constant(a_text), fitting.parse_constant(b_text)
+        fn = fitting.Expr(text)
+        fit = None
+
+        def call():
+            nonlocal fit
+            fit = fitting.remez(fn, a, b, degree, weight=weight)
+            return fit
+
+        first, parts = clock.measure(call)
         times = []
         for _ in range(args.repeats):
             start = time.perf_counter()
-            jax.block_until_ready(fitting.remez(fn, a, b, degree))
+            jax.block_until_ready(fitting.remez(fn, a, b, degree, weight=weight))
             times.append(time.perf_counter() - start)
+        repeated = statistics.median(times)
+        theirs = None if sollya is None else sollya.get(name)
         rows.append(
             {
                 "case": name,
                 "degree": degree,
-                "median_s": statistics.median(times),
-                "min_s": min(times),
-                "first_call_s": first_call,
-                "iterations": int(out.iterations),
-                "max_error": float(out.max_error),
+                "weight": weight,
+                "first_fit_s": first,
+                "repeated_median_s": repeated,
+                **parts,
+                "sollya_median_s": theirs,
+                "first_over_sollya": None if theirs is None else first / theirs,
+                "repeated_over_sollya": None if theirs is None else repeated / theirs,
+                "max_error": float(fit.max_error),
             }
         )
         print(
-            f"{name:<28} degree {degree}: median {1e3 * rows[-1]['median_s']:.2f} ms "
-            f"(first call incl. compile {first_call:.2f} s, {rows[-1]['iterations']} iterations)"
+            f"{name:<24} first {first:6.2f} s (trace {parts['trace_s']:.2f}, lower "
+            f"{parts['lower_s']:.2f}, compile {parts['compile_s']:.2f}, other "
+            f"{parts['other_s']:.2f})"
+            f"  repeated {1e3 * repeated:8.2f} ms  Sollya "
+            + ("-" if theirs is None else f"{1e3 * theirs:8.2f} ms"),
+            flush=True,
         )
+    summary = {}
+    if sollya is not None:
+        summary = {
+            "median_first_over_sollya": statistics.median(r["first_over_sollya"] for r in rows),
+            "median_repeated_over_sollya": statistics.median(
+                r["repeated_over_sollya"] for r in rows
+            ),
+        }
+    commands = None if args.no_commands else command_times()
     result = {
         "rows": rows,
+        "summary": summary,
+        "commands": commands,
+        "sollya": "Sollya remez, median of its own time()" if sollya else "skipped: no sollya",
         "repeats": args.repeats,
         "machine": {
             "platform": platform.platform(),
@@ -70,9 +195,26 @@ def main() -> None:
             "devices": [str(d) for d in jax.devices()],
         },
     }
+    if sollya is None:
+        print("note: sollya not found (Debian: apt-get install sollya); its column is skipped")
+    else:
+        print(
+            f"median first fit / Sollya {summary['median_first_over_sollya']:.1f}x (target 10x); "
+            f"median repeated / Sollya {summary['median_repeated_over_sollya']:.2f}x (target 1x)"
+        )
+    if commands:
+        extra = commands["jaxnorm_fit_s"] - commands["import_jax_s"]
+        print(
+            f"python -c 'import jax' {commands['import_jax_s']:.2f} s; jaxnorm fit "
+            f"{commands['jaxnorm_fit_s']:.2f} s (+{extra:.2f} s, target +1 s); --format float32 "
+            f"{commands['jaxnorm_fit_float32_s']:.2f} s; jaxnorm bounds "
+            f"{commands['jaxnorm_bounds_s']:.2f} s"
+        )
     out_dir = pathlib.Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "bench_fit.json").write_text(json.dumps(result, indent=2))
+    (out_dir / "bench_fit.json").write_text(
+        json.dumps(result, indent=2, default=lambda v: None if not math.isfinite(v) else v)
+    )
 
 
 if __name__ == "__main__":
