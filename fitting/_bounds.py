@@ -21,6 +21,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._chebyshev import from_unit
 from ._checks import check_coefficients, check_domain, float64_dtype
+from ._compile import fast_compiling
 from ._expr import Expr
 from ._extrema import maximise_sampled
 from ._format_error import FormatEvaluation, format_error
@@ -44,8 +45,7 @@ class ErrorBounds(AbstractResult):
     argmax_rel: Float[Array, ""]
 
 
-@eqx.filter_jit
-def _error_bounds_jit(fn, coefficients, a, b, num_samples, num_peaks):
+def _error_bounds_body(fn, coefficients, a, b, num_samples, num_peaks):
     def abs_error(t):
         x = from_unit(t, a, b)
         return jnp.abs(fn(x) - horner(coefficients, x))
@@ -64,6 +64,9 @@ def _error_bounds_jit(fn, coefficients, a, b, num_samples, num_peaks):
     x_abs, e_abs = refine(abs_error)
     x_rel, e_rel = refine(rel_error)
     return ErrorBounds(e_abs, x_abs, e_rel, x_rel)
+
+
+_error_bounds_jit = fast_compiling(_error_bounds_body)
 
 
 def error_bounds(

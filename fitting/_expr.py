@@ -15,8 +15,11 @@ keywords, strings, comprehensions, lambdas, `^`, ...) is rejected with a message
 import ast
 import dataclasses
 import difflib
+import functools
 import math
+from collections.abc import Callable
 
+import jax
 import jax.numpy as jnp
 import jax.scipy.special
 import numpy as np
@@ -264,6 +267,14 @@ class _TaylorOps:
         return getattr(u, {"atan": "arctan"}.get(name, name))()
 
 
+@functools.lru_cache(maxsize=256)
+def _compiled(program: tuple) -> Callable:
+    def run(z):
+        return jnp.broadcast_to(_evaluate(program, z, _JaxOps), z.shape).astype(z.dtype)
+
+    return jax.jit(run)
+
+
 @dataclasses.dataclass(frozen=True)
 class Expr:
     """A parsed, whitelisted formula in `z`; hashable, so `jit` caches on it.
@@ -287,11 +298,14 @@ class Expr:
         object.__setattr__(self, "program", _parse(self.text, "z"))
 
     def __call__(self, z):
-        """Evaluate in JAX at `z` (any shape, floating dtype); returns the shape of `z`."""
+        """Evaluate in JAX at `z` (any shape, floating dtype); returns the shape of `z`.
+
+        One compiled program per formula and shape (cached): evaluated eagerly, every
+        operation of the formula would be compiled on its own."""
         z = jnp.asarray(z)
         if not jnp.issubdtype(z.dtype, jnp.floating):
             z = z.astype(jnp.result_type(float))
-        return jnp.broadcast_to(_evaluate(self.program, z, _JaxOps), z.shape).astype(z.dtype)
+        return _compiled(self.program)(z)
 
     def enclose(self, x: Interval) -> Interval:
         """An outward-rounded enclosure of `f` over each interval of `x` (`[-inf, inf]` where

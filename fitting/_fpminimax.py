@@ -28,6 +28,7 @@ algorithm (an exhaustive search of a box around given coefficients); it is kept 
 independent check of this heuristic search, not as a second implementation of it.
 """
 
+import dataclasses
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 
@@ -73,6 +74,8 @@ class FormatFit(AbstractResult):
     - `fixed`: the indices held fixed; `basis`: `"monomial"` or `"chebyshev"`;
       `weight`: `"absolute"`, `"relative"` or `"weighted"`; `domain`: `(a, b)`.
     - `candidates`: how many coefficient vectors were scored.
+    - `search`: with `fpminimax(..., max_error=)`, the `(degree, error)` rows of the degree
+      search as it went; empty otherwise.
     """
 
     indices: tuple[int, ...] = eqx.field(static=True)
@@ -90,6 +93,7 @@ class FormatFit(AbstractResult):
     weight: str = eqx.field(static=True)
     domain: tuple[float, float] = eqx.field(static=True)
     candidates: int = eqx.field(static=True)
+    search: tuple[tuple[int, float], ...] = eqx.field(static=True, default=())
 
     def dense(self, which: str = "best") -> np.ndarray:
         """`coefficients` (`which="best"`), `naive_coefficients` or `minimax_coefficients` as
@@ -250,6 +254,8 @@ def fpminimax(
     fixed: Mapping[int, float] | None = None,
     weight="absolute",
     basis: AbstractBasis = MonomialBasis(),
+    max_error: float | None = None,
+    progress: Callable[[int, float], None] | None = None,
 ) -> FormatFit:
     """The polynomial with coefficients in `formats` that minimises the maximum (weighted)
     error against `fn` on `[a, b]`, found by lattice reduction and a local exhaustive polish
@@ -270,6 +276,12 @@ def fpminimax(
     - `weight`: `"absolute"`, `"relative"` or a positive function `w(x)`.
     - `basis`: `fitting.MonomialBasis()` or `fitting.ChebyshevBasis()` (coefficients of
       `T_j((2x - a - b) / (b - a))`).
+    - `max_error`: search the degree: fit with the first 1, 2, ... of the allowed indices
+      (one `formats` for all) until `error` (the coefficients in their format, over the
+      reals, in the chosen weight) is at most `max_error`; `result.search` is the table.
+      A `max_error` that no prefix reaches (the format's rounding of the coefficients limits
+      every degree) raises a `ValueError` with the best error found.
+    - `progress`: called with `(degree, error)` for each row of the search as it goes.
 
     **Returns:**
 
@@ -286,6 +298,10 @@ def fpminimax(
         if monomials < 0:
             raise ValueError(f"The degree must be >= 0; got {monomials}.")
         monomials = range(int(monomials) + 1)
+    if max_error is not None:
+        return _degree_search(
+            fn, a, b, monomials, formats, fixed, weight, basis, max_error, progress
+        )
     problem = check_problem(fn, a, b, monomials, fixed, weight, basis)
     fixed_values = dict(problem.fixed)
     indices = tuple(sorted(set(problem.indices) | set(fixed_values)))
@@ -350,4 +366,31 @@ def fpminimax(
         weight=weight_label,
         domain=(problem.a, problem.b),
         candidates=int(scorer.count),
+    )
+
+
+def _degree_search(fn, a, b, monomials, formats, fixed, weight, basis, max_error, progress):
+    """`fpminimax(..., max_error=)`: the shortest prefix of the allowed indices meeting it."""
+    max_error = float(max_error)
+    if not (np.isfinite(max_error) and max_error > 0):
+        raise ValueError(f"`max_error` must be a positive finite number; got {max_error!r}.")
+    if not isinstance(formats, AbstractFormat):
+        raise ValueError("The degree search needs one format for every coefficient.")
+    free = sorted(j for j in monomials if j not in (fixed or {}))
+    rows: list[tuple[int, float]] = []
+    best = None
+    for count in range(1, len(free) + 1):
+        fit = fpminimax(fn, a, b, free[:count], formats, fixed=fixed, weight=weight, basis=basis)
+        rows.append((max(fit.indices), fit.error))
+        if progress is not None:
+            progress(*rows[-1])
+        if best is None or fit.error < best.error:
+            best = fit
+        if fit.error <= max_error:
+            return dataclasses.replace(fit, search=tuple(rows))
+    raise ValueError(
+        f"No degree up to {max(free)} meets max_error = {max_error:.3g} with coefficients in "
+        f"{formats.label}: the best is {best.error:.3g} at degree {max(best.indices)} (the "
+        "format's rounding of the coefficients limits every degree); use a wider format or a "
+        "larger max_error."
     )

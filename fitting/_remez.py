@@ -22,7 +22,6 @@ By de la Vallee Poussin's theorem `|E| <= E* <= max |e|` at every step, so the g
 """
 
 import dataclasses
-import logging
 import math
 from collections.abc import Callable
 from typing import Literal
@@ -42,6 +41,7 @@ from ._chebyshev import (
     vandermonde,
 )
 from ._checks import check_degree_and_domain, float64_dtype
+from ._compile import fast_compiling
 from ._extrema import maximise_on_bracket, maximise_sampled, sign_change
 from ._linear_minimax import evaluate
 from ._polynomial import horner
@@ -347,87 +347,12 @@ def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
     return fit.result.error_if(fit, fit.result != RESULTS.successful)
 
 
-# XLA's CPU options for the exchange: without LLVM optimisation and with the classic loop
-# emitters the program compiles about 4x faster (1.2 s instead of 5 s for a degree-8 fit on a
-# 2-core machine), which is most of a first fit's time, while it runs a few milliseconds
-# slower; the same IEEE operations either way. A GPU or TPU backend ignores them.
-_COMPILER_OPTIONS = {
-    "xla_backend_optimization_level": 0,
-    "xla_cpu_use_fusion_emitters": False,
-}
-
-
-def _quiet_callback(record: logging.LogRecord) -> bool:
-    return record.getMessage() != "jax.pure_callback failed"
-
-
-def _fast_compiling(body: Callable) -> Callable:
-    """`eqx.filter_jit(body)` with `_COMPILER_OPTIONS` on the CPU: array leaves of every
-    argument are traced (a new domain, tolerance or random function of the same structure
-    does not recompile), everything else is static."""
-
-    def split(args):
-        return eqx.partition(args, eqx.is_array)
-
-    def run(dynamic, static):
-        return body(*eqx.combine(dynamic, static.tree))
-
-    compiled = {
-        backend: jax.jit(run, static_argnums=1, **options)
-        for backend, options in (
-            ("cpu", {"compiler_options": _COMPILER_OPTIONS}),
-            ("other", {}),
-        )
-    }
-
-    def call(*args):
-        dynamic, static = split(args)
-        backend = "cpu" if jax.default_backend() == "cpu" else "other"
-        # What `eqx.filter_jit` does for `error_if` under a plain `jax.jit`: the failed
-        # callback is not logged, and the error is raised as an `EquinoxRuntimeError` with
-        # the status's message only.
-        logger = logging.getLogger("jax._src.callback")
-        logger.addFilter(_quiet_callback)
-        try:
-            return compiled[backend](dynamic, _Static(static))
-        except jax.errors.JaxRuntimeError as error:
-            text = str(error)
-            marker = "_EquinoxRuntimeError: "
-            if marker not in text:
-                raise
-            message = text.split(marker, 1)[1].split("\n\n", 1)[0].strip()
-            raise eqx.EquinoxRuntimeError(message) from None
-        finally:
-            logger.removeFilter(_quiet_callback)
-
-    call.compiled = compiled
-    return call
-
-
-@dataclasses.dataclass(frozen=True)
-class _Static:
-    """The non-array part of the arguments as a hashable static argument (compared by the
-    pytree's structure and leaves; functions by identity or their own equality)."""
-
-    tree: object
-
-    def _key(self):
-        leaves, treedef = jax.tree_util.tree_flatten(self.tree, is_leaf=lambda x: x is None)
-        return treedef, tuple(leaves)
-
-    def __hash__(self):
-        return hash(self._key())
-
-    def __eq__(self, other):
-        return isinstance(other, _Static) and self._key() == other._key()
-
-
 def _remez_body(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw, f_noise):
     fit = _remez_loop(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, f_noise=f_noise)
     return _thrown(fit, throw)
 
 
-_remez_jit = _fast_compiling(_remez_body)
+_remez_jit = fast_compiling(_remez_body)
 
 
 # Each exchange step costs O(degree^2) evaluations (a bisection per piece, each evaluation
@@ -720,4 +645,4 @@ def _remez_batch_body(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples,
     return jax.vmap(one)(a, b)
 
 
-_remez_batch_jit = _fast_compiling(_remez_batch_body)
+_remez_batch_jit = fast_compiling(_remez_batch_body)

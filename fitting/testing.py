@@ -223,9 +223,7 @@ def assert_error_bound(
     (a, b), domain_text = _domain(domain)
     c = np.asarray(coefficients, np.float64)
     function = expr if expr is not None else fn
-    reproduce = _reproduction(
-        expr, domain_text, c.ravel() if c.ndim else [c], format, fma, mode
-    )
+    reproduce = _reproduction(expr, domain_text, c.ravel() if c.ndim else [c], format, fma, mode)
 
     with jax.enable_x64(True):
         found = error_bounds(function, c, a, b)

@@ -254,3 +254,61 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
     assert data["float32_max_abs_error"] == np.max(
         np.abs(p.astype(np.float64) - np.sin(z.astype(np.float64)))
     )
+
+
+def test_headline_is_the_error_in_the_shader_format_with_the_best_degree(capsys):
+    argv = ["fit", "--function", "1/sqrt(z)", "--domain", "1,4", "--degree", "6", "--relative"]
+    code, out, _ = _run(capsys, *argv, "--format", "float16", "--json")
+    assert code == 0
+    data = _strict_json(out)
+    head = data["headline"]
+    best = data["errors"]["best"]
+    assert head["format"] == "float16" and head["kind"] == "rel"
+    assert head["error"] == max(best["horner_rel"], best["horner_fma_rel"])
+    assert head["far_above_reals"] and head["error"] > 4 * data["objective"]["best"]
+    # The degree named does best in float16 among the degrees tried, each refitted.
+    rows = dict((d, e) for d, e in head["by_degree"])
+    assert head["best_degree"] < 6 and head["best_degree_error"] == min(rows.values())
+    refit = fitting.fpminimax(
+        fitting.Expr("1/sqrt(z)"),
+        1.0,
+        4.0,
+        head["best_degree"],
+        fitting.Float16(),
+        weight="relative",
+    )
+    check = fitting.format_error(
+        fitting.Expr("1/sqrt(z)"), refit.coefficients, 1.0, 4.0, fitting.Float16()
+    )
+    assert check.max_rel_error <= head["best_degree_error"]
+    code, out, _ = _run(capsys, *argv, "--format", "float16")
+    lines = out.splitlines()
+    assert "as the shader computes it (float16 Horner" in lines[1 + 7]
+    assert f"warning: degree {head['best_degree']} does best in float16" in out
+
+
+def test_bounds_knows_the_format_literals_that_fit_prints(capsys):
+    code, out, _ = _run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float32", "--json")
+    literals = [v["glsl"] for v in _strict_json(out)["literals"].values()]
+    coeffs = ",".join(literals)
+    code, out, _ = _run(capsys, "bounds", *EQ9, f"--coeffs={coeffs}", "--json")
+    data = _strict_json(out)
+    assert data["format_literals"] == data["not_representable"]  # all literals, none rounded
+    code, out, _ = _run(capsys, "bounds", *EQ9, f"--coeffs={coeffs}")
+    assert "not values of the format" not in out and "decimal literals of values" in out
+    code, out, _ = _run(capsys, "bounds", *EQ9, "--coeffs=0.68085000001,-0.119,0.014")
+    assert "c0: not values of the format" in out
+
+
+def test_degree_search_in_the_shader_format(capsys):
+    argv = ["fit", "--function", "exp(z)", "--domain", "0,1", "--degree", "8"]
+    code, out, err = _run(capsys, *argv, "--format", "float32", "--max-error", "1e-6", "--json")
+    assert code == 0, err
+    data = _strict_json(out)
+    search = data["degree_search"]
+    assert data["headline"]["error"] <= 1e-6 and search[-1]["error"] == data["headline"]["error"]
+    assert all(row["error"] > 1e-6 for row in search[:-1])
+    assert "degree search for max error 1e-06 (error in the format)" in err
+    code, _, err = _run(capsys, *argv, "--format", "float16", "--max-error", "1e-7")
+    assert code == 2 and "no degree up to 8 meets --max-error 1e-07" in err
+    assert "format's rounding limits" in err

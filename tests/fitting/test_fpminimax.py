@@ -234,8 +234,41 @@ def test_even_only_coefficients_go_to_format_error_as_they_are():
     glsl = fit.source()
     assert glsl.startswith("float p = ") and glsl.endswith(";") and "z * (z * (" in glsl
     literals = [float(t) for t in re.findall(r"-?\d\.\d*(?:e-?\d+)?", glsl)]
-    assert [c for c in fit.coefficients if c != 0] == [
-        float(np.float32(v)) for v in literals
-    ]
+    assert [c for c in fit.coefficients if c != 0] == [float(np.float32(v)) for v in literals]
     assert fit.source("c").startswith("float p = 0x")
     assert fitting.horner_source(fit.coefficients, fitting.Float32()) == glsl
+
+
+def test_relative_fit_with_a_removable_zero_at_zero():
+    tan = fitting.Expr("tan(z)")
+    odd = (1, 3, 5, 7, 9)
+    at_zero = fitting.fpminimax(tan, 0.0, 0.7, odd, fitting.Float32(), weight="relative")
+    near_zero = fitting.fpminimax(tan, 1e-6, 0.7, odd, fitting.Float32(), weight="relative")
+    # tan(z)/z -> 1 at 0: the relative error is continuous there, and the fit on [0, 0.7]
+    # is the one on [1e-6, 0.7] (nothing happens in between).
+    assert at_zero.error == pytest.approx(near_zero.error, rel=1e-3)
+    assert 8e-7 < at_zero.error < 9e-7
+    x = np.linspace(1e-9, 0.7, 100001)
+    p = np.polynomial.polynomial.polyval(x, at_zero.coefficients)
+    assert np.max(np.abs((np.tan(x) - p) / np.tan(x))) <= at_zero.error * (1 + 1e-6)
+    # The certified relative bound is refined next to the zero (uniform cells: 86x).
+    certified = fitting.certified_bound(tan, near_zero.coefficients, 1e-6, 0.7)
+    found = fitting.error_bounds(tan, near_zero.coefficients, 1e-6, 0.7)
+    assert float(found.max_rel_error) <= certified.rel_upper <= 1.001 * float(found.max_rel_error)
+    # With a constant term the zero is not removable: refused, saying what would work.
+    with pytest.raises(ValueError, match="monomials z\\^j with j >= k only"):
+        fitting.fpminimax(tan, 0.0, 0.7, 5, fitting.Float32(), weight="relative")
+
+
+def test_degree_search_in_a_format():
+    exp = fitting.Expr("exp(z)")
+    rows = []
+    fit = fitting.fpminimax(
+        exp, 0.0, 1.0, 8, fitting.Float32(), max_error=1e-5, progress=lambda *r: rows.append(r)
+    )
+    assert fit.error <= 1e-5 and rows == list(fit.search)
+    assert [d for d, _ in rows] == list(range(max(fit.indices) + 1))
+    assert all(error > 1e-5 for _, error in rows[:-1])
+    # float16 coefficients cannot get exp below ~1e-4 on [0, 1] at any degree.
+    with pytest.raises(ValueError, match="No degree up to 8 meets.*float16"):
+        fitting.fpminimax(exp, 0.0, 1.0, 8, fitting.Float16(), max_error=1e-7)
