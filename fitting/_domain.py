@@ -24,6 +24,7 @@ from ._chebyshev import first_kind_points, from_unit, to_monomial, vandermonde
 from ._checks import float64_dtype
 from ._remez import remez_batch
 from ._result import AbstractResult
+from ._status import status_names
 
 RECOVERY_METHODS = ("minimax", "minimax_relative", "interpolant", "series")
 
@@ -52,9 +53,10 @@ def batch_coefficients(
     b = jnp.asarray(b, dtype)
     if method in ("minimax", "minimax_relative"):
         weight = "absolute" if method == "minimax" else "relative"
-        fit = remez_batch(fn, a, b, degree, weight=weight)
+        # An interval whose exchange fails is no candidate (NaN), not an error.
+        fit = remez_batch(fn, a, b, degree, weight=weight, throw=False)
         c = np.asarray(fit.coefficients)
-        ok = np.asarray(fit.result._value) == 0
+        ok = status_names(fit.result) == "successful"
         return np.where(ok[:, None], c, np.nan)
     if method == "interpolant":
         return np.asarray(_chebyshev_batch(fn, a, b, degree, degree + 1))
