@@ -283,7 +283,8 @@ def test_headline_is_the_error_in_the_shader_format_with_the_best_degree(capsys)
     assert check.max_rel_error <= head["best_degree_error"]
     code, out, _ = _run(capsys, *argv, "--format", "float16")
     lines = out.splitlines()
-    assert "as the shader computes it (float16 Horner" in lines[1 + 7]
+    # Right under the coefficients (title, column names, c0 .. c6).
+    assert "as the shader computes it (float16 Horner" in lines[2 + 7]
     assert f"warning: degree {head['best_degree']} does best in float16" in out
 
 
@@ -302,13 +303,15 @@ def test_bounds_knows_the_format_literals_that_fit_prints(capsys):
 
 def test_degree_search_in_the_shader_format(capsys):
     argv = ["fit", "--function", "exp(z)", "--domain", "0,1", "--degree", "8"]
-    code, out, err = _run(capsys, *argv, "--format", "float32", "--max-error", "1e-6", "--json")
+    code, out, err = _run(capsys, *argv, "--format", "float16", "--max-error", "4e-3", "--json")
     assert code == 0, err
     data = _strict_json(out)
     search = data["degree_search"]
-    assert data["headline"]["error"] <= 1e-6 and search[-1]["error"] == data["headline"]["error"]
-    assert all(row["error"] > 1e-6 for row in search[:-1])
-    assert "degree search for max error 1e-06 (error in the format)" in err
+    # float16 Horner on [0, 1]: 0.010 at degree 2, 0.0021 at degree 3.
+    assert [row["degree"] for row in search] == [0, 1, 2, 3]
+    assert data["headline"]["error"] <= 4e-3 and search[-1]["error"] == data["headline"]["error"]
+    assert all(row["error"] > 4e-3 for row in search[:-1])
+    assert "degree search for max error 0.004 (error in the format)" in err
     code, _, err = _run(capsys, *argv, "--format", "float16", "--max-error", "1e-7")
     assert code == 2 and "no degree up to 8 meets --max-error 1e-07" in err
     assert "format's rounding limits" in err
