@@ -2,6 +2,7 @@
 printed as C / GLSL source, with every error the shader sees; large float32 ranges and ranges
 through 0 answered (issue 9, class 5)."""
 
+import io
 import json
 import math
 
@@ -315,3 +316,23 @@ def test_degree_search_in_the_shader_format(capsys):
     code, _, err = _run(capsys, *argv, "--format", "float16", "--max-error", "1e-7")
     assert code == 2 and "no degree up to 8 meets --max-error 1e-07" in err
     assert "format's rounding limits" in err
+
+
+def test_degree_table_draws_a_progress_bar_on_a_terminal(monkeypatch):
+    from jaxnorm._cli.formats import DegreeTable
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen = Terminal()
+    monkeypatch.setattr("sys.stderr", screen)
+    table = DegreeTable(1e-6, "max absolute error")
+    table.row(0, 0.5, "lower bound", 0.25)
+    table.row(1, 1e-7, "fit", 0.5)
+    table.close()
+    text = screen.getvalue()
+    assert "[" + "#" * 8 + "." * 22 + "] degree 0" in text  # a quarter of 30 columns
+    assert "\r\033[K" in text and text.endswith("\r\033[K")  # erased when done
+    rows = [line.split("\r\033[K")[-1] for line in text.split("\n") if "fit" in line]
+    assert "       1         1e-07  fit  meets" in rows
