@@ -240,6 +240,11 @@ def print_errors(rows: list[tuple[str, dict]]) -> None:
     line("max abs error, reals (certified)", "reals_certified_abs")
     line("max rel error, reals (found)", "reals_found_rel")
     line("max rel error, reals (certified)", "reals_certified_rel")
+    if any(errors.get("reals_certified_rel") == math.inf for _, errors in rows):
+        print(
+            "  (certified rel inf: f vanishes or may vanish on the domain, where interval "
+            "arithmetic cannot bound |f - p| / |f|, even when its limit is finite)"
+        )
     fmt = rows[0][1].get("evaluation_format")
     how = rows[0][1].get("evaluation", "Horner")
     if "horner_abs" in rows[0][1]:
