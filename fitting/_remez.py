@@ -18,7 +18,8 @@ points. The Remez exchange algorithm finds it:
 
 By de la Vallee Poussin's theorem `|E| <= E* <= max |e|` at every step, so the gap
 `max |e| - |E|` bounds the distance to the optimal error `E*`. The whole iteration is one
-`lax.while_loop` under `eqx.filter_jit` (new domains `a, b` do not recompile).
+`lax.while_loop`, compiled once per function and degree with XLA's quick CPU options
+(`fitting._compile.fast_compiling`: new domains, tolerances and step limits do not recompile).
 """
 
 import dataclasses
@@ -181,7 +182,7 @@ class _RelativeWeight:
 
 
 def _weight_function(fn: Callable, weight: Weight) -> Callable:
-    # Hashable weight objects, so that `eqx.filter_jit` caches across calls.
+    # Hashable weight objects, so that the compiled exchange is reused across calls.
     if isinstance(weight, str) and weight == "absolute":
         return _AbsoluteWeight()
     if isinstance(weight, str) and weight == "relative":
