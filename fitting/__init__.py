@@ -34,6 +34,8 @@ from ._formats import Fixed as Fixed
 from ._formats import Float16 as Float16
 from ._formats import Float32 as Float32
 from ._formats import Float64 as Float64
+from ._formats import evaluation_format as evaluation_format
+from ._formats import horner_source as horner_source
 from ._fpminimax import FormatFit as FormatFit
 from ._fpminimax import fpminimax as fpminimax
 from ._json import to_json as to_json
@@ -47,12 +49,15 @@ from ._linear_minimax import linear_minimax as linear_minimax
 from ._polynomial import horner as horner
 from ._quantize import QuantizedFit as QuantizedFit
 from ._quantize import best_quantized as best_quantized
+from ._remez import SEARCH_MAX_DEGREE as SEARCH_MAX_DEGREE
 from ._remez import MinimaxResult as MinimaxResult
 from ._remez import remez as remez
 from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity
 from ._singularity import find_singularity as find_singularity
+from ._status import RESULTS as RESULTS
+from ._status import status_names as status_names
 
 __all__ = [
     "CertifiedBound",
@@ -104,4 +109,8 @@ __all__ = [
     "AbstractResult",
     "Singularity",
     "find_singularity",
+    "RESULTS",
+    "status_names",
+    "evaluation_format",
+    "horner_source",
 ]

@@ -14,10 +14,16 @@ keywords, strings, comprehensions, lambdas, `^`, ...) is rejected with a message
 
 import ast
 import dataclasses
+import difflib
+import functools
 import math
+from collections.abc import Callable
 
+import jax
 import jax.numpy as jnp
+import jax.scipy.special
 import numpy as np
+import scipy.special
 
 from ._interval import Interval, Taylor1
 
@@ -32,6 +38,7 @@ FUNCTIONS = {
     "atan": (jnp.arctan, True),
     "arctan": (jnp.arctan, True),
     "abs": (jnp.abs, False),
+    "erf": (jax.scipy.special.erf, True),
 }
 CONSTANTS = {"pi": math.pi, "e": math.e}
 _MAX_LENGTH = 1000
@@ -40,9 +47,13 @@ _MAX_INTEGER_POWER = 64
 _BINARY = {ast.Add: "add", ast.Sub: "sub", ast.Mult: "mul", ast.Div: "div", ast.Pow: "pow"}
 
 
-def _reject(what: str, text: str) -> ValueError:
+def _reject(what: str, text: str, name: str | None = None) -> ValueError:
+    hint = ""
+    if name is not None:
+        close = difflib.get_close_matches(name, [*FUNCTIONS, *CONSTANTS, "z"], n=1, cutoff=0.6)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
     return ValueError(
-        f"Formula {text!r}: {what} is not allowed. Use numbers, the variable z, pi, e, "
+        f"Formula {text!r}: {what} is not allowed.{hint} Use numbers, the variable z, pi, e, "
         f"+ - * / ** and the functions {', '.join(sorted(FUNCTIONS))}."
     )
 
@@ -61,8 +72,8 @@ def _leaf(node: ast.AST, text: str, variable: str | None) -> tuple:
     if node.id in CONSTANTS:
         return ("const", CONSTANTS[node.id])
     if variable is None:
-        raise _reject(f"the name {node.id!r} (this formula must be a constant)", text)
-    raise _reject(f"the name {node.id!r}", text)
+        raise _reject(f"the name {node.id!r} (this formula must be a constant)", text, node.id)
+    raise _reject(f"the name {node.id!r}", text, node.id)
 
 
 def _check_inner(node: ast.AST, text: str) -> None:
@@ -77,8 +88,9 @@ def _check_inner(node: ast.AST, text: str) -> None:
             raise _reject(f"the operator {type(node.op).__name__}", text)
     elif isinstance(node, ast.Call):
         if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-            name = node.func.id if isinstance(node.func, ast.Name) else type(node.func).__name__
-            raise _reject(f"the function {name!r}", text)
+            if isinstance(node.func, ast.Name):
+                raise _reject(f"the function {node.func.id!r}", text, node.func.id)
+            raise _reject(f"the function {type(node.func).__name__!r}", text)
         if node.keywords or len(node.args) != 1:
             raise _reject(f"calling {node.func.id} with other than one positional argument", text)
     else:
@@ -255,6 +267,14 @@ class _TaylorOps:
         return getattr(u, {"atan": "arctan"}.get(name, name))()
 
 
+@functools.lru_cache(maxsize=256)
+def _compiled(program: tuple) -> Callable:
+    def run(z):
+        return jnp.broadcast_to(_evaluate(program, z, _JaxOps), z.shape).astype(z.dtype)
+
+    return jax.jit(run)
+
+
 @dataclasses.dataclass(frozen=True)
 class Expr:
     """A parsed, whitelisted formula in `z`; hashable, so `jit` caches on it.
@@ -278,11 +298,14 @@ class Expr:
         object.__setattr__(self, "program", _parse(self.text, "z"))
 
     def __call__(self, z):
-        """Evaluate in JAX at `z` (any shape, floating dtype); returns the shape of `z`."""
+        """Evaluate in JAX at `z` (any shape, floating dtype); returns the shape of `z`.
+
+        One compiled program per formula and shape (cached): evaluated eagerly, every
+        operation of the formula would be compiled on its own."""
         z = jnp.asarray(z)
         if not jnp.issubdtype(z.dtype, jnp.floating):
             z = z.astype(jnp.result_type(float))
-        return jnp.broadcast_to(_evaluate(self.program, z, _JaxOps), z.shape).astype(z.dtype)
+        return _compiled(self.program)(z)
 
     def enclose(self, x: Interval) -> Interval:
         """An outward-rounded enclosure of `f` over each interval of `x` (`[-inf, inf]` where
@@ -338,6 +361,8 @@ class _NumpyOps:
 
     @staticmethod
     def call(name, u):
+        if name == "erf":
+            return float(scipy.special.erf(np.float64(u)))
         numpy_name = {"atan": "arctan"}.get(name, name)
         with np.errstate(all="ignore"):
             return getattr(np, numpy_name)(np.float64(u))

@@ -28,19 +28,26 @@ algorithm (an exhaustive search of a box around given coefficients); it is kept 
 independent check of this heuristic search, not as a second implementation of it.
 """
 
+import dataclasses
 import itertools
 from collections.abc import Callable, Mapping, Sequence
 
 import equinox as eqx
 import numpy as np
 
-from ._formats import AbstractFloatingFormat, AbstractFormat
+from ._formats import (
+    AbstractFloatingFormat,
+    AbstractFormat,
+    evaluation_format,
+    horner_source,
+)
 from ._lattice import close_vectors, lll_reduce
 from ._linear_minimax import (
     AbstractBasis,
     MonomialBasis,
     WeightedError,
     check_problem,
+    dense_coefficients,
     dense_points,
     solve,
 )
@@ -50,9 +57,14 @@ from ._result import AbstractResult
 class FormatFit(AbstractResult):
     """Result of `fitting.fpminimax` (Python numbers and tuples).
 
-    - `indices`: every coefficient's basis index (monomial exponent), increasing, fixed
-      ones included; `formats`: the format of each.
-    - `coefficients`: the best coefficients found, values of their formats.
+    - `coefficients`: the best coefficients found, values of their formats, in `fitting`'s one
+      coefficient layout: `c_0 .. c_top` indexed by basis index (monomial exponent), zeros
+      where a monomial is absent (an even-only fit of degree 6 has 7, of which `c_1, c_3, c_5`
+      are 0), so they go to `fitting.format_error`, `horner` and `error_bounds` as they are.
+      The same layout for `naive_coefficients` and `minimax_coefficients`.
+    - `indices`: the basis indices allowed (free and fixed), increasing.
+    - `formats`: the format of each coefficient `c_0 .. c_top` (an absent one, an exact 0,
+      takes the format of the first allowed).
     - `error`: their maximum weighted error over `[a, b]` (found: dense sampling plus
       refinement); `argmax`: where.
     - `naive_coefficients`, `naive_error`: each minimax coefficient rounded to its format.
@@ -62,6 +74,8 @@ class FormatFit(AbstractResult):
     - `fixed`: the indices held fixed; `basis`: `"monomial"` or `"chebyshev"`;
       `weight`: `"absolute"`, `"relative"` or `"weighted"`; `domain`: `(a, b)`.
     - `candidates`: how many coefficient vectors were scored.
+    - `search`: with `fpminimax(..., max_error=)`, the `(degree, error)` rows of the degree
+      search as it went; empty otherwise.
     """
 
     indices: tuple[int, ...] = eqx.field(static=True)
@@ -79,10 +93,11 @@ class FormatFit(AbstractResult):
     weight: str = eqx.field(static=True)
     domain: tuple[float, float] = eqx.field(static=True)
     candidates: int = eqx.field(static=True)
+    search: tuple[tuple[int, float], ...] = eqx.field(static=True, default=())
 
     def dense(self, which: str = "best") -> np.ndarray:
-        """Coefficients `0 .. max index` in the fit's basis, zeros where absent; `which` is
-        `"best"`, `"naive"` or `"minimax"`."""
+        """`coefficients` (`which="best"`), `naive_coefficients` or `minimax_coefficients` as
+        a numpy array (they are already dense, `c_0 .. c_top`)."""
         values = {
             "best": self.coefficients,
             "naive": self.naive_coefficients,
@@ -90,9 +105,16 @@ class FormatFit(AbstractResult):
         }
         if which not in values:
             raise ValueError(f"`which` must be 'best', 'naive' or 'minimax'; got {which!r}.")
-        out = np.zeros(max(self.indices) + 1)
-        out[list(self.indices)] = values[which]
-        return out
+        return np.asarray(values[which], np.float64)
+
+    def source(self, language: str = "glsl", variable: str = "z") -> str:
+        """A ready line of shader code evaluating the best coefficients by Horner's rule in
+        the evaluation format (the widest floating format among the coefficients', float32
+        if none is floating): `language` `"glsl"` (`float p = ...;`) or `"c"`, the literals
+        written exactly as the format stores them (`fitting.horner_source`)."""
+        if self.basis != "monomial":
+            raise ValueError("source() writes Horner's rule: monomial basis only.")
+        return horner_source(self.coefficients, evaluation_format(self.formats), language, variable)
 
 
 def _neighbours(fmt: AbstractFormat, value: float, steps: np.ndarray) -> np.ndarray:
@@ -232,6 +254,8 @@ def fpminimax(
     fixed: Mapping[int, float] | None = None,
     weight="absolute",
     basis: AbstractBasis = MonomialBasis(),
+    max_error: float | None = None,
+    progress: Callable[[int, float], None] | None = None,
 ) -> FormatFit:
     """The polynomial with coefficients in `formats` that minimises the maximum (weighted)
     error against `fn` on `[a, b]`, found by lattice reduction and a local exhaustive polish
@@ -252,6 +276,12 @@ def fpminimax(
     - `weight`: `"absolute"`, `"relative"` or a positive function `w(x)`.
     - `basis`: `fitting.MonomialBasis()` or `fitting.ChebyshevBasis()` (coefficients of
       `T_j((2x - a - b) / (b - a))`).
+    - `max_error`: search the degree: fit with the first 1, 2, ... of the allowed indices
+      (one `formats` for all) until `error` (the coefficients in their format, over the
+      reals, in the chosen weight) is at most `max_error`; `result.search` is the table.
+      A `max_error` that no prefix reaches (the format's rounding of the coefficients limits
+      every degree) raises a `ValueError` with the best error found.
+    - `progress`: called with `(degree, error)` for each row of the search as it goes.
 
     **Returns:**
 
@@ -268,6 +298,10 @@ def fpminimax(
         if monomials < 0:
             raise ValueError(f"The degree must be >= 0; got {monomials}.")
         monomials = range(int(monomials) + 1)
+    if max_error is not None:
+        return _degree_search(
+            fn, a, b, monomials, formats, fixed, weight, basis, max_error, progress
+        )
     problem = check_problem(fn, a, b, monomials, fixed, weight, basis)
     fixed_values = dict(problem.fixed)
     indices = tuple(sorted(set(problem.indices) | set(fixed_values)))
@@ -281,7 +315,7 @@ def fpminimax(
             )
     free_formats = [by_index[j] for j in problem.indices]
     minimax = solve(problem, rtol=1e-7, max_steps=30)
-    c_star = np.asarray(minimax.coefficients)
+    c_star = np.asarray(minimax.coefficients)[list(problem.indices)]
     naive = np.array([float(f.round(c)) for f, c in zip(free_formats, c_star)])
     if not np.all(np.isfinite(naive)):
         raise ValueError("A minimax coefficient overflows its format; use a wider format.")
@@ -313,12 +347,12 @@ def fpminimax(
     def with_fixed(free: np.ndarray) -> tuple[float, ...]:
         values = dict(zip(problem.indices, (float(v) for v in free)))
         values.update(fixed_values)
-        return tuple(values[j] for j in indices)
+        return tuple(dense_coefficients(values).tolist())
 
     weight_label = weight if isinstance(weight, str) else "weighted"
     return FormatFit(
         indices=indices,
-        formats=formats,
+        formats=tuple(by_index.get(j, formats[0]) for j in range(max(indices) + 1)),
         coefficients=with_fixed(best),
         error=float(found),
         argmax=float(argmax),
@@ -332,4 +366,31 @@ def fpminimax(
         weight=weight_label,
         domain=(problem.a, problem.b),
         candidates=int(scorer.count),
+    )
+
+
+def _degree_search(fn, a, b, monomials, formats, fixed, weight, basis, max_error, progress):
+    """`fpminimax(..., max_error=)`: the shortest prefix of the allowed indices meeting it."""
+    max_error = float(max_error)
+    if not (np.isfinite(max_error) and max_error > 0):
+        raise ValueError(f"`max_error` must be a positive finite number; got {max_error!r}.")
+    if not isinstance(formats, AbstractFormat):
+        raise ValueError("The degree search needs one format for every coefficient.")
+    free = sorted(j for j in monomials if j not in (fixed or {}))
+    rows: list[tuple[int, float]] = []
+    best = None
+    for count in range(1, len(free) + 1):
+        fit = fpminimax(fn, a, b, free[:count], formats, fixed=fixed, weight=weight, basis=basis)
+        rows.append((max(fit.indices), fit.error))
+        if progress is not None:
+            progress(*rows[-1])
+        if best is None or fit.error < best.error:
+            best = fit
+        if fit.error <= max_error:
+            return dataclasses.replace(fit, search=tuple(rows))
+    raise ValueError(
+        f"No degree up to {max(free)} meets max_error = {max_error:.3g} with coefficients in "
+        f"{formats.label}: the best is {best.error:.3g} at degree {max(best.indices)} (the "
+        "format's rounding of the coefficients limits every degree); use a wider format or a "
+        "larger max_error."
     )

@@ -9,25 +9,24 @@ import dataclasses
 from typing import Any
 
 import equinox as eqx
-import optimistix as optx
 
 from ._json import to_python
+from ._status import RESULTS, status_names
 
 
 def _result_value(value: Any) -> Any:
     # `to_python`'s hook: nested results to dicts, statuses to their names.
     if isinstance(value, AbstractResult):
         return value.to_dict()
-    if isinstance(value, optx.RESULTS):
-        from ._remez import status_name
-
-        return status_name(value)
+    if isinstance(value, RESULTS):
+        names = status_names(value)
+        return str(names[()]) if names.shape == () else names.tolist()
     return NotImplemented
 
 
 class AbstractResult(eqx.Module):
     """Base of every result `fitting` returns (`MinimaxResult`, `ChebyshevFit`,
-    `ErrorBounds`, `CertifiedBound`, `Float32Error`, `QuantizedFit`, `DomainRecovery`,
+    `ErrorBounds`, `CertifiedBound`, `QuantizedFit`, `DomainRecovery`,
     `FormatEvaluation`, `FormatFit`, `LinearMinimax`)."""
 
     def to_dict(self) -> dict[str, Any]:

@@ -2,6 +2,7 @@
 printed as C / GLSL source, with every error the shader sees; large float32 ranges and ranges
 through 0 answered (issue 9, class 5)."""
 
+import io
 import math
 
 import numpy as np
@@ -169,6 +170,8 @@ def test_bounds_format_reports_rounding_and_is_exhaustive(capsys):
     assert code == 0
     data = strict_json(out)
     assert data["not_representable"] == ["c0", "c1", "c2"]
+    # 0.681, -0.119 and 0.014 are how float16 writes the values they round to.
+    assert data["format_literals"] == ["c0", "c1", "c2"]
     f16 = fitting.Float16()
     assert data["stored_coefficients"] == [float(f16.round(c)) for c in (0.681, -0.119, 0.014)]
     assert data["float16_method"] == "exhaustive" and data["float16_count"] == 600
@@ -237,3 +240,84 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
     assert data["float32_max_abs_error"] == np.max(
         np.abs(p.astype(np.float64) - np.sin(z.astype(np.float64)))
     )
+
+
+def test_headline_is_the_error_in_the_shader_format_with_the_best_degree(capsys):
+    argv = ["fit", "--function", "1/sqrt(z)", "--domain", "1,4", "--degree", "6", "--relative"]
+    code, out, _ = run(capsys, *argv, "--format", "float16", "--json")
+    assert code == 0
+    data = strict_json(out)
+    head = data["headline"]
+    best = data["errors"]["best"]
+    assert head["format"] == "float16" and head["kind"] == "rel"
+    assert head["error"] == max(best["horner_rel"], best["horner_fma_rel"])
+    assert head["far_above_reals"] and head["error"] > 4 * data["objective"]["best"]
+    # The degree named does best in float16 among the degrees tried, each refitted.
+    rows = dict((d, e) for d, e in head["by_degree"])
+    assert head["best_degree"] < 6 and head["best_degree_error"] == min(rows.values())
+    refit = fitting.fpminimax(
+        fitting.Expr("1/sqrt(z)"),
+        1.0,
+        4.0,
+        head["best_degree"],
+        fitting.Float16(),
+        weight="relative",
+    )
+    check = fitting.format_error(
+        fitting.Expr("1/sqrt(z)"), refit.coefficients, 1.0, 4.0, fitting.Float16()
+    )
+    assert check.max_rel_error <= head["best_degree_error"]
+    code, out, _ = run(capsys, *argv, "--format", "float16")
+    lines = out.splitlines()
+    # Right under the coefficients (title, column names, c0 .. c6).
+    assert "as the shader computes it (float16 Horner" in lines[2 + 7]
+    assert f"warning: degree {head['best_degree']} does best in float16" in out
+
+
+def test_bounds_knows_the_format_literals_that_fit_prints(capsys):
+    code, out, _ = run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float32", "--json")
+    literals = [v["glsl"] for v in strict_json(out)["literals"].values()]
+    coeffs = ",".join(literals)
+    code, out, _ = run(capsys, "bounds", *EQ9, f"--coeffs={coeffs}", "--json")
+    data = strict_json(out)
+    assert data["format_literals"] == data["not_representable"]  # all literals, none rounded
+    code, out, _ = run(capsys, "bounds", *EQ9, f"--coeffs={coeffs}")
+    assert "not values of the format" not in out and "decimal literals of values" in out
+    code, out, _ = run(capsys, "bounds", *EQ9, "--coeffs=0.68085000001,-0.119,0.014")
+    assert "c0: not values of the format" in out
+
+
+def test_degree_search_in_the_shader_format(capsys):
+    argv = ["fit", "--function", "exp(z)", "--domain", "0,1", "--degree", "8"]
+    code, out, err = run(capsys, *argv, "--format", "float16", "--max-error", "4e-3", "--json")
+    assert code == 0, err
+    data = strict_json(out)
+    search = data["degree_search"]
+    # float16 Horner on [0, 1]: 0.010 at degree 2, 0.0021 at degree 3.
+    assert [row["degree"] for row in search] == [0, 1, 2, 3]
+    assert data["headline"]["error"] <= 4e-3 and search[-1]["error"] == data["headline"]["error"]
+    assert all(row["error"] > 4e-3 for row in search[:-1])
+    assert "degree search for max error 0.004 (error in the format)" in err
+    code, _, err = run(capsys, *argv, "--format", "float16", "--max-error", "1e-7")
+    assert code == 2 and "no degree up to 8 meets --max-error 1e-07" in err
+    assert "format's rounding limits" in err
+
+
+def test_degree_table_draws_a_progress_bar_on_a_terminal(monkeypatch):
+    from jaxnorm._cli.formats import DegreeTable
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen = Terminal()
+    monkeypatch.setattr("sys.stderr", screen)
+    table = DegreeTable(1e-6, "max absolute error")
+    table.row(0, 0.5, "lower bound", 0.25)
+    table.row(1, 1e-7, "fit", 0.5)
+    table.close()
+    text = screen.getvalue()
+    assert "[" + "#" * 8 + "." * 22 + "] degree 0" in text  # a quarter of 30 columns
+    assert "\r\033[K" in text and text.endswith("\r\033[K")  # erased when done
+    rows = [line.split("\r\033[K")[-1] for line in text.split("\n") if "fit" in line]
+    assert "       1         1e-07  fit  meets" in rows
