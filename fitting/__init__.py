@@ -113,4 +113,5 @@ __all__ = [
     "status_names",
     "evaluation_format",
     "horner_source",
+    "SEARCH_MAX_DEGREE",
 ]

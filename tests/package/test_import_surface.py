@@ -52,7 +52,8 @@ FITTING = [
     "FormatFit", "fpminimax", "AbstractBasis", "ChebyshevBasis", "LinearMinimax",
     "MonomialBasis", "found_error", "linear_minimax", "to_json", "to_python", "horner",
     "QuantizedFit", "best_quantized", "MinimaxResult", "remez", "remez_batch",
-    "AbstractResult", "Singularity", "find_singularity",
+    "AbstractResult", "Singularity", "find_singularity", "RESULTS", "status_names",
+    "evaluation_format", "horner_source", "SEARCH_MAX_DEGREE",
 ]
 SURFACES = {
     "jaxnorm": (jaxnorm, JAXNORM),
