@@ -49,9 +49,12 @@ $(VENV313)/.test-installed: pyproject.toml | $(PY313)
 # On Python 3.13 every package's tests run, compiled with XLA's default options (make test uses
 # its cheap compile options: tests/conftest.py); left to the full run on the default python3: the
 # experiment scripts' smoke runs, the float64 finite-difference checks through silhouettes,
-# the slowest compilations of the suite, and the plain install (a fresh virtual environment).
+# the slowest compilations of the suite, the plain install (a fresh virtual environment), and
+# the silhouette gradients against supersampled coverage but for their float64 case (each
+# case compiles a supersampled render and a batch of gradients).
 PY313_SUBSET := --ignore=tests/experiments \
-	-k "not finite_differences and not through_silhouettes and not plain_install"
+	-k "not finite_differences and not through_silhouettes and not plain_install \
+	and (not silhouette_gradients or float64)"
 
 test-py313: $(VENV313)/.test-installed
 	$(PY313) -c "import jax, sys; print('Python', sys.version.split()[0], 'jax', jax.__version__)"
