@@ -260,6 +260,8 @@ def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
     """The crossings of silhouette edges with pixel centre lines in this view: the work list
     `SilhouetteWalk` needs (what `capacities.antialias_pairs` sizes)."""
     check_topology(mesh)
+    if mesh.num_faces == 0:
+        return jnp.zeros((), jnp.int32)
     window = _window_vertices(mesh, camera, float_dtype(mesh, camera))
     crossings = _edge_crossings(mesh, window, camera.height, camera.width)
     return jnp.sum(crossings.count).astype(jnp.int32)
@@ -458,7 +460,7 @@ def antialias_colour(
     (`SilhouetteWalk`: the crossings; a capacity below it leaves crossings out: the caller
     reports the overflow)."""
     _, height, width = colour.shape
-    if height * width < 2:
+    if height * width < 2 or mesh.num_faces == 0:  # no pair of pixels, or no edge
         return colour, jnp.zeros((), jnp.int32)
     window = _window_vertices(mesh, camera, colour.dtype)
     if isinstance(rule, CentreTriangle):

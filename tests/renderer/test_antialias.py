@@ -281,3 +281,13 @@ def test_traced_faces_need_topology_for_antialiasing():
 
     with pytest.raises(ValueError, match="edge topology"):
         image(jnp.array([[0, 1, 2]]))
+
+
+def test_a_mesh_without_faces_has_no_crossings_and_leaves_the_image():
+    mesh = jaxnorm.Mesh(np.zeros((3, 3)), np.zeros((0, 3), int))
+    camera = window_camera()
+    gbuffer = jaxnorm.rasterize(mesh, camera, CAPS)
+    colour = jnp.ones((3, SIZE, SIZE))
+    np.testing.assert_array_equal(np.asarray(jaxnorm.antialias(colour, gbuffer, mesh, camera)),
+                                  np.asarray(colour))
+    assert int(jaxnorm.renderer.count_crossings(mesh, camera)) == 0
