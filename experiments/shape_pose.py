@@ -435,40 +435,53 @@ def pose_experiment(args, antialias: bool) -> dict:
     }
 
 
-def shape_experiment(args, antialias: bool) -> dict:
-    vertices, faces = sphere(3)
-    target_vertices = vertices * np.asarray(TARGET_SEMI_AXES, np.float32)
-    cameras = ring_cameras(args.shape_views, args.size)
+def deformation_fit(vertices, faces, target_vertices, cameras, *, antialias: bool, material,
+                    laplacian_weight: float, learning_rate: float, steps: int, record,
+                    desc: str):
+    """Per-vertex offsets of `vertices` fitted by Adam to the images of `target_vertices`
+    from `cameras` (mean squared image error plus `laplacian_weight` times the mean squared
+    umbrella Laplacian of the offsets). Returns the recovered vertices, the history and the
+    images (as `adam_fit`)."""
     surface = SmoothSurface.from_faces(vertices, faces)
-    meshes = surface.meshes((vertices, target_vertices))
-    capacities = union_capacities(meshes, cameras)
+    capacities = union_capacities(surface.meshes((vertices, target_vertices)), cameras)
     laplacian = umbrella_laplacian(faces, len(vertices))
 
     def loss(offsets, target):
         mesh = surface.mesh(vertices + offsets)
-        images = render_images(mesh, cameras, capacities, antialias)
+        images = render_images(mesh, cameras, capacities, antialias, material)
         image_term = jnp.mean((images - target) ** 2)
         smooth_term = jnp.mean(jnp.sum(laplacian(offsets) ** 2, axis=-1))
-        return image_term + args.laplacian_weight * smooth_term, images
+        return image_term + laplacian_weight * smooth_term, images
 
-    def record(offsets):
-        current = vertices + np.asarray(offsets)
+    offsets, history, images = adam_fit(
+        loss,
+        jnp.zeros(vertices.shape, jnp.float32),
+        jnp.asarray(target_vertices - vertices),
+        learning_rate,
+        steps,
+        lambda offsets: record(vertices + np.asarray(offsets)),
+        desc,
+    )
+    return vertices + np.asarray(offsets), history, images
+
+
+def shape_experiment(args, antialias: bool) -> dict:
+    vertices, faces = sphere(3)
+    target_vertices = vertices * np.asarray(TARGET_SEMI_AXES, np.float32)
+
+    def record(current):
         return {
             "chamfer": surface_chamfer(current, target_vertices, faces, faces, count=1000),
             "vertex_chamfer": vertex_chamfer(current, target_vertices),
             "semi_axes": fitted_semi_axes(current),
         }
 
-    offsets, history, images = adam_fit(
-        loss,
-        jnp.zeros(vertices.shape, jnp.float32),
-        jnp.asarray(target_vertices - vertices),
-        args.shape_lr,
-        args.shape_steps,
-        record,
-        f"shape (antialias={antialias})",
+    recovered, history, images = deformation_fit(
+        vertices, faces, target_vertices, ring_cameras(args.shape_views, args.size),
+        antialias=antialias, material=scene_material(), laplacian_weight=args.laplacian_weight,
+        learning_rate=args.shape_lr, steps=args.shape_steps, record=record,
+        desc=f"shape (antialias={antialias})",
     )
-    recovered = vertices + np.asarray(offsets)
     return {
         "antialias": antialias,
         "true_semi_axes": list(TARGET_SEMI_AXES),
@@ -504,38 +517,21 @@ def spot_experiment(args, antialias: bool) -> dict:
     undeformed Spot, with the same Laplacian regulariser as the ellipsoid."""
     vertices, faces = spot_vertices()
     target_vertices = vertices * np.asarray(SPOT_SCALE, np.float32)
-    cameras = ring_cameras(args.shape_views, args.spot_size)
-    surface = SmoothSurface.from_faces(vertices, faces)
-    meshes = surface.meshes((vertices, target_vertices))
-    capacities = union_capacities(meshes, cameras)
-    laplacian = umbrella_laplacian(faces, len(vertices))
-    material = silhouette_material()
-
-    def loss(offsets, target):
-        images = render_images(surface.mesh(vertices + offsets), cameras, capacities, antialias,
-                               material)
-        image_term = jnp.mean((images - target) ** 2)
-        smooth_term = jnp.mean(jnp.sum(laplacian(offsets) ** 2, axis=-1))
-        return image_term + args.spot_laplacian_weight * smooth_term, images
 
     def extents(points):
         return [float(e) for e in np.ptp(points, axis=0) / np.ptp(vertices, axis=0)]
 
-    def record(offsets):
-        current = vertices + np.asarray(offsets)
+    def record(current):
         return {"chamfer": surface_chamfer(current, target_vertices, faces, faces, count=1000),
                 "scale": extents(current)}
 
-    offsets, history, images = adam_fit(
-        loss,
-        jnp.zeros(vertices.shape, jnp.float32),
-        jnp.asarray(target_vertices - vertices),
-        args.shape_lr,
-        args.spot_steps,
-        record,
-        f"Spot from silhouettes (antialias={antialias})",
+    recovered, history, images = deformation_fit(
+        vertices, faces, target_vertices, ring_cameras(args.shape_views, args.spot_size),
+        antialias=antialias, material=silhouette_material(),
+        laplacian_weight=args.spot_laplacian_weight, learning_rate=args.shape_lr,
+        steps=args.spot_steps, record=record,
+        desc=f"Spot from silhouettes (antialias={antialias})",
     )
-    recovered = vertices + np.asarray(offsets)
     return {
         "antialias": antialias,
         "true_scale": list(SPOT_SCALE),
