@@ -10,7 +10,7 @@ def _table(monkeypatch, producer_names, speed_evidence):
     """The claims table restricted to some producers (C5-C6 take seconds; tested apart)."""
     from jaxnorm.paper import _claims
 
-    kept = [p for p in _claims._PRODUCERS if p.__name__ in producer_names]
+    kept = [(c, p) for c, p in _claims._PRODUCERS if p.__name__ in producer_names]
     monkeypatch.setattr(_claims, "_PRODUCERS", kept)
     return jaxnorm.paper.claims_table(speed_evidence=speed_evidence)
 
