@@ -30,6 +30,7 @@ independent check of this heuristic search, not as a second implementation of it
 
 import dataclasses
 import itertools
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import equinox as eqx
@@ -65,8 +66,8 @@ class FormatFit(AbstractResult):
     - `indices`: the basis indices allowed (free and fixed), increasing.
     - `formats`: the format of each coefficient `c_0 .. c_top` (an absent one, an exact 0,
       takes the format of the first allowed).
-    - `error`: their maximum weighted error over `[a, b]` (found: dense sampling plus
-      refinement); `argmax`: where.
+    - `max_error`: their maximum weighted error over `[a, b]` (found: dense sampling plus
+      refinement; the name `MinimaxResult` and `LinearMinimax` use); `argmax`: where.
     - `naive_coefficients`, `naive_error`: each minimax coefficient rounded to its format.
     - `minimax_coefficients`, `minimax_error`: the float64 minimax of the same problem;
       `lower_bound`: a lower bound on the error of *any* polynomial of the space (the linear
@@ -81,7 +82,7 @@ class FormatFit(AbstractResult):
     indices: tuple[int, ...] = eqx.field(static=True)
     formats: tuple[AbstractFormat, ...] = eqx.field(static=True)
     coefficients: tuple[float, ...] = eqx.field(static=True)
-    error: float = eqx.field(static=True)
+    max_error: float = eqx.field(static=True)
     argmax: float = eqx.field(static=True)
     naive_coefficients: tuple[float, ...] = eqx.field(static=True)
     naive_error: float = eqx.field(static=True)
@@ -94,6 +95,12 @@ class FormatFit(AbstractResult):
     domain: tuple[float, float] = eqx.field(static=True)
     candidates: int = eqx.field(static=True)
     search: tuple[tuple[int, float], ...] = eqx.field(static=True, default=())
+
+    @property
+    def error(self) -> float:
+        """Deprecated name of `max_error`."""
+        warnings.warn("`FormatFit.error` is now `max_error`", DeprecationWarning, stacklevel=2)
+        return self.max_error
 
     def dense(self, which: str = "best") -> np.ndarray:
         """`coefficients` (`which="best"`), `naive_coefficients` or `minimax_coefficients` as
@@ -277,8 +284,9 @@ def fpminimax(
     - `basis`: `fitting.MonomialBasis()` or `fitting.ChebyshevBasis()` (coefficients of
       `T_j((2x - a - b) / (b - a))`).
     - `max_error`: search the degree: fit with the first 1, 2, ... of the allowed indices
-      (one `formats` for all) until `error` (the coefficients in their format, over the
-      reals, in the chosen weight) is at most `max_error`; `result.search` is the table.
+      (one `formats` for all) until `result.max_error` (the coefficients in their format,
+      over the reals, in the chosen weight) is at most `max_error`; `result.search` is the
+      table.
       A `max_error` that no prefix reaches (the format's rounding of the coefficients limits
       every degree) raises a `ValueError` with the best error found.
     - `progress`: called with `(degree, error)` for each row of the search as it goes.
@@ -291,7 +299,7 @@ def fpminimax(
 
     ```python
     fit = fitting.fpminimax(fitting.Expr("1/sqrt(2+z)"), math.sqrt(2), 2.0, 2, fitting.Float16())
-    fit.coefficients, fit.error, fit.naive_error, fit.minimax_error
+    fit.coefficients, fit.max_error, fit.naive_error, fit.minimax_error
     ```
     """
     if isinstance(monomials, int | np.integer) and not isinstance(monomials, bool):
@@ -354,12 +362,12 @@ def fpminimax(
         indices=indices,
         formats=tuple(by_index.get(j, formats[0]) for j in range(max(indices) + 1)),
         coefficients=with_fixed(best),
-        error=float(found),
+        max_error=float(found),
         argmax=float(argmax),
         naive_coefficients=with_fixed(naive),
         naive_error=float(scorer.exact(naive)[0]),
         minimax_coefficients=with_fixed(c_star),
-        minimax_error=float(minimax.error),
+        minimax_error=float(minimax.max_error),
         lower_bound=float(minimax.lower_bound),
         fixed=tuple(sorted(fixed_values)),
         basis=basis.label,
@@ -381,16 +389,16 @@ def _degree_search(fn, a, b, monomials, formats, fixed, weight, basis, max_error
     best = None
     for count in range(1, len(free) + 1):
         fit = fpminimax(fn, a, b, free[:count], formats, fixed=fixed, weight=weight, basis=basis)
-        rows.append((max(fit.indices), fit.error))
+        rows.append((max(fit.indices), fit.max_error))
         if progress is not None:
             progress(*rows[-1])
-        if best is None or fit.error < best.error:
+        if best is None or fit.max_error < best.max_error:
             best = fit
-        if fit.error <= max_error:
+        if fit.max_error <= max_error:
             return dataclasses.replace(fit, search=tuple(rows))
     raise ValueError(
         f"No degree up to {max(free)} meets max_error = {max_error:.3g} with coefficients in "
-        f"{formats.label}: the best is {best.error:.3g} at degree {max(best.indices)} (the "
+        f"{formats.label}: the best is {best.max_error:.3g} at degree {max(best.indices)} (the "
         "format's rounding of the coefficients limits every degree); use a wider format or a "
         "larger max_error."
     )

@@ -21,6 +21,7 @@ fail; the linear program needs no such assumption:
 import abc
 import functools
 import math
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import equinox as eqx
@@ -120,12 +121,12 @@ class LinearMinimax(AbstractResult):
     - `indices`: the free basis indices `j` (increasing).
     - `fixed`: `(j, value)` pairs of the fixed coefficients.
     - `basis`: the basis label; `domain`: `(a, b)`.
-    - `error`: the maximum weighted error found over `[a, b]` (an upper bound on `E*` up to
-      sampling); `lower_bound`: the linear program's optimum on the final reference set (a
-      lower bound on `E*`).
+    - `max_error`: the maximum weighted error found over `[a, b]` (an upper bound on `E*` up
+      to sampling; the name `MinimaxResult` and `FormatFit` use); `lower_bound`: the linear
+      program's optimum on the final reference set (a lower bound on `E*`).
     - `extrema`, `extrema_errors`: the equioscillation points (alternating local maxima of
       `|e|` within `1e-3` of its maximum) and the signed weighted error there.
-    - `iterations`; `converged`: whether `error - lower_bound <= rtol error`.
+    - `iterations`; `converged`: whether `max_error - lower_bound <= rtol max_error`.
     """
 
     indices: tuple[int, ...] = eqx.field(static=True)
@@ -133,12 +134,18 @@ class LinearMinimax(AbstractResult):
     fixed: tuple[tuple[int, float], ...] = eqx.field(static=True)
     basis: str = eqx.field(static=True)
     domain: tuple[float, float] = eqx.field(static=True)
-    error: float = eqx.field(static=True)
+    max_error: float = eqx.field(static=True)
     lower_bound: float = eqx.field(static=True)
     extrema: np.ndarray
     extrema_errors: np.ndarray
     iterations: int = eqx.field(static=True)
     converged: bool = eqx.field(static=True)
+
+    @property
+    def error(self) -> float:
+        """Deprecated name of `max_error`."""
+        warnings.warn("`LinearMinimax.error` is now `max_error`", DeprecationWarning, stacklevel=2)
+        return self.max_error
 
     def full_coefficients(self) -> np.ndarray:
         """`coefficients` (kept for code written when they held the free ones only)."""
@@ -525,7 +532,7 @@ def solve(problem: WeightedError, *, rtol: float, max_steps: int) -> LinearMinim
             np.concatenate([[True], np.diff(reference) > 1e-13 * (problem.b - problem.a)])
         ]
     points, signed = problem.maxima(coefficients)
-    error = float(np.max(np.abs(signed)))
+    max_error = float(np.max(np.abs(signed)))
     points, signed = alternating_extrema(points, signed, 1e-3)
     return LinearMinimax(
         indices=problem.indices,
@@ -535,8 +542,8 @@ def solve(problem: WeightedError, *, rtol: float, max_steps: int) -> LinearMinim
         fixed=problem.fixed,
         basis=problem.basis.label,
         domain=(problem.a, problem.b),
-        error=error,
-        lower_bound=min(lower, error),
+        max_error=max_error,
+        lower_bound=min(lower, max_error),
         extrema=points,
         extrema_errors=signed,
         iterations=step,

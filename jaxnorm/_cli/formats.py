@@ -425,7 +425,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         # The error the shader sees: the coefficients evaluated in `fmt`, with or without
         # fused multiply-adds (the compiler decides), in the fit's weight (abs for --weight).
         if isinstance(fmt, fitting.Float64):
-            return candidate.error
+            return candidate.max_error
         errors = shader_errors(expr, candidate.dense(), a, b, fmt, args, basis, quick=True)
         return max(errors[f"horner_{kind}"], errors[f"horner_fma_{kind}"])
 
@@ -456,7 +456,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         "naive_coefficients": naive.tolist(),
         "minimax_coefficients": minimax.tolist(),
         "objective": {
-            "best": fit.error,
+            "best": fit.max_error,
             "naive": fit.naive_error,
             "minimax": fit.minimax_error,
             "lower_bound": fit.lower_bound,
@@ -475,7 +475,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         "naive": shader_errors(expr, naive, a, b, fmt, args, basis),
         "minimax_float64": shader_errors(expr, minimax, a, b, fitting.Float64(), args, basis),
     }
-    headline = _headline(out["errors"]["best"], fmt, kind, fit.error)
+    headline = _headline(out["errors"]["best"], fmt, kind, fit.max_error)
     if headline["far_above_reals"] and not search and one_format:
         headline.update(_best_degree_in_format(monomials, fixed, fit_of, in_format))
     out["headline"] = headline
@@ -505,7 +505,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         )
     _print_headline(headline, out["weight"])
     print(
-        f"  {out['weight']} error over the reals: best {fit.error:.4g}, naive rounding "
+        f"  {out['weight']} error over the reals: best {fit.max_error:.4g}, naive rounding "
         f"{fit.naive_error:.4g}, float64 minimax {fit.minimax_error:.4g} (lower bound for "
         f"any coefficients {fit.lower_bound:.4g})"
     )

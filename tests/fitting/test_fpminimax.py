@@ -93,11 +93,11 @@ def test_matches_or_beats_sollya_fpminimax(case):
     x = np.linspace(a, b, 1001)
     f = np.abs(NUMPY[text](x))
     noise = 8 * np.finfo(float).eps * f.max() / (f.min() if relative else 1.0)
-    assert mine_error <= fit.error * (1 + 1e-9) + noise
-    assert mine_error >= fit.error * (1 - 1e-3)
+    assert mine_error <= fit.max_error * (1 + 1e-9) + noise
+    assert mine_error >= fit.max_error * (1 - 1e-3)
     # Bracketed by the minimax (no polynomial of the space beats it) and the naive rounding.
-    assert fit.lower_bound <= fit.minimax_error * (1 + 1e-9) <= fit.error * (1 + 1e-6)
-    assert fit.error <= fit.naive_error
+    assert fit.lower_bound <= fit.minimax_error * (1 + 1e-9) <= fit.max_error * (1 + 1e-6)
+    assert fit.max_error <= fit.naive_error
 
 
 def _brute_force(text, a, b, indices, fmt, centre, radius, relative=False):
@@ -133,7 +133,7 @@ def test_small_cases_match_brute_force(text, a, b, monomials, fmt, weight):
     mine = _dense_error(text, fit.coefficients, a, b, relative, count=20001)
     assert mine <= err * (1 + 1e-9)
     # Naive rounding is what the brute force's centre is.
-    assert fit.naive_error >= fit.error
+    assert fit.naive_error >= fit.max_error
 
 
 def test_constrained_minimax_equioscillates():
@@ -143,21 +143,21 @@ def test_constrained_minimax_equioscillates():
     # found maximum and the lower bound (de la Vallee Poussin) agree.
     assert full.converged
     assert full.extrema.size == 5 and np.all(np.diff(np.sign(full.extrema_errors)) != 0)
-    np.testing.assert_allclose(np.abs(full.extrema_errors), full.error, rtol=1e-5)
-    assert full.lower_bound <= full.error <= full.lower_bound * (1 + 1e-6)
+    np.testing.assert_allclose(np.abs(full.extrema_errors), full.max_error, rtol=1e-5)
+    assert full.lower_bound <= full.max_error <= full.lower_bound * (1 + 1e-6)
     # The reported maximum is the true one (dense numpy evaluation).
     x = np.linspace(0, 1, 100001)
     dense = np.max(np.abs(np.exp(x) - np.polynomial.polynomial.polyval(x, full.coefficients)))
-    assert dense == pytest.approx(full.error, rel=1e-6)
+    assert dense == pytest.approx(full.max_error, rel=1e-6)
     # Odd-only sin on a symmetric interval (not a Haar system, where Remez needs care): the
     # optimum equals the minimax of sin(sqrt(s))/sqrt(s)-type reduction, checked here by the
     # odd symmetry of the error and by beating every perturbed solution.
     odd = fitting.linear_minimax(jnp.sin, -1.5, 1.5, (1, 3, 5))
-    assert odd.converged and odd.lower_bound <= odd.error <= odd.lower_bound * (1 + 1e-6)
+    assert odd.converged and odd.lower_bound <= odd.max_error <= odd.lower_bound * (1 + 1e-6)
     np.testing.assert_allclose(odd.extrema, -odd.extrema[::-1], atol=1e-6)
     # A fixed coefficient is honoured and the error vanishes there.
     pinned = fitting.linear_minimax(exp, 0.0, 1.0, range(4), fixed={0: 1.0})
-    assert pinned.full_coefficients()[0] == 1.0 and pinned.error >= full.error
+    assert pinned.full_coefficients()[0] == 1.0 and pinned.max_error >= full.max_error
     # Chebyshev basis: the same polynomial as the monomial minimax.
     cheb = fitting.linear_minimax(exp, 0.0, 1.0, range(4), basis=fitting.ChebyshevBasis())
     np.testing.assert_allclose(
@@ -225,7 +225,7 @@ def test_even_only_coefficients_go_to_format_error_as_they_are():
     checked = fitting.format_error(cos, fit.coefficients, -1.0, 1.0, fitting.Float16())
     assert checked.max_abs_error < 2e-3  # float16 rounding of values near 1, not 0.71
     found = fitting.error_bounds(cos, fit.coefficients, -1.0, 1.0)
-    assert float(found.max_abs_error) == pytest.approx(fit.error, rel=1e-6)
+    assert float(found.max_abs_error) == pytest.approx(fit.max_error, rel=1e-6)
     np.testing.assert_array_equal(fit.dense(), np.asarray(fit.coefficients))
     # The same layout from the linear minimax underneath.
     lm = fitting.linear_minimax(cos, -1.0, 1.0, (0, 2, 4, 6))
@@ -239,6 +239,18 @@ def test_even_only_coefficients_go_to_format_error_as_they_are():
     assert fitting.horner_source(fit.coefficients, fitting.Float32()) == glsl
 
 
+def test_old_error_name_warns_and_reads_max_error():
+    # `error` was renamed `max_error` (the name `MinimaxResult` uses); the old name still reads,
+    # with a DeprecationWarning naming the new one.
+    fit = fitting.fpminimax(fitting.Expr("1/sqrt(2+z)"), math.sqrt(2), 2.0, 2, fitting.Float16())
+    lm = fitting.linear_minimax(jnp.exp, 0.0, 1.0, range(3))
+    for result, name in ((fit, "FormatFit"), (lm, "LinearMinimax")):
+        with pytest.warns(DeprecationWarning, match=rf"`{name}\.error` is now `max_error`"):
+            old = result.error
+        assert old == result.max_error and math.isfinite(old) and old > 0
+        assert "max_error" in result.to_dict() and "error" not in result.to_dict()
+
+
 def test_relative_fit_with_a_removable_zero_at_zero():
     tan = fitting.Expr("tan(z)")
     odd = (1, 3, 5, 7, 9)
@@ -246,11 +258,11 @@ def test_relative_fit_with_a_removable_zero_at_zero():
     near_zero = fitting.fpminimax(tan, 1e-6, 0.7, odd, fitting.Float32(), weight="relative")
     # tan(z)/z -> 1 at 0: the relative error is continuous there, and the fit on [0, 0.7]
     # is the one on [1e-6, 0.7] (nothing happens in between).
-    assert at_zero.error == pytest.approx(near_zero.error, rel=1e-3)
-    assert 8e-7 < at_zero.error < 9e-7
+    assert at_zero.max_error == pytest.approx(near_zero.max_error, rel=1e-3)
+    assert 8e-7 < at_zero.max_error < 9e-7
     x = np.linspace(1e-9, 0.7, 100001)
     p = np.polynomial.polynomial.polyval(x, at_zero.coefficients)
-    assert np.max(np.abs((np.tan(x) - p) / np.tan(x))) <= at_zero.error * (1 + 1e-6)
+    assert np.max(np.abs((np.tan(x) - p) / np.tan(x))) <= at_zero.max_error * (1 + 1e-6)
     # The certified relative bound is refined next to the zero (uniform cells: 86x).
     certified = fitting.certified_bound(tan, near_zero.coefficients, 1e-6, 0.7)
     found = fitting.error_bounds(tan, near_zero.coefficients, 1e-6, 0.7)
@@ -266,7 +278,7 @@ def test_degree_search_in_a_format():
     fit = fitting.fpminimax(
         exp, 0.0, 1.0, 8, fitting.Float32(), max_error=1e-5, progress=lambda *r: rows.append(r)
     )
-    assert fit.error <= 1e-5 and rows == list(fit.search)
+    assert fit.max_error <= 1e-5 and rows == list(fit.search)
     assert [d for d, _ in rows] == list(range(max(fit.indices) + 1))
     assert all(error > 1e-5 for _, error in rows[:-1])
     # float16 coefficients get exp to 9.3e-8 on [0, 1] at degree 7, never to 1e-10.

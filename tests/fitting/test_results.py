@@ -2,6 +2,7 @@
 by attribute, with `to_dict()` giving JSON-ready values."""
 
 import ast
+import dataclasses
 import json
 import math
 import pathlib
@@ -30,6 +31,13 @@ def test_every_result_type_is_a_final_abstract_result():
         assert issubclass(cls, fitting.AbstractResult) and issubclass(cls, eqx.Module)
         assert not cls.__subclasses__(), f"{cls.__name__} is concrete, so final"
         assert "to_dict" not in vars(cls), f"{cls.__name__} overrides to_dict"
+
+
+def test_the_maximum_error_has_one_field_name():
+    # The fit's maximum weighted error is `max_error` in every result holding it.
+    for cls in (fitting.MinimaxResult, fitting.FormatFit, fitting.LinearMinimax):
+        names = {f.name for f in dataclasses.fields(cls)}
+        assert "max_error" in names and "error" not in names, cls.__name__
 
 
 def test_to_dict_is_plain_json():
