@@ -9,19 +9,18 @@ import shlex
 import numpy as np
 import pytest
 import trimesh
-
-from jaxnorm._cli import main
+from cli_contract import error, run
 
 SPOT = os.path.join(os.path.dirname(__file__), "..", "data", "meshes", "spot.obj")
 SIZE = ["--width", "48", "--height", "48"]
+TINY = ["--width", "8", "--height", "8"]  # for input refused before any render
 
 
 def _render(capsys, *argv):
-    code = main(["render", *argv])
-    captured = capsys.readouterr()
-    assert code == 0, captured.err
-    assert "Traceback" not in captured.err
-    return captured.out, captured.err
+    code, out, err = run(capsys, "render", *argv)
+    assert code == 0, err
+    assert "Traceback" not in err
+    return out, err
 
 
 def _camera_flags(out: str) -> list[str]:
@@ -135,15 +134,6 @@ def test_file_colours_and_albedo_override(tmp_path, capsys):
         np.testing.assert_allclose(image[covered], [colour] * covered.sum(), atol=1e-6)
 
 
-def _error(capsys, *argv) -> str:
-    code = main(["render", *argv])
-    captured = capsys.readouterr()
-    lines = captured.err.strip().splitlines()
-    assert code == 2 and len(lines) == 1, captured.err
-    assert lines[0].startswith("jaxnorm render: error: ") and "wrote" not in captured.out
-    return lines[0]
-
-
 @pytest.mark.parametrize(
     "content, fragments",
     [
@@ -157,11 +147,10 @@ def _error(capsys, *argv) -> str:
 def test_meshes_with_nothing_to_see_are_refused(tmp_path, capsys, content, fragments):
     path = tmp_path / "bad.obj"
     path.write_text(content)
-    output = tmp_path / "x.png"
-    line = _error(capsys, str(path), "--width", "8", "--height", "8", "-o", str(output))
+    output = str(tmp_path / "x.png")
+    line = error(capsys, "render", str(path), *TINY, "-o", output, output=output)
     for fragment in fragments:
         assert fragment in line, line
-    assert not output.exists()
 
 
 @pytest.mark.parametrize(
@@ -176,9 +165,9 @@ def test_meshes_with_nothing_to_see_are_refused(tmp_path, capsys, content, fragm
     ],
 )
 def test_bad_framing_options(tmp_path, capsys, flags, fragment):
-    line = _error(
-        capsys, "--builtin", "icosphere:1", "--width", "8", "--height", "8",
-        "-o", str(tmp_path / "x.png"), *flags,
+    output = str(tmp_path / "x.png")
+    line = error(
+        capsys, "render", "--builtin", "icosphere:1", *TINY, "-o", output, *flags, output=output
     )
     assert fragment in line, line
 
@@ -195,7 +184,7 @@ def test_a_mesh_small_for_its_distance_from_the_origin_gets_a_note(tmp_path, cap
     # 0.01 across at 1e3 from the origin: float32 steps there are 6e-5, 0.9 % of its radius.
     path.write_text("v 1000 1000 1000\nv 1000.01 1000 1000\nv 1000 1000.01 1000\nf 1 2 3\n")
     output = str(tmp_path / "x.png")
-    code = main(["render", str(path), "--width", "8", "--height", "8", "-o", output])
-    err = capsys.readouterr().err
+    # Two lines on stderr (the note, then the error), so not `error`'s one-line contract.
+    code, _, err = run(capsys, "render", str(path), *TINY, "-o", output)
     assert code == 2 and "stopped before rendering" in err
     assert "note: the mesh is small for its distance from the origin" in err
