@@ -260,6 +260,23 @@ def _framed_camera(args, mesh):
     }
     if args.ortho is not None:
         values["--ortho"] = _number(framing.ortho_scale if args.ortho == 0 else args.ortho)
+
+    def vector(text):
+        return tuple(float(v) for v in text.split(","))
+
+    # Built (and so checked: a --far below the framed near plane is refused) before the
+    # flags are printed, so that refused input prints nothing.
+    camera = jaxnorm.Camera(
+        vector(values["--eye"]),
+        vector(values["--target"]),
+        vector(values["--up"]),
+        width=args.width,
+        height=args.height,
+        fov_y=float(args.fov_y),
+        near=float(values["--near"]),
+        far=float(values["--far"]),
+        ortho_scale=float(values["--ortho"]) if "--ortho" in values else None,
+    )
     centre, radius = bounding_sphere(mesh)
     flags = " ".join(f"{name} {value}" for name, value in values.items())
     print(f"camera (framing the mesh's bounding sphere, radius {radius:.6g}): {flags}")
@@ -282,21 +299,7 @@ def _framed_camera(args, mesh):
                 f"it edge-on; looking along its normal {shown} instead (--direction chooses)",
                 file=sys.stderr,
             )
-
-    def vector(text):
-        return tuple(float(v) for v in text.split(","))
-
-    return jaxnorm.Camera(
-        vector(values["--eye"]),
-        vector(values["--target"]),
-        vector(values["--up"]),
-        width=args.width,
-        height=args.height,
-        fov_y=float(args.fov_y),
-        near=float(values["--near"]),
-        far=float(values["--far"]),
-        ortho_scale=float(values["--ortho"]) if "--ortho" in values else None,
-    )
+    return camera
 
 
 def _capacities(mesh, camera, cull: str):
