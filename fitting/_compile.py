@@ -3,6 +3,7 @@ options, since compiling is most of the time of a first fit (the programs run in
 milliseconds)."""
 
 import dataclasses
+import functools
 import logging
 from collections.abc import Callable
 
@@ -17,6 +18,21 @@ _COMPILER_OPTIONS = {
     "xla_backend_optimization_level": 0,
     "xla_cpu_use_fusion_emitters": False,
 }
+
+
+@functools.cache
+def _cpu_options() -> dict:
+    """The options of `_COMPILER_OPTIONS` this XLA knows (newer XLAs dropped the classic
+    emitters' switch, and an unknown option fails the compilation), probed once on a tiny
+    program."""
+    known = {}
+    for name, value in _COMPILER_OPTIONS.items():
+        try:
+            jax.jit(lambda x: x + 1, compiler_options={name: value}).lower(1.0).compile()
+        except Exception:  # noqa: BLE001 - XLA's error type for an unknown option varies
+            continue
+        known[name] = value
+    return known
 
 
 def _quiet_callback(record: logging.LogRecord) -> bool:
@@ -34,13 +50,13 @@ def fast_compiling(body: Callable) -> Callable:
     def run(dynamic, static):
         return body(*eqx.combine(dynamic, static.tree))
 
-    compiled = {
-        backend: jax.jit(run, static_argnums=1, **options)
-        for backend, options in (
-            ("cpu", {"compiler_options": _COMPILER_OPTIONS}),
-            ("other", {}),
-        )
-    }
+    compiled = {}
+
+    def program(backend: str):
+        if backend not in compiled:
+            options = {"compiler_options": _cpu_options()} if backend == "cpu" else {}
+            compiled[backend] = jax.jit(run, static_argnums=1, **options)
+        return compiled[backend]
 
     def call(*args):
         dynamic, static = split(args)
@@ -51,7 +67,7 @@ def fast_compiling(body: Callable) -> Callable:
         logger = logging.getLogger("jax._src.callback")
         logger.addFilter(_quiet_callback)
         try:
-            return compiled[backend](dynamic, _Static(static))
+            return program(backend)(dynamic, _Static(static))
         except jax.errors.JaxRuntimeError as error:
             text = str(error)
             marker = "_EquinoxRuntimeError: "
