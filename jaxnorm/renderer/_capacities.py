@@ -7,13 +7,13 @@ from .._camera import Camera
 from .._io import Mesh
 from .._memory import check_memory, render_memory
 from ._antialias import count_pairs
+from ._buckets import capacity_bucket, padded_mesh
 from ._rasterize import (
     Capacities,
     camera_views,
     exact_counts,
     is_traced,
     rasterize_unchecked,
-    round_up,
     span_guess,
 )
 
@@ -37,8 +37,8 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     **Returns:**
 
-    `Capacities`, rounded up (by at most 12.5 %) so that similar scenes reuse the
-    compilation, with `near_clipping` on only if some triangle crosses the near plane.
+    `Capacities`, rounded up to powers of two so that similar scenes reuse the compilation,
+    with `near_clipping` on only if some triangle crosses the near plane.
     `antialias_pairs` is twice the pixel pairs that antialiasing examines in this view (an
     optimisation that moves the silhouettes keeps working), or `None` when the mesh has no
     edge topology.
@@ -66,12 +66,17 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
     # Inside an outer `jit` with a concrete (closed-over) mesh and camera, evaluate the
     # pre-pass now instead of staging it into the outer trace.
     with jax.ensure_compile_time_eval():
+        # The counting programs, like the render's, see the mesh padded to its size bucket.
+        num_faces, mesh = mesh.num_faces, padded_mesh(mesh)
         spans, fragments, longest, crossing = exact_counts(mesh, camera, cull)
         caps = Capacities(
-            round_up(spans, 256), round_up(fragments, 1024), round_up(longest, 8), crossing > 0
+            capacity_bucket(spans, 256),
+            capacity_bucket(fragments, 1024),
+            capacity_bucket(longest, 8),
+            crossing > 0,
         )
         check_memory(
-            f"A {camera.width}x{camera.height} render of {mesh.num_faces} faces "
+            f"A {camera.width}x{camera.height} render of {num_faces} faces "
             f"({fragments} fragments)",
             render_memory(camera.width, camera.height, mesh.num_faces, caps.spans, caps.fragments),
             "lower the image size or use a coarser mesh",
@@ -79,7 +84,7 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
         if mesh.opposite is not None and mesh.num_faces > 0:
             counting = _pair_count_capacities(mesh, camera, caps)
             pairs = max(int(_count_pairs(mesh, c, counting, cull)) for c in camera_views(camera))
-            caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * pairs, 256))
+            caps = caps._replace(antialias_pairs=capacity_bucket(_PAIR_HEADROOM * pairs, 256))
     return caps
 
 

@@ -8,7 +8,6 @@ triangle, the span and the pixel's span parameter `t`, the depth and the world p
 Normals and colours are computed afterwards, once per pixel (`pixel_normals`, `shade`).
 """
 
-import math
 from typing import Literal, NamedTuple
 
 import equinox as eqx
@@ -21,6 +20,7 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
+from ._buckets import capacity_bucket, padded_mesh
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -205,13 +205,6 @@ def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
     return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns)
 
 
-def round_up(n: int, minimum: int) -> int:
-    """Round up on a ladder of ratio 2^(1/8) so nearby scenes share one compilation."""
-    n = max(int(n), minimum)
-    step = 2 ** math.floor(math.log2(n) - 3)
-    return int(math.ceil(n / step) * step)
-
-
 def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, int]:
     """Spans, fragments, the longest span and the triangles crossing the near plane that the
     scene needs (the maximum over a camera batch)."""
@@ -230,7 +223,7 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
         counted = count_views(guess)
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
-            counted = count_views(round_up(spans, 256))
+            counted = count_views(capacity_bucket(spans, 256))
     spans, crossing, fragments, longest = (int(v) for v in counted.max(axis=0))
     return spans, fragments, longest, crossing
 
@@ -302,7 +295,8 @@ def rasterize(
     if not isinstance(camera, Camera):
         raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
     check_cull(cull)
-    return rasterize_unchecked(mesh, camera, checked_capacities(capacities), cull)
+    # Padded to its size bucket: meshes of similar sizes share the compiled program.
+    return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)
 
 
 @eqx.filter_jit

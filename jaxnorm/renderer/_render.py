@@ -25,6 +25,7 @@ from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
 from . import _raster
 from ._antialias import antialias_colour, check_topology
+from ._buckets import padded_mesh, padded_triangle_method
 from ._capacities import capacities as automatic_capacities
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
@@ -96,8 +97,7 @@ def _render(
     cull: str,
     caps: Capacities,
     antialias: bool,
-    check: bool,
-) -> RenderResult:
+) -> tuple[RenderResult, Bool[Array, " 3"]]:
     dtype = float_dtype(mesh, camera, lights, material)
     gbuffer = rasterize_unchecked(mesh, camera, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
@@ -115,34 +115,18 @@ def _render(
     else:
         num_pairs = jnp.zeros((), jnp.int32)
 
-    if check:
-        # Inside a transformation the wrapper cannot look at the values: check them here.
-        # The check is tied to the image through a cheap scalar dependency (`+ 0 * flag`),
-        # not by passing the big arrays through the check, which costs ~30 % of a render.
-        out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
-        overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
-        if any(m.recurrent for m in methods):
-            overflow = overflow | (gbuffer.longest_span > caps.span_length)
-        if antialias and caps.antialias_pairs is not None:
-            overflow = overflow | (num_pairs > caps.antialias_pairs)
-        crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
-        problem = jnp.stack([out_of_range, overflow, crossing])
-        flag = eqx.branched_error_if(
-            jnp.zeros((), dtype),
-            jnp.any(problem),
-            jnp.argmax(problem),
-            [
-                "Mesh faces index vertices out of range [0, V).",
-                "The scene needs more spans, fragments, span length or antialias pairs than "
-                "`capacities` gives; compute enough with jaxnorm.capacities(mesh, camera) "
-                "outside the transformation (it returns the exact counts, rounded up), or "
-                "render without transforms to get the counts in the error message.",
-                "A triangle crosses the near plane but `capacities.near_clipping` is False; "
-                "pass capacities with near_clipping=True.",
-            ],
-        )
-        colour = colour + 0 * flag
-    return RenderResult(
+    # What went wrong, as flags returned with the result: `render` raises outside the compiled
+    # program (a check inside it would be a host callback, which keeps the program out of
+    # JAX's persistent compilation cache).
+    out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
+    overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
+    if any(m.recurrent for m in methods):
+        overflow = overflow | (gbuffer.longest_span > caps.span_length)
+    if antialias and caps.antialias_pairs is not None:
+        overflow = overflow | (num_pairs > caps.antialias_pairs)
+    crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
+    problems = jnp.stack([out_of_range, overflow, crossing])
+    result = RenderResult(
         image=jnp.moveaxis(colour, 0, -1),
         coverage=covered,
         depth=gbuffer.depth,
@@ -154,6 +138,31 @@ def _render(
         num_crossing=gbuffer.num_crossing,
         num_antialias_pairs=num_pairs,
     )
+    return result, problems
+
+
+# The messages of `_render`'s problem flags, in their order.
+_PROBLEMS = (
+    "Mesh faces index vertices out of range [0, V).",
+    "The scene needs more spans, fragments, span length or antialias pairs than "
+    "`capacities` gives; compute enough with jaxnorm.capacities(mesh, camera) "
+    "outside the transformation (it returns the exact counts, rounded up), or "
+    "render without transforms to get the counts in the error message.",
+    "A triangle crosses the near plane but `capacities.near_clipping` is False; "
+    "pass capacities with near_clipping=True.",
+)
+
+
+@eqx.filter_jit
+def _checked(image: Float[Array, "H W 3"], problems: Bool[Array, " 3"]) -> Float[Array, "H W 3"]:
+    """`image`, with an equinox runtime error if a problem flag is set: the check of a traced
+    render (the values cannot be looked at outside). A small program of its own, so that the
+    render's program has no host callback; under an outer `jit` both are inlined there."""
+    flag = eqx.branched_error_if(
+        jnp.zeros((), image.dtype), jnp.any(problems), jnp.argmax(problems), list(_PROBLEMS)
+    )
+    # Tied to the image by a cheap scalar dependency, so that the check is not dropped.
+    return image + 0 * flag
 
 
 def render(
@@ -268,12 +277,16 @@ def render(
     else:
         capacities = checked_capacities(capacities)
     traced = is_traced((mesh, camera, lights, material, methods, triangle_method))
-    result = _render(
-        mesh, camera, lights, material, methods, triangle_method, shading, cull, capacities,
-        antialias, traced,
+    # Padded to its size bucket: meshes of similar sizes share the compiled program.
+    padded = padded_mesh(mesh)
+    result, problems = _render(
+        padded, camera, lights, material, methods,
+        padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, capacities,
+        antialias,
     )
-    if not traced:
-        _raise_on_overflow(result, capacities, methods, mesh, camera, cull, antialias)
+    if traced:
+        return eqx.tree_at(lambda r: r.image, result, _checked(result.image, problems))
+    _raise_on_overflow(result, capacities, methods, padded, camera, cull, antialias)
     return result
 
 

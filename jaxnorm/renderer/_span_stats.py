@@ -18,7 +18,8 @@ from .._io import Mesh
 from .._memory import check_memory, render_memory
 from .._numerics import cross, dot, norm, normalize_exact
 from . import _raster
-from ._rasterize import NORMAL, exact_span_count, float_dtype, is_traced, round_up, setup
+from ._buckets import capacity_bucket
+from ._rasterize import NORMAL, exact_span_count, float_dtype, is_traced, setup
 
 
 @dataclasses.dataclass(frozen=True)
@@ -106,7 +107,7 @@ def span_statistics(mesh: Mesh, camera: Camera, *, cull: str = "none") -> SpanSt
     # Only the span count is needed (the capacity `jaxnorm.capacities` would give the spans):
     # no fragment or antialiasing pre-pass.
     num_spans = exact_span_count(mesh, camera, cull)
-    span_capacity = round_up(num_spans, 256)
+    span_capacity = capacity_bucket(num_spans, 256)
     check_memory(
         f"The span statistics of a {camera.width}x{camera.height} view of {mesh.num_faces} "
         f"faces ({num_spans} spans)",
