@@ -23,7 +23,7 @@ _MIN_FACES = 1024
 _FACE_RATIO = 4
 
 
-def capacity_bucket(n: int, minimum: int) -> int:
+def round_up(n: int, minimum: int) -> int:
     """The power of two at least `n` and `minimum` (itself a power of two)."""
     return 1 << (max(int(n), minimum) - 1).bit_length()
 
@@ -38,7 +38,7 @@ def face_bucket(num_faces: int) -> int:
 
 def vertex_bucket(num_vertices: int) -> int:
     """The padded vertex count: a power of two (vertices cost little per program)."""
-    return capacity_bucket(num_vertices, 1024)
+    return round_up(num_vertices, 1024)
 
 
 def padded_mesh(mesh: Mesh) -> Mesh:

@@ -20,7 +20,7 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._buckets import capacity_bucket, padded_mesh
+from ._buckets import padded_mesh, round_up
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -223,7 +223,7 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
         counted = count_views(guess)
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
-            counted = count_views(capacity_bucket(spans, 256))
+            counted = count_views(round_up(spans, 256))
     spans, crossing, fragments, longest = (int(v) for v in counted.max(axis=0))
     return spans, fragments, longest, crossing
 
