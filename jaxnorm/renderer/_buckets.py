@@ -3,12 +3,9 @@
 XLA compiles one program per combination of static sizes: the mesh's face and vertex counts
 (array shapes) and the work-list capacities. Rounding each up to a coarse bucket makes the
 programs of one bucket shared by every scene that falls in it, at the price of the padding's
-work: capacities go to powers of two (at most 2x the work of a list, 1.4x on average), and
-meshes are padded to a face count on a ladder of ratio 4 (a program per 4x range of faces:
-the meshes of 1k-100k faces fall in four buckets) with degenerate faces that cover nothing.
+work: capacities, face and vertex counts go to powers of two (at most 2x the work of a
+list, 1.4x on average); meshes are padded with degenerate faces that cover nothing.
 """
-
-import math
 
 import equinox as eqx
 import jax
@@ -18,9 +15,9 @@ from jaxtyping import Array, Int
 
 from .._io import Mesh
 
-# Smallest padded face count (meshes below it share one program).
+# Smallest padded face and vertex counts (meshes below them share one program).
 _MIN_FACES = 1024
-_FACE_RATIO = 4
+_MIN_VERTICES = 1024
 
 
 def round_up(n: int, minimum: int) -> int:
@@ -29,16 +26,13 @@ def round_up(n: int, minimum: int) -> int:
 
 
 def face_bucket(num_faces: int) -> int:
-    """The padded face count of a mesh of `num_faces` faces: `1024 4^k` (0 stays 0)."""
-    if num_faces == 0:
-        return 0
-    steps = max(math.ceil(math.log(num_faces / _MIN_FACES, _FACE_RATIO) - 1e-12), 0)
-    return _MIN_FACES * _FACE_RATIO**steps
+    """The padded face count of a mesh of `num_faces` faces (0 stays 0)."""
+    return round_up(num_faces, _MIN_FACES) if num_faces else 0
 
 
 def vertex_bucket(num_vertices: int) -> int:
-    """The padded vertex count: a power of two (vertices cost little per program)."""
-    return round_up(num_vertices, 1024)
+    """The padded vertex count of a mesh of `num_vertices` vertices."""
+    return round_up(num_vertices, _MIN_VERTICES)
 
 
 def padded_mesh(mesh: Mesh) -> Mesh:

@@ -11,8 +11,8 @@ from ._buckets import padded_mesh
 from ._rasterize import (
     Capacities,
     camera_views,
+    check_scene,
     exact_counts,
-    is_traced,
     round_up,
 )
 
@@ -49,15 +49,10 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
     image = jax.jit(lambda m: jaxnorm.render(m, camera, light, capacities=caps).image)(mesh)
     ```
     """
-    if not isinstance(mesh, Mesh):
-        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
-    if not isinstance(camera, Camera):
-        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
-    if is_traced((mesh, camera)):
-        raise ValueError(
-            "capacities() needs concrete mesh and camera values; call it outside jit/vmap/grad "
-            "and pass the result to render(..., capacities=...)."
-        )
+    check_scene(
+        mesh, camera, concrete="capacities",
+        advice=" and pass the result to render(..., capacities=...)",
+    )
     # Inside an outer `jit` with a concrete (closed-over) mesh and camera, evaluate the
     # pre-pass now instead of staging it into the outer trace.
     with jax.ensure_compile_time_eval():

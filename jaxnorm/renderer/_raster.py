@@ -23,6 +23,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
+from .._camera import viewport
 from .._numerics import safe_divide
 
 # Channels of the per-corner data after projection: window x, y, z, then attributes.
@@ -205,11 +206,8 @@ def setup_triangles(
     w = clip[3]
     positive = valid[None] & (w > 0)
     inverse_w = jnp.where(positive, 1 / jnp.where(positive, w, 1), 0)
-    ndc = clip[:3] * inverse_w[None]
-    x = (ndc[0] + 1) * (width / 2)
-    y = (1 - ndc[1]) * (height / 2)
-    z = (ndc[2] + 1) / 2
-    data = jnp.concatenate([jnp.stack([x, y, z]), attributes], axis=0)  # (C, 3, P)
+    window = viewport(clip[:3] * inverse_w[None], width, height)
+    data = jnp.concatenate([jnp.stack(window), attributes], axis=0)  # (C, 3, P)
     finite = jnp.all(jnp.isfinite(data), axis=(0, 1))
     valid = valid & jnp.all(positive, axis=0) & finite
     data = jnp.where(valid[None, None], data, 0)

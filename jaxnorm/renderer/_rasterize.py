@@ -152,6 +152,24 @@ def is_traced(tree) -> bool:
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
 
 
+def check_scene(
+    mesh: Mesh, camera: Camera, *, concrete: str | None = None, advice: str = ""
+) -> None:
+    """Raise a `ValueError` naming the problem unless `mesh` is a `jaxnorm.Mesh` and `camera`
+    a `jaxnorm.Camera`; with `concrete` (the calling function's name), also when either is
+    traced (inside jit/vmap/grad), which that function cannot work with (`advice` ends the
+    message)."""
+    if not isinstance(mesh, Mesh):
+        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
+    if not isinstance(camera, Camera):
+        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    if concrete is not None and is_traced((mesh, camera)):
+        raise ValueError(
+            f"{concrete}() needs concrete mesh and camera values; call it outside "
+            f"jit/vmap/grad{advice}."
+        )
+
+
 def check_cull(cull: str) -> None:
     if cull not in ("none", "back", "front"):
         raise ValueError(f"Unknown cull mode {cull!r}; use 'none', 'back' or 'front'.")
@@ -186,14 +204,17 @@ def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = Tr
 
 
 # The counting pass runs first at a guessed span capacity, which depends only on the mesh's
-# face count and the image height: every view of a mesh at one image size shares that
-# program, and a second pass (at the exact capacity) is only needed when the guess is short.
-_SPAN_GUESS_LIMIT = 2**16
+# (padded) face count and the image height: every view of a mesh at one image size shares
+# that program, and a second pass (at the exact capacity, a power of two) is only needed when
+# the guess is short. 2^18 spans (about 20 MB of span tables, by `jaxnorm._memory`'s
+# estimate) hold the views of meshes up to 100k faces at 512^2 that the first-frame
+# benchmark renders.
+_SPAN_GUESS_LIMIT = 2**18
 
 
 def span_guess(mesh: Mesh, camera: Camera) -> int:
     """Two primitives per face (near clipping) of at most `height` rows each, capped."""
-    return max(min(2 * mesh.num_faces * camera.height, _SPAN_GUESS_LIMIT), 1)
+    return round_up(min(2 * mesh.num_faces * camera.height, _SPAN_GUESS_LIMIT), 1)
 
 
 @eqx.filter_jit
@@ -290,10 +311,7 @@ def rasterize(
     gbuffer = jaxnorm.rasterize(mesh, camera, jaxnorm.capacities(mesh, camera))
     ```
     """
-    if not isinstance(mesh, Mesh):
-        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
-    if not isinstance(camera, Camera):
-        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    check_scene(mesh, camera)
     check_cull(cull)
     # Padded to its size bucket: meshes of similar sizes share the compiled program.
     return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)

@@ -37,6 +37,7 @@ from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
     Capacities,
     check_cull,
+    check_scene,
     checked_capacities,
     exact_counts,
     float_dtype,
@@ -251,10 +252,7 @@ def render(
     result = jaxnorm.render(mesh, camera, jaxnorm.Light([2, 2, 3]), method=jaxnorm.Dichotomy())
     ```
     """
-    if not isinstance(mesh, Mesh):
-        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
-    if not isinstance(camera, Camera):
-        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    check_scene(mesh, camera)
     if isinstance(lights, Light):
         lights = (lights,)
     lights = tuple(lights)
@@ -287,12 +285,17 @@ def render(
     else:
         capacities = checked_capacities(capacities)
     traced = is_traced((mesh, camera, lights, material, methods, triangle_method))
-    # Padded to its size bucket: meshes of similar sizes share the compiled program.
+    # Padded to its size bucket, and without the capacities this render does not use: scenes
+    # of similar sizes share the compiled program.
     padded = padded_mesh(mesh)
+    used = capacities
+    if not any(m.recurrent for m in methods):
+        used = used._replace(span_length=1)
+    if rule is None or not rule.needs_capacity():
+        used = used._replace(antialias_pairs=None)
     result, problems = _render(
         padded, camera, lights, material, methods,
-        padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, capacities,
-        rule,
+        padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, used, rule,
     )
     if traced:
         return eqx.tree_at(lambda r: r.image, result, _checked(result.image, problems))

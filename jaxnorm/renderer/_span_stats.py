@@ -18,7 +18,7 @@ from .._io import Mesh
 from .._memory import check_memory, render_memory
 from .._numerics import cross, dot, norm, normalize_exact
 from . import _raster
-from ._rasterize import NORMAL, exact_span_count, float_dtype, is_traced, round_up, setup
+from ._rasterize import NORMAL, check_scene, exact_span_count, float_dtype, round_up, setup
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,16 +93,10 @@ def span_statistics(mesh: Mesh, camera: Camera, *, cull: str = "none") -> SpanSt
     jaxnorm.span_statistics(mesh, camera).summary()["pixel_weighted_mean_length"]
     ```
     """
-    if not isinstance(mesh, Mesh) or not isinstance(camera, Camera):
-        raise ValueError("span_statistics needs a jaxnorm.Mesh and a jaxnorm.Camera.")
+    check_scene(mesh, camera, concrete="span_statistics")
     if mesh.num_faces == 0:
         empty = np.zeros(0)
         return SpanStatistics(empty.astype(int), empty, empty.astype(int), 0)
-    if is_traced((mesh, camera)):
-        raise ValueError(
-            "span_statistics needs concrete mesh and camera values; call it outside "
-            "jit/vmap/grad."
-        )
     # Only the span count is needed (the capacity `jaxnorm.capacities` would give the spans):
     # no fragment or antialiasing pre-pass.
     num_spans = exact_span_count(mesh, camera, cull)

@@ -10,6 +10,7 @@ import textwrap
 
 import equinox as eqx
 import jax
+import jax.extend
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -263,25 +264,91 @@ def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
     cam = camera()
     result = jaxnorm.render(smooth_sphere, cam, lights())
     caps = jaxnorm.capacities(smooth_sphere, cam)
-    assert int(result.num_fragments) <= caps.fragments <= max(1.13 * int(result.num_fragments),
-                                                             1024)
+    # Powers of two (shared by similar scenes): at most twice the need.
+    assert int(result.num_fragments) <= caps.fragments <= max(2 * int(result.num_fragments), 1024)
     assert int(result.num_spans) <= caps.spans
 
 
 def test_capacities_of_other_views_reuse_the_counting_programs():
     # The pre-pass compiles per mesh shape and image size, not per view: an optimisation
     # that moves the camera or the mesh gets its capacities without compiling again.
-    source = trimesh.creation.uv_sphere(count=[6, 9])  # a mesh shape no other test uses
+    source = trimesh.creation.uv_sphere(count=[6, 9])
     mesh = jaxnorm.Mesh(source.vertices, source.faces)
     eyes = [(0.4, 0.6, 3.2), (2.5, 0.3, 1.5), (-0.2, -2.8, 1.0), (0.0, 0.0, 6.0)]
     light = lights()
     for k, eye in enumerate(eyes):
-        cam = camera(eye)
+        # An image size no earlier test renders (meshes are padded to shared size buckets).
+        cam = camera(eye, width=40, height=40)
         with compiles_recorded() as compiled:
             caps = jaxnorm.capacities(mesh, cam)
         assert (len(compiled) > 0) == (k == 0), (eye, compiled)
         result = jaxnorm.render(mesh, cam, light, capacities=caps)  # raises on an overflow
         assert 0 < int(result.num_antialias_pairs) <= caps.antialias_pairs
+
+
+def test_meshes_of_one_size_bucket_share_the_programs():
+    # Meshes are padded to power-of-two face and vertex counts and capacities are powers of
+    # two: a mesh of another size in the same buckets renders without compiling the render or
+    # its capacity pre-pass again.
+    cam = camera(width=40, height=40)
+    meshes = [sphere_of(count) for count in ([9, 11], [12, 14])]
+    assert meshes[0].num_faces != meshes[1].num_faces
+    caps = [jaxnorm.capacities(mesh, cam) for mesh in meshes]
+    assert caps[0] == caps[1], caps  # the premise: the scenes fall in the same buckets
+    render(meshes[0], cam, capacities=caps[0])
+    with compiles_recorded() as compiled:
+        jaxnorm.capacities(meshes[1], cam)
+        result = render(meshes[1], cam, capacities=caps[1])
+    names = ("_render", "_count", "count_crossings")
+    assert not any(name in message for message in compiled for name in names), compiled
+    # The padding changes nothing: the per-pixel reference of the mesh as it is.
+    expected = reference(meshes[1], cam)
+    assert expected["coverage"].sum() > 200
+    np.testing.assert_array_equal(np.asarray(result.triangle), expected["triangle"])
+    np.testing.assert_allclose(np.asarray(result.image), expected["image"], rtol=0, atol=1e-10)
+
+
+def sphere_of(count):
+    source = trimesh.creation.uv_sphere(count=count)
+    return jaxnorm.Mesh(source.vertices, source.faces, source.vertex_normals[source.faces])
+
+
+def test_render_programs_have_no_host_callbacks(smooth_sphere):
+    # A host callback keeps a program out of JAX's persistent compilation cache: the render's
+    # programs (forward and gradient) have none; a traced render checks its problem flags in
+    # a small program of its own (`_checked`), which has the callback.
+    cam = camera()
+    caps = jaxnorm.capacities(smooth_sphere, cam)
+
+    def loss(vertices):
+        mesh = smooth_sphere.with_vertices(vertices)
+        return jaxnorm.render(mesh, cam, lights(), capacities=caps).image.mean()
+
+    found = {"render": 0, "checked": 0, "render callbacks": 0, "checked callbacks": 0}
+
+    def callbacks(jaxpr) -> int:
+        count = 0
+        for eqn in jaxpr.eqns:
+            count += "callback" in eqn.primitive.name
+            for sub in jax.extend.core.jaxprs_in_params(eqn.params):
+                count += callbacks(sub)
+        return count
+
+    def walk(jaxpr):
+        for eqn in jaxpr.eqns:
+            name = str(eqn.params.get("name", ""))
+            for key in ("render", "checked"):
+                if f"_{key}" in name:
+                    found[key] += 1
+                    found[f"{key} callbacks"] += sum(
+                        callbacks(sub) for sub in jax.extend.core.jaxprs_in_params(eqn.params)
+                    )
+            for sub in jax.extend.core.jaxprs_in_params(eqn.params):
+                walk(sub)
+
+    walk(jax.make_jaxpr(jax.value_and_grad(loss))(smooth_sphere.vertices).jaxpr)
+    assert found["render"] > 0 and found["checked"] > 0, found
+    assert found["render callbacks"] == 0 and found["checked callbacks"] > 0, found
 
 
 def test_bad_input():
