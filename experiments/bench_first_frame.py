@@ -6,20 +6,25 @@ user sees. Three kinds of process, each repeated `--repeats` times, medians repo
 - `api`: `jaxnorm.render` of a smooth `icosphere:4` (5120 faces) at 512^2, then the first
   gradient of the mean image with respect to the vertex positions (the capacities computed
   once, as an optimisation loop does); the wall time of each, and the programs XLA compiled
-  during each with their compile seconds (`jax.monitoring`'s backend-compile events);
+  during each with their compile seconds (from jax's compile log, `jax_log_compiles`);
 - `cli`: `jaxnorm render MESH -o out.png` (the command's own entry point, in-process) on a
   5120-face sphere's OBJ file at the command's default 256^2, timed from after `import jax`
-  to the written file, plus the time of `import jax` itself;
+  to the written file, plus the time of `import jax` itself; then once more, as a second run
+  finds the command's persistent compilation cache (`JAXNORM_CACHE_DIR`, fresh per pair);
 - `api` again in two processes sharing a fresh persistent compilation cache
   (`jax_compilation_cache_dir`): the second process should compile nothing, every program a
   cache hit.
 
-Also: `--meshes` renders 10 meshes of 1k-100k faces in one process and counts the forward
+With `--baseline DIR`, every process is run for that source tree too, round by round
+between the two, and the table shows them side by side.
+
+Also: `--meshes` renders 10 meshes of 576-81920 faces in one process and counts the forward
 programs compiled (the capacities' buckets decide how many).
 
 Usage:
 
-    python experiments/bench_first_frame.py              # about 5 minutes on 2 busy cores
+    python experiments/bench_first_frame.py --baseline OLD --repeats 2 --meshes
+                                                         # about 30 minutes on 2 busy cores
     python experiments/bench_first_frame.py --smoke      # tiny sizes, one repeat
 
 Writes bench_first_frame.json and .md (`--smoke`: bench_first_frame_smoke.*) to `--out`.
@@ -156,16 +161,17 @@ def _many_meshes(log: _CompileLog) -> dict:
     }
 
 
-def run_child(mode, size, level, cache_dir=None, mesh_path="") -> dict:
-    # The children import the jaxnorm this process would import (found without importing it).
-    root = os.path.dirname(os.path.dirname(importlib.util.find_spec("jaxnorm").origin))
+def run_child(mode, size, level, root, cache_dir=None, mesh_path="", cli_cache="") -> dict:
+    """Run one measured process importing the jaxnorm found in folder `root` (`cli_cache`:
+    the command line's compilation cache folder, empty for none)."""
     args = [sys.executable, os.path.abspath(__file__), "--child", mode, "--child-size",
             str(size), "--child-level", str(level), "--child-mesh", mesh_path,
             "--child-root", root]
     if cache_dir:
         args += ["--child-cache", cache_dir]
     begin = time.perf_counter()
-    done = subprocess.run(args, capture_output=True, text=True, check=False)
+    env = {**os.environ, "JAXNORM_CACHE_DIR": cli_cache}
+    done = subprocess.run(args, capture_output=True, text=True, check=False, env=env)
     wall = time.perf_counter() - begin
     lines = [line for line in done.stdout.splitlines() if line.startswith("RESULT ")]
     if done.returncode != 0 or not lines:
@@ -179,10 +185,77 @@ def _medians(rows: list[dict]) -> dict:
     return {**rows[0], **{k: statistics.median(r[k] for r in rows) for k in numeric}}
 
 
+def measure(roots: dict[str, str], size: int, level: int, repeats: int, meshes: bool) -> dict:
+    """Every measurement for every source tree, the trees interleaved round by round (so that
+    the machine's load hits them alike); medians per tree."""
+    rows = {name: {"api": [], "cli": [], "cli_again": [], "cached": []} for name in roots}
+    with tempfile.TemporaryDirectory() as folder:
+        mesh_file = _mesh_file(folder)
+        for _ in range(repeats):
+            for name, root in roots.items():
+                rows[name]["api"].append(run_child("api", size, level, root))
+                cli_size = min(size, 256)
+                with tempfile.TemporaryDirectory() as cache:
+                    # The command's own persistent cache, fresh, then as a second run finds it.
+                    for kind in ("cli", "cli_again"):
+                        rows[name][kind].append(
+                            run_child("cli", cli_size, level, root, None, mesh_file, cache)
+                        )
+                with tempfile.TemporaryDirectory() as cache:
+                    run_child("api", size, level, root, cache)
+                    rows[name]["cached"].append(run_child("api", size, level, root, cache))
+    result = {name: {k: _medians(v) for k, v in kinds.items()} for name, kinds in rows.items()}
+    if meshes:
+        for name, root in roots.items():
+            result[name]["ten_meshes"] = run_child("meshes", 512, level, root)
+    return result
+
+
+def report_rows(result: dict) -> list[dict]:
+    """The table: one row per figure, one column per source tree."""
+    figures = [
+        ("first render: seconds", "api", "render_s"),
+        ("first render: programs compiled", "api", "render_programs"),
+        ("first render: compile seconds", "api", "render_compile_s"),
+        ("first gradient: seconds", "api", "grad_s"),
+        ("first gradient: programs compiled", "api", "grad_programs"),
+        ("first gradient: compile seconds", "api", "grad_compile_s"),
+        ("`jaxnorm render` after import jax: seconds", "cli", "cli_s"),
+        ("`jaxnorm render`: programs compiled", "cli", "cli_programs"),
+        ("`import jax`: seconds", "cli", "import_jax_s"),
+        ("`jaxnorm render` run again (its cache): seconds after import jax", "cli_again",
+         "cli_s"),
+        ("`jaxnorm render` run again: programs compiled (not from cache)", "cli_again",
+         "cli_programs"),
+        ("2nd process, persistent cache: first render seconds", "cached", "render_s"),
+        ("2nd process: render programs compiled (not from cache)", "cached", "render_programs"),
+        ("2nd process: first gradient seconds", "cached", "grad_s"),
+        ("2nd process: gradient programs compiled (not from cache)", "cached", "grad_programs"),
+        ("10 meshes of 1k-82k faces at 512^2: forward programs", "ten_meshes",
+         "forward_programs"),
+        ("10 meshes: all programs compiled", "ten_meshes", "all_programs"),
+        ("10 meshes: seconds", "ten_meshes", "seconds"),
+    ]
+    rows = []
+    for label, kind, key in figures:
+        row = {"": label}
+        for name, kinds in result.items():
+            row[name] = kinds.get(kind, {}).get(key, "")
+        rows.append(row)
+    return rows
+
+
 def main(argv=None):
     p = parser(__doc__.split("\n\n")[0])
     p.add_argument("--repeats", type=int, default=3, help="fresh processes per measurement")
     p.add_argument("--meshes", action="store_true", help="also the 10-mesh compile count")
+    p.add_argument(
+        "--baseline",
+        default=None,
+        metavar="DIR",
+        help="a source tree holding another jaxnorm (e.g. a git worktree of an older commit), "
+        "measured side by side with this one",
+    )
     p.add_argument("--child", default=None, help=argparse_hidden())
     p.add_argument("--child-size", type=int, default=512, help=argparse_hidden())
     p.add_argument("--child-level", type=int, default=4, help=argparse_hidden())
@@ -198,39 +271,24 @@ def main(argv=None):
 
     size, level = (64, 2) if args.smoke else (512, 4)
     repeats = 1 if args.smoke else args.repeats
-    api = _medians([run_child("api", size, level) for _ in range(repeats)])
-    with tempfile.TemporaryDirectory() as folder:
-        mesh_file = _mesh_file(folder)
-        cli = _medians([run_child("cli", 32 if args.smoke else 256, level, None, mesh_file)
-                        for _ in range(repeats)])
-    cached = []
-    for _ in range(repeats):
-        with tempfile.TemporaryDirectory() as cache:
-            run_child("api", size, level, cache)
-            cached.append(run_child("api", size, level, cache))
-    cached = _medians(cached)
+    # The jaxnorm this process would import (found without importing it), and the baseline.
+    here = os.path.dirname(os.path.dirname(importlib.util.find_spec("jaxnorm").origin))
+    roots = {"this tree": here}
+    if args.baseline:
+        roots = {"baseline": os.path.abspath(args.baseline), **roots}
+    result = measure(roots, size, level, repeats, args.meshes and not args.smoke)
     payload = {"machine": machine_info(), "repeats": repeats, "size": size, "level": level,
-               "api": api, "cli": cli, "second_process_with_cache": cached}
-    if args.meshes and not args.smoke:
-        payload["ten_meshes"] = run_child("meshes", 512, level)
+               "roots": roots, "results": result}
     out = prepare_out(args.out)
     name = "bench_first_frame_smoke" if args.smoke else "bench_first_frame"
     write_json(os.path.join(out, f"{name}.json"), payload)
-    columns = ["", "seconds", "programs compiled", "compile s", "cached: seconds",
-               "cached: programs compiled"]
-    rows = [
-        ("first render", api["render_s"], api["render_programs"], api["render_compile_s"],
-         cached["render_s"], cached["render_programs"]),
-        ("first gradient", api["grad_s"], api["grad_programs"], api["grad_compile_s"],
-         cached["grad_s"], cached["grad_programs"]),
-        ("`jaxnorm render` after import jax", cli["cli_s"], cli["cli_programs"],
-         cli["cli_compile_s"],
-         "", ""),
-    ]
-    table = markdown_table([dict(zip(columns, row)) for row in rows], columns, digits=3)
-    write_markdown(os.path.join(out, f"{name}.md"), "Renderer first-frame latency",
-                   [("medians of fresh processes", table)])
-    print(json.dumps(payload, indent=1))
+    table = markdown_table(report_rows(result), ["", *roots], digits=3)
+    write_markdown(
+        os.path.join(out, f"{name}.md"),
+        "Renderer first-frame latency",
+        [(f"medians of {repeats} fresh processes each, {size}^2, icosphere:{level}", table)],
+    )
+    print(table)
 
 
 def argparse_hidden():

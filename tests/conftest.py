@@ -45,6 +45,10 @@ if os.environ.get("JAXNORM_TEST_XLA_DEFAULTS") != "1" and _FLAGS_CHOSEN not in o
     os.environ["XLA_FLAGS"] = " ".join([os.environ.get("XLA_FLAGS", ""), *flags]).strip()
     os.environ[_FLAGS_CHOSEN] = "1"
 
+# The command line keeps compiled programs in a persistent cache under the user's home: not
+# for the suite's in-process runs (inherited by the subprocesses tests start).
+os.environ.setdefault("JAXNORM_CACHE_DIR", "")
+
 import jax  # noqa: E402
 import pytest  # noqa: E402
 

@@ -11,6 +11,12 @@ a `ValueError` for problems found by the command-line layer itself) with a one-l
 errors found by `argparse` follow the same format. Anything else is a bug in jaxnorm: it is
 reported on one line as an internal error with exit status 1 (set `JAXNORM_TRACEBACK=1` to see
 the traceback).
+
+Compiled programs are kept between runs in JAX's persistent compilation cache, in
+`$JAXNORM_CACHE_DIR` (default `$XDG_CACHE_HOME/jaxnorm/xla`, else `~/.cache/jaxnorm/xla`), so
+that a second run of a command on a scene of a similar size compiles nothing; an empty
+`JAXNORM_CACHE_DIR=` turns it off, and a cache folder already configured for JAX (for example
+`JAX_COMPILATION_CACHE_DIR`) is left as it is.
 """
 
 import argparse
@@ -66,12 +72,34 @@ def _describe(error: BaseException) -> str:
     return one_line(error) or type(error).__name__
 
 
+CACHE_ENV = "JAXNORM_CACHE_DIR"
+
+
+def use_compilation_cache() -> None:
+    """Point JAX's persistent compilation cache at the command line's cache folder (see the
+    module notes), unless it is turned off or JAX already has one."""
+    folder = os.environ.get(CACHE_ENV)
+    if folder == "":
+        return
+    if folder is None:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        folder = os.path.join(base, "jaxnorm", "xla")
+    import jax
+
+    if jax.config.jax_compilation_cache_dir:
+        return
+    jax.config.update("jax_compilation_cache_dir", folder)
+    # Every program of a command: a render's small programs add up to seconds too.
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the `jaxnorm` command line; returns the exit status (0 success, 2 bad input or
     environment, 1 internal error, 130 interrupted)."""
     args = build_parser().parse_args(argv)
     prefix = f"jaxnorm {args.command}: error:"
     try:
+        use_compilation_cache()
         return int(args.func(args) or 0)
     except (ValueError, OSError, MemoryError) as error:
         print(f"{prefix} {_describe(error)}", file=sys.stderr)
