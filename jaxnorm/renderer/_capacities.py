@@ -1,6 +1,5 @@
 """`jaxnorm.capacities`: the static work-list sizes a scene needs, by an eager pre-pass."""
 
-import equinox as eqx
 import jax
 
 from .._camera import Camera
@@ -10,7 +9,6 @@ from ._antialias import count_crossings
 from ._buckets import padded_mesh
 from ._rasterize import (
     Capacities,
-    camera_views,
     check_scene,
     exact_counts,
     round_up,
@@ -58,7 +56,9 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
     with jax.ensure_compile_time_eval():
         # The counting programs, like the render's, see the mesh padded to its size bucket.
         num_faces, mesh = mesh.num_faces, padded_mesh(mesh)
-        spans, fragments, longest, crossing = exact_counts(mesh, camera, cull)
+        # The silhouette crossings (antialiasing's work list) in the same program.
+        walk = count_crossings if mesh.opposite is not None else None
+        spans, fragments, longest, crossing, crossings = exact_counts(mesh, camera, cull, walk)
         caps = Capacities(
             round_up(spans, 256), round_up(fragments, 1024), round_up(longest, 8), crossing > 0
         )
@@ -68,12 +68,6 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             render_memory(camera.width, camera.height, mesh.num_faces, caps.spans, caps.fragments),
             "lower the image size or use a coarser mesh",
         )
-        if mesh.opposite is not None and mesh.num_faces > 0:
-            crossings = max(int(_count_crossings(mesh, c)) for c in camera_views(camera))
+        if walk is not None and mesh.num_faces > 0:
             caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * crossings, 256))
     return caps
-
-
-# The crossing count needs the geometry only (no rasterisation): one small program per
-# mesh shape and image size.
-_count_crossings = eqx.filter_jit(count_crossings)

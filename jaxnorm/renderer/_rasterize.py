@@ -218,24 +218,32 @@ def span_guess(mesh: Mesh, camera: Camera) -> int:
 
 
 @eqx.filter_jit
-def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
-    """`(spans, crossing, fragments, longest)`: `spans` (the total the scene needs) and
-    `crossing` are exact at any capacity; the fragment counts only when `spans` fits."""
+def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int, also):
+    """`(spans, crossing, fragments, longest, also)`: `spans` (the total the scene needs) and
+    `crossing` are exact at any capacity; the fragment counts only when `spans` fits; `also`
+    is `also(mesh, camera)` (0 for `None`), counted in the same program."""
     prims, _, crossing = setup(mesh, camera, cull, float_dtype(mesh, camera))
     spans, total = _raster.make_spans(prims, span_capacity, camera.width)
-    return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns)
+    extra = jnp.zeros((), jnp.int32) if also is None else also(mesh, camera)
+    return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns), extra
 
 
-def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, int]:
+def exact_counts(
+    mesh: Mesh, camera: Camera, cull: str, also=None
+) -> tuple[int, int, int, int, int]:
     """Spans, fragments, the longest span and the triangles crossing the near plane that the
-    scene needs (the maximum over a camera batch)."""
+    scene needs (the maximum over a camera batch), and the maximum of `also(mesh, camera)`
+    (an int32 count of the scene, such as the antialias work list; 0 for `None`), computed
+    in the same program: a first frame compiles one counting program, not two."""
     if mesh.num_faces == 0:
-        return 0, 0, 0, 0
+        return 0, 0, 0, 0, 0
     views = camera_views(camera)
 
     def count_views(span_capacity: int) -> np.ndarray:
-        """`(views, 4)` the counts of every view at `span_capacity`."""
-        return np.array([[int(v) for v in _count(mesh, c, cull, span_capacity)] for c in views])
+        """`(views, 5)` the counts of every view at `span_capacity`."""
+        return np.array(
+            [[int(v) for v in _count(mesh, c, cull, span_capacity, also)] for c in views]
+        )
 
     # Always in this context (which `capacities` needs inside an outer `jit`): a compiled
     # program is cached per context, so every caller then shares the same programs.
@@ -245,8 +253,8 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
             counted = count_views(round_up(spans, 256))
-    spans, crossing, fragments, longest = (int(v) for v in counted.max(axis=0))
-    return spans, fragments, longest, crossing
+    spans, crossing, fragments, longest, extra = (int(v) for v in counted.max(axis=0))
+    return spans, fragments, longest, crossing, extra
 
 
 def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
@@ -254,7 +262,7 @@ def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
     if mesh.num_faces == 0:
         return 0
     with jax.ensure_compile_time_eval():  # the context of `exact_counts`: the same program
-        return int(_count(mesh, camera, cull, span_guess(mesh, camera))[0])
+        return int(_count(mesh, camera, cull, span_guess(mesh, camera), None)[0])
 
 
 def camera_views(camera: Camera) -> list[Camera]:
@@ -301,7 +309,9 @@ def rasterize(
     a centre on an edge follows the top-left rule; attributes are linear in screen space
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
-    non-finite triangles cover nothing.
+    non-finite triangles cover nothing. The compiled program sees the mesh padded to
+    power-of-two face and vertex counts (zero-area faces after the real ones, which change
+    nothing in the result), so that meshes of similar sizes share it.
 
     **Example:**
 

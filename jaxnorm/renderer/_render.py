@@ -29,6 +29,7 @@ from ._antialias import (
     antialias_colour,
     check_rule,
     check_topology,
+    count_crossings,
     walk_capacity,
 )
 from ._buckets import padded_mesh, padded_triangle_method
@@ -104,7 +105,7 @@ def _render(
     cull: str,
     caps: Capacities,
     antialias: AbstractSilhouetteRule | None,
-) -> tuple[RenderResult, Bool[Array, " 3"]]:
+) -> tuple[RenderResult, Bool[Array, " 2"]]:
     dtype = float_dtype(mesh, camera, lights, material)
     gbuffer = rasterize_unchecked(mesh, camera, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
@@ -127,7 +128,6 @@ def _render(
     # What went wrong, as flags returned with the result: `render` raises outside the compiled
     # program (a check inside it would be a host callback, which keeps the program out of
     # JAX's persistent compilation cache).
-    out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
     overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
     if any(m.recurrent for m in methods):
         overflow = overflow | (gbuffer.longest_span > caps.span_length)
@@ -135,7 +135,7 @@ def _render(
         pairs = walk_capacity(caps.antialias_pairs, camera.height, camera.width)
         overflow = overflow | (num_pairs > pairs)
     crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
-    problems = jnp.stack([out_of_range, overflow, crossing])
+    problems = jnp.stack([overflow, crossing])
     result = RenderResult(
         image=jnp.moveaxis(colour, 0, -1),
         coverage=covered,
@@ -164,10 +164,19 @@ _PROBLEMS = (
 
 
 @eqx.filter_jit
-def _checked(image: Float[Array, "H W 3"], problems: Bool[Array, " 3"]) -> Float[Array, "H W 3"]:
-    """`image`, with an equinox runtime error if a problem flag is set: the check of a traced
-    render (the values cannot be looked at outside). A small program of its own, so that the
-    render's program has no host callback; under an outer `jit` both are inlined there."""
+def _checked(
+    image: Float[Array, "H W 3"],
+    faces: Int[Array, "F 3"],
+    num_vertices: int,
+    problems: Bool[Array, " 2"],
+) -> Float[Array, "H W 3"]:
+    """`image`, with an equinox runtime error if `faces` index vertices out of range or a
+    problem flag of `_render` is set: the check of a traced render (the values cannot be
+    looked at outside). A small program of its own, so that the render's program has no
+    host callback; under an outer `jit` both are inlined there. (The faces are checked
+    against the mesh's own vertices, not the padded ones.)"""
+    out_of_range = jnp.any((faces < 0) | (faces >= num_vertices))
+    problems = jnp.concatenate([out_of_range[None], problems])
     flag = eqx.branched_error_if(
         jnp.zeros((), image.dtype), jnp.any(problems), jnp.argmax(problems), list(_PROBLEMS)
     )
@@ -298,7 +307,8 @@ def render(
         padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, used, rule,
     )
     if traced:
-        return eqx.tree_at(lambda r: r.image, result, _checked(result.image, problems))
+        image = _checked(result.image, mesh.faces, mesh.vertices.shape[0], problems)
+        return eqx.tree_at(lambda r: r.image, result, image)
     _raise_on_overflow(result, capacities, methods, padded, camera, cull, rule)
     return result
 
@@ -318,7 +328,9 @@ def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule) ->
         or (recurrent and needed[2] > capacities.span_length)
     ):
         if needed[0] > capacities.spans:  # the fragment count is then incomplete
-            needed = exact_counts(mesh, camera, cull)[:3]
+            # (With the crossing count, as `capacities` counts: the same program.)
+            walk = count_crossings if mesh.opposite is not None else None
+            needed = exact_counts(mesh, camera, cull, walk)[:3]
         raise ValueError(
             f"The scene needs {needed[0]} spans, {needed[1]} fragments and spans up to "
             f"{needed[2]} pixels long, more than the capacities {tuple(capacities)} "
