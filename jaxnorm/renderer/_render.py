@@ -151,7 +151,7 @@ def _render(
     return result, problems
 
 
-# The messages of `_render`'s problem flags, in their order.
+# The messages of `_checked`'s problems, in their order: face indices, then `_render`'s flags.
 _PROBLEMS = (
     "Mesh faces index vertices out of range [0, V).",
     "The scene needs more spans, fragments, span length or antialias pairs than "
