@@ -7,6 +7,8 @@ work: capacities, face and vertex counts go to powers of two (at most 2x the wor
 list, 1.4x on average); meshes are padded with degenerate faces that cover nothing.
 """
 
+import functools
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -50,28 +52,40 @@ def padded_mesh(mesh: Mesh) -> Mesh:
     if extra_faces == 0 and extra_vertices == 0:
         return mesh
 
-    def pad(array, extra, value=None):
-        if extra == 0:
-            return array
-        # Concrete arrays are padded on the host: eager jnp operations would compile a small
-        # program for every new shape.
-        xp = jnp if isinstance(array, jax.core.Tracer) else np
-        array = array if xp is jnp else np.asarray(array)
-        fill = array[:1] if value is None else xp.full((1,) + array.shape[1:], value, array.dtype)
-        padded = xp.concatenate([array, xp.broadcast_to(fill, (extra,) + array.shape[1:])])
-        return jnp.asarray(padded)
-
-    fields = [
-        pad(mesh.vertices, extra_vertices),
-        pad(mesh.faces, extra_faces, 0),
-        pad(mesh.normals, extra_faces),
+    arrays = [mesh.vertices, mesh.faces, mesh.normals]
+    plan = [(extra_vertices, None), (extra_faces, 0), (extra_faces, None)]
+    if mesh.opposite is not None:
+        arrays.append(mesh.opposite)
+        plan.append((extra_faces, -1))
+    # Concrete arrays are padded on the host, traced ones in one small program: eager jnp
+    # operations (under `jax.grad` of an un-jitted loss) would each compile a program.
+    traced = [k for k, array in enumerate(arrays) if isinstance(array, jax.core.Tracer)]
+    padded = [
+        array if k in traced else jnp.asarray(_pad(np, np.asarray(array), *rows))
+        for k, (array, rows) in enumerate(zip(arrays, plan))
     ]
+    if traced:
+        done = _pad_traced(tuple(arrays[k] for k in traced), tuple(plan[k] for k in traced))
+        for k, array in zip(traced, done):
+            padded[k] = array
     if mesh.opposite is None:
-        return eqx.tree_at(lambda m: (m.vertices, m.faces, m.normals), mesh, tuple(fields))
-    fields.append(pad(mesh.opposite, extra_faces, -1))
+        return eqx.tree_at(lambda m: (m.vertices, m.faces, m.normals), mesh, tuple(padded))
     return eqx.tree_at(
-        lambda m: (m.vertices, m.faces, m.normals, m.opposite), mesh, tuple(fields)
+        lambda m: (m.vertices, m.faces, m.normals, m.opposite), mesh, tuple(padded)
     )
+
+
+def _pad(xp, array, extra: int, value):
+    """`array` with `extra` rows appended: copies of its first row, or `value`."""
+    if extra == 0:
+        return array
+    fill = array[:1] if value is None else xp.full((1,) + array.shape[1:], value, array.dtype)
+    return xp.concatenate([array, xp.broadcast_to(fill, (extra,) + array.shape[1:])])
+
+
+@functools.partial(jax.jit, static_argnums=1)
+def _pad_traced(arrays: tuple, plan: tuple) -> tuple:
+    return tuple(_pad(jnp, array, *rows) for array, rows in zip(arrays, plan))
 
 
 def padded_triangle_method(
@@ -83,6 +97,6 @@ def padded_triangle_method(
     extra = face_bucket(num_faces) - num_faces
     if extra == 0:
         return triangle_method
-    xp = jnp if isinstance(triangle_method, jax.core.Tracer) else np
-    triangle_method = triangle_method if xp is jnp else np.asarray(triangle_method)
-    return jnp.asarray(xp.concatenate([triangle_method, xp.zeros(extra, triangle_method.dtype)]))
+    if isinstance(triangle_method, jax.core.Tracer):
+        return _pad_traced((triangle_method,), ((extra, 0),))[0]
+    return jnp.asarray(_pad(np, np.asarray(triangle_method), extra, 0))
