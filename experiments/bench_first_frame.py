@@ -231,7 +231,7 @@ def report_rows(result: dict) -> list[dict]:
         ("2nd process: render programs compiled (not from cache)", "cached", "render_programs"),
         ("2nd process: first gradient seconds", "cached", "grad_s"),
         ("2nd process: gradient programs compiled (not from cache)", "cached", "grad_programs"),
-        ("10 meshes of 1k-82k faces at 512^2: forward programs", "ten_meshes",
+        ("10 meshes of 576-81920 faces at 512^2: forward programs", "ten_meshes",
          "forward_programs"),
         ("10 meshes: all programs compiled", "ten_meshes", "all_programs"),
         ("10 meshes: seconds", "ten_meshes", "seconds"),
