@@ -3,8 +3,10 @@
 XLA compiles one program per combination of static sizes: the mesh's face and vertex counts
 (array shapes) and the work-list capacities. Rounding each up to a coarse bucket makes the
 programs of one bucket shared by every scene that falls in it, at the price of the padding's
-work: capacities, face and vertex counts go to powers of two (at most 2x the work of a
-list, 1.4x on average); meshes are padded with degenerate faces that cover nothing.
+work: capacities, face and vertex counts are rounded up on a ladder of four steps per octave
+(`4, 5, 6, 7 x 2^k`: at most 25 % more work in each list, which powers of two would raise to
+100 %, noticeable where the per-face work dominates, at high face counts); meshes are padded
+with degenerate faces that cover nothing.
 """
 
 import functools
@@ -23,8 +25,11 @@ _MIN_VERTICES = 1024
 
 
 def round_up(n: int, minimum: int) -> int:
-    """The power of two at least `n` and `minimum` (itself a power of two)."""
-    return 1 << (max(int(n), minimum) - 1).bit_length()
+    """`n` (at least `minimum`, a power of two) rounded up on a ladder of four steps per
+    octave: `4, 5, 6, 7 x 2^k` (by at most 25 %)."""
+    n = max(int(n), minimum)
+    step = 1 << max(n.bit_length() - 3, 0)
+    return -(-n // step) * step
 
 
 def face_bucket(num_faces: int) -> int:

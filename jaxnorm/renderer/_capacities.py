@@ -30,7 +30,8 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     **Returns:**
 
-    `Capacities`, rounded up to powers of two so that similar scenes reuse the compilation,
+    `Capacities`, rounded up (by at most 25 %, on a ladder of four steps per octave) so that
+    similar scenes reuse the compilation,
     with `near_clipping` on only if some triangle crosses the near plane.
     `antialias_pairs` is twice the crossings of silhouette edges with pixel centre lines
     that antialiasing examines in this view (an optimisation that moves the silhouettes

@@ -205,7 +205,7 @@ def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = Tr
 
 # The counting pass runs first at a guessed span capacity, which depends only on the mesh's
 # (padded) face count and the image height: every view of a mesh at one image size shares
-# that program, and a second pass (at the exact capacity, a power of two) is only needed when
+# that program, and a second pass (at the exact capacity, rounded up) is only needed when
 # the guess is short. 2^18 spans (about 20 MB of span tables, by `jaxnorm._memory`'s
 # estimate) hold the views of meshes up to 100k faces at 512^2 that the first-frame
 # benchmark renders.
@@ -310,8 +310,8 @@ def rasterize(
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
     non-finite triangles cover nothing. The compiled program sees the mesh padded to
-    power-of-two face and vertex counts (zero-area faces after the real ones, which change
-    nothing in the result), so that meshes of similar sizes share it.
+    coarse face and vertex counts (by at most 25 %; zero-area faces after the real ones,
+    which change nothing in the result), so that meshes of similar sizes share it.
 
     **Example:**
 

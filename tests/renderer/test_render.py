@@ -264,8 +264,9 @@ def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
     cam = camera()
     result = jaxnorm.render(smooth_sphere, cam, lights())
     caps = jaxnorm.capacities(smooth_sphere, cam)
-    # Powers of two (shared by similar scenes): at most twice the need.
-    assert int(result.num_fragments) <= caps.fragments <= max(2 * int(result.num_fragments), 1024)
+    # Four steps per octave (shared by similar scenes): at most 25 % above the need.
+    assert int(result.num_fragments) <= caps.fragments <= max(1.25 * int(result.num_fragments),
+                                                             1024)
     assert int(result.num_spans) <= caps.spans
 
 
@@ -287,11 +288,11 @@ def test_capacities_of_other_views_reuse_the_counting_programs():
 
 
 def test_meshes_of_one_size_bucket_share_the_programs():
-    # Meshes are padded to power-of-two face and vertex counts and capacities are powers of
-    # two: a mesh of another size in the same buckets renders without compiling the render or
-    # its capacity pre-pass again.
+    # Meshes are padded to coarse face and vertex counts and capacities are rounded up
+    # coarsely: a mesh of another size in the same buckets renders without compiling the
+    # render or its capacity pre-pass again.
     cam = camera(width=40, height=40)
-    meshes = [sphere_of(count) for count in ([9, 11], [12, 14])]
+    meshes = [sphere_of(count) for count in ([12, 14], [13, 14])]
     assert meshes[0].num_faces != meshes[1].num_faces
     caps = [jaxnorm.capacities(mesh, cam) for mesh in meshes]
     assert caps[0] == caps[1], caps  # the premise: the scenes fall in the same buckets
