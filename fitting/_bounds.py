@@ -20,10 +20,11 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._chebyshev import from_unit
-from ._checks import check_coefficients, check_domain
+from ._checks import check_coefficients, check_domain, float64_dtype
+from ._compile import fast_compiling
 from ._expr import Expr
 from ._extrema import maximise_sampled
-from ._format_error import format_error
+from ._format_error import FormatEvaluation, format_error
 from ._formats import Float32
 from ._interval import Interval, Taylor1
 from ._polynomial import horner
@@ -44,8 +45,7 @@ class ErrorBounds(AbstractResult):
     argmax_rel: Float[Array, ""]
 
 
-@eqx.filter_jit
-def _error_bounds_jit(fn, coefficients, a, b, num_samples, num_peaks):
+def _error_bounds_body(fn, coefficients, a, b, num_samples, num_peaks):
     def abs_error(t):
         x = from_unit(t, a, b)
         return jnp.abs(fn(x) - horner(coefficients, x))
@@ -66,6 +66,9 @@ def _error_bounds_jit(fn, coefficients, a, b, num_samples, num_peaks):
     return ErrorBounds(e_abs, x_abs, e_rel, x_rel)
 
 
+_error_bounds_jit = fast_compiling(_error_bounds_body)
+
+
 def error_bounds(
     fn: Callable,
     coefficients: Float[ArrayLike, " n"],
@@ -78,7 +81,7 @@ def error_bounds(
     """Maximum absolute and relative error of `p = horner(coefficients, .)` against `fn` on
     `[a, b]`, found by sampling `num_samples` equispaced points and refining the `num_peaks`
     largest local maxima of the sampled error by bisection on the sign of its derivative
-    (`optimistix.Bisection`). Computed in float64 when x64 is enabled.
+    (`optimistix.Bisection`). Computed in float64.
 
     This is a found maximum (never above the true one, up to rounding); for a guarantee use
     `certified_bound`. Raises `ValueError` if `fn` is not finite on a 1025-point grid of
@@ -99,7 +102,7 @@ def error_bounds(
     c = check_coefficients(coefficients)
     if num_samples < 3 or num_peaks < 1:
         raise ValueError("`num_samples` must be >= 3 and `num_peaks` >= 1.")
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     grid = jnp.linspace(a, b, 1025, dtype=dtype)
     f = jnp.asarray(fn(grid))
     if not bool(jnp.all(jnp.isfinite(f))):
@@ -133,6 +136,13 @@ class CertifiedBound(AbstractResult):
     libm_functions: tuple[str, ...] = eqx.field(static=True)
 
 
+# Adaptive refinement of `certified_bound`: split cells whose bound exceeds the largest error
+# found at a midpoint by this factor, for at most this many rounds and cells.
+_SLACK = 1.0001
+_MAX_ROUNDS = 48
+_MAX_CELLS = 2**17
+
+
 def certified_bound(
     expr: Expr | str,
     coefficients: Float[ArrayLike, " n"],
@@ -158,8 +168,11 @@ def certified_bound(
     formula and on Horner's form of `p`. Every interval operation rounds outward, so each
     enclosure contains the exact real value (the only assumption: libm accuracy, see
     `CertifiedBound.libm_functions`). The bound is the maximum over cells of the right-hand
-    side, computed with upward rounding. Relative: `|e(x)| / |f(x)| <= (that cell's bound) /
-    min |F(X_k)|`. The overestimate is `O(max|e''| r^2)`, negligible for thousands of cells.
+    side, computed with upward rounding; cells whose bound exceeds the largest error found
+    at a midpoint by more than 0.01 % are bisected (at most 48 rounds, 2^17 cells), which
+    keeps the relative bound tight next to a zero of `f`. Relative: `|e(x)| / |f(x)| <=
+    (that cell's bound) / min |F(X_k)|`. The overestimate is `O(max|e''| r^2)`, negligible for
+    thousands of cells.
     If `f` is undefined somewhere on a cell (sqrt of a negative, division by 0), the enclosure
     is `[-inf, inf]` and the bound is `inf`: never a silently finite number.
 
@@ -191,10 +204,6 @@ def certified_bound(
     edges[0], edges[-1] = lo_end, hi_end
     edges = np.maximum.accumulate(edges)
     cell_lo, cell_hi = edges[:-1], edges[1:]
-    mid = 0.5 * (cell_lo + cell_hi)
-    mid = np.clip(mid, cell_lo, cell_hi)
-    radius = np.maximum(mid - cell_lo, cell_hi - mid)
-    radius = np.nextafter(radius, np.inf)
 
     def polynomial(x: Taylor1) -> Taylor1:
         out = Taylor1.constant(Interval.real(np.full_like(x.value.lo, c[-1])))
@@ -202,18 +211,52 @@ def certified_bound(
             out = out * x + Taylor1.constant(Interval.real(np.full_like(x.value.lo, coefficient)))
         return out
 
-    with np.errstate(all="ignore"):
-        at_mid = Taylor1.variable(Interval.point(mid))
-        on_cell = Taylor1.variable(Interval(cell_lo, cell_hi))
-        e_mid = (expr.taylor1(at_mid) - polynomial(at_mid)).value
-        f_cell = expr.taylor1(on_cell).value
-        e_slope = (expr.taylor1(on_cell) - polynomial(on_cell)).derivative
-        bound = np.nextafter(
-            e_mid.magnitude() + np.nextafter(e_slope.magnitude() * radius, np.inf), np.inf
+    def cells(lo, hi):
+        """Per cell: the abs bound, the rel bound, and the error and |f| at its midpoint
+        (estimates of the true maxima, to decide where to split)."""
+        mid = np.clip(0.5 * (lo + hi), lo, hi)
+        radius = np.nextafter(np.maximum(mid - lo, hi - mid), np.inf)
+        with np.errstate(all="ignore"):
+            at_mid = Taylor1.variable(Interval.point(mid))
+            on_cell = Taylor1.variable(Interval(lo, hi))
+            f_mid = expr.taylor1(at_mid).value
+            e_mid = (expr.taylor1(at_mid) - polynomial(at_mid)).value
+            f_cell = expr.taylor1(on_cell).value
+            e_slope = (expr.taylor1(on_cell) - polynomial(on_cell)).derivative
+            bound = np.nextafter(
+                e_mid.magnitude() + np.nextafter(e_slope.magnitude() * radius, np.inf), np.inf
+            )
+            bound = np.where(np.isnan(bound), np.inf, bound)
+            f_min = f_cell.mignitude()
+            rel = np.where(f_min > 0, np.nextafter(bound / f_min, np.inf), np.inf)
+            found_rel = e_mid.mignitude() / f_mid.magnitude()
+        return bound, rel, e_mid.mignitude(), np.where(np.isfinite(found_rel), found_rel, 0.0)
+
+    bound, rel, found_abs, found_rel = cells(cell_lo, cell_hi)
+    # Adaptive refinement: where a cell's bound exceeds the largest error found at a midpoint
+    # by more than `_SLACK`, split it in two, until none does or the budget is spent. The
+    # uniform cells are tight for the absolute error; near a zero of f (relative error on
+    # [1e-6, b]) the first cell's |f| varies by orders of magnitude, and bisection towards
+    # the zero brings the relative bound down to the found error.
+    for _ in range(_MAX_ROUNDS):
+        loose = ((bound > _SLACK * found_abs.max()) & (bound > 0)) | (
+            np.isfinite(rel) & (rel > _SLACK * found_rel.max())
         )
-        bound = np.where(np.isnan(bound), np.inf, bound)
-        f_min = f_cell.mignitude()
-        rel = np.where(f_min > 0, np.nextafter(bound / f_min, np.inf), np.inf)
+        loose &= np.nextafter(cell_lo, np.inf) < cell_hi  # a cell of one float stays
+        count = int(loose.sum())
+        if count == 0 or cell_lo.shape[0] + count > _MAX_CELLS:
+            break
+        lo, hi = cell_lo[loose], cell_hi[loose]
+        middle = np.clip(0.5 * (lo + hi), lo, hi)
+        new_lo, new_hi = np.concatenate([lo, middle]), np.concatenate([middle, hi])
+        parts = cells(new_lo, new_hi)
+        keep = ~loose
+        cell_lo = np.concatenate([cell_lo[keep], new_lo])
+        cell_hi = np.concatenate([cell_hi[keep], new_hi])
+        bound, rel, found_abs, found_rel = (
+            np.concatenate([old[keep], new])
+            for old, new in zip((bound, rel, found_abs, found_rel), parts)
+        )
     return CertifiedBound(float(bound.max()), float(rel.max()), expr.uses_libm)
 
 
@@ -243,26 +286,9 @@ def keys_to_float32(keys: np.ndarray) -> np.ndarray:
     return bits.view(np.float32)
 
 
-class Float32Error(AbstractResult):
-    """The exact maximum error over every float32 in `[a, b]` (see `float32_error`).
-
-    - `max_abs_error`, `argmax_abs`: `max |p32(x) - f(x)|` and the float32 `x` attaining it,
-      with `p32` strict IEEE float32 Horner (every multiply and add rounded separately).
-    - `max_rel_error`, `argmax_rel`: `max |p32(x) - f(x)| / |f(x)|` and where.
-    - `jit_max_abs_error`, `jit_max_rel_error`: the same with `fitting.horner` compiled by
-      XLA on the default backend, as the renderer runs it; XLA may fuse a multiply and the
-      following add into one FMA (one rounding), so these can differ from the strict values
-      by about one float32 ulp.
-    - `count`: how many float32 numbers were checked.
-    """
-
-    max_abs_error: float = eqx.field(static=True)
-    argmax_abs: float = eqx.field(static=True)
-    max_rel_error: float = eqx.field(static=True)
-    argmax_rel: float = eqx.field(static=True)
-    jit_max_abs_error: float = eqx.field(static=True)
-    jit_max_rel_error: float = eqx.field(static=True)
-    count: int = eqx.field(static=True)
+# `float32_error` computes what `format_error(..., Float32(), compiled=True)` computes and
+# returns the same type, under the same field names; the old name stays for user code.
+Float32Error = FormatEvaluation
 
 
 def float32_error(
@@ -273,7 +299,7 @@ def float32_error(
     *,
     max_count: int = 2**27,
     chunk: int = 2**22,
-) -> Float32Error:
+) -> FormatEvaluation:
     """Exact maximum absolute and relative error over every float32 `x` in `[a, b]` of
     `p32(x) = horner(float32(coefficients), x)` evaluated in float32 (one multiply and one add
     per degree, as a shader does), against `fn(x)` evaluated in float64.
@@ -296,7 +322,8 @@ def float32_error(
 
     **Returns:**
 
-    A `Float32Error` (Python floats).
+    A `FormatEvaluation` (Python floats; `fitting.Float32Error` is the same type), with
+    `compiled_max_abs_error` and `compiled_max_rel_error` set.
 
     **Raises:**
 
@@ -315,15 +342,4 @@ def float32_error(
             f"[{a}, {b}] holds {count} float32 numbers, more than max_count = {max_count}; "
             "pass a larger max_count or a shorter interval."
         )
-    result = format_error(
-        fn, c, a, b, Float32(), compiled=True, max_count=max_count, chunk=chunk
-    )
-    return Float32Error(
-        result.max_abs_error,
-        result.argmax_abs,
-        result.max_rel_error,
-        result.argmax_rel,
-        result.compiled_max_abs_error,
-        result.compiled_max_rel_error,
-        result.count,
-    )
+    return format_error(fn, c, a, b, Float32(), compiled=True, max_count=max_count, chunk=chunk)

@@ -21,8 +21,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from ._chebyshev import first_kind_points, from_unit, to_monomial, vandermonde
+from ._checks import float64_dtype
 from ._remez import remez_batch
 from ._result import AbstractResult
+from ._status import status_names
 
 RECOVERY_METHODS = ("minimax", "minimax_relative", "interpolant", "series")
 
@@ -46,14 +48,15 @@ def batch_coefficients(
     """Ascending monomial coefficients, shape `(k, degree + 1)`, of the degree-`degree` fit by
     `method` (one of `RECOVERY_METHODS`) on each interval `[a_i, b_i]`; NaN rows where the fit
     failed."""
-    dtype = jnp.result_type(float)
+    dtype = float64_dtype()
     a = jnp.asarray(a, dtype)
     b = jnp.asarray(b, dtype)
     if method in ("minimax", "minimax_relative"):
         weight = "absolute" if method == "minimax" else "relative"
-        fit = remez_batch(fn, a, b, degree, weight=weight)
+        # An interval whose exchange fails is no candidate (NaN), not an error.
+        fit = remez_batch(fn, a, b, degree, weight=weight, throw=False)
         c = np.asarray(fit.coefficients)
-        ok = np.asarray(fit.result._value) == 0
+        ok = status_names(fit.result) == "successful"
         return np.where(ok[:, None], c, np.nan)
     if method == "interpolant":
         return np.asarray(_chebyshev_batch(fn, a, b, degree, degree + 1))

@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._checks import check_domain
+from ._checks import check_domain, float64_dtype
 from ._result import AbstractResult
 from ._singularity import require_bounded
 
@@ -113,8 +113,12 @@ def evaluate(fn: Callable, x: np.ndarray) -> np.ndarray:
 class LinearMinimax(AbstractResult):
     """Result of `linear_minimax` (numpy arrays and Python numbers).
 
-    - `indices`: the free basis indices `j` (increasing); `coefficients`: their `c_j`.
-    - `fixed`: `{j: value}` of the fixed coefficients.
+    - `coefficients`: every coefficient `c_0 .. c_top` in the basis, indexed by its basis
+      index (the monomial exponent), ascending: zeros where a monomial is absent, the fixed
+      values where fixed, so that they go to `fitting.horner`, `format_error` and
+      `error_bounds` as they are (the one coefficient layout of `fitting`).
+    - `indices`: the free basis indices `j` (increasing).
+    - `fixed`: `(j, value)` pairs of the fixed coefficients.
     - `basis`: the basis label; `domain`: `(a, b)`.
     - `error`: the maximum weighted error found over `[a, b]` (an upper bound on `E*` up to
       sampling); `lower_bound`: the linear program's optimum on the final reference set (a
@@ -137,13 +141,45 @@ class LinearMinimax(AbstractResult):
     converged: bool = eqx.field(static=True)
 
     def full_coefficients(self) -> np.ndarray:
-        """All coefficients `0 .. max index`, ascending, zeros where absent."""
-        top = max(list(self.indices) + [j for j, _ in self.fixed])
-        out = np.zeros(top + 1)
-        out[list(self.indices)] = self.coefficients
-        for j, v in self.fixed:
-            out[j] = v
-        return out
+        """`coefficients` (kept for code written when they held the free ones only)."""
+        return np.asarray(self.coefficients)
+
+
+def dense_coefficients(
+    values: Mapping[int, float] | Sequence[tuple[int, float]],
+) -> np.ndarray:
+    """`{index: value}` -> coefficients `0 .. max index`, zeros where absent."""
+    values = dict(values)
+    out = np.zeros(max(values) + 1)
+    for j, v in values.items():
+        out[j] = v
+    return out
+
+
+# Where a relative error at x = 0 is evaluated instead of its limit: far below any float64
+# spacing of a domain, so that `x^j / |f(x)|` is the limit for zeros of order <= 3 without
+# underflow (`x^3 = 1e-300`).
+_LIMIT_OFFSET = 1e-100
+
+
+def removable_zero(fn: Callable, a: float, b: float, lowest: int, x: np.ndarray) -> bool:
+    """Whether `f` vanishes on the sample `x` of `[a, b]` only at `0`, where `f(z) / z^lowest`
+    has a finite non-zero limit and keeps its sign on `[a, b]`: then the relative error of a
+    polynomial whose powers are all `>= lowest` is continuous, a removable zero."""
+    if lowest < 1 or not (a <= 0 <= b):
+        return False
+    f = evaluate(fn, x)
+    zero = f == 0
+    if np.any(zero & (x != 0)):
+        return False
+    inside = _LIMIT_OFFSET if b > 0 else -_LIMIT_OFFSET
+    keep = x != 0
+    z = np.concatenate([x[keep], [inside]])
+    g = np.concatenate([f[keep], evaluate(fn, np.array([inside]))]) / z**lowest
+    if not np.all(np.isfinite(g)):
+        return False
+    magnitude = np.abs(g)
+    return bool(np.all(np.sign(g) == np.sign(g[0])) and magnitude.min() > 1e-8 * magnitude.max())
 
 
 class WeightedError(eqx.Module):
@@ -160,8 +196,19 @@ class WeightedError(eqx.Module):
     relative: bool = eqx.field(static=True)
 
     def parts(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """`(w (f - P), w Phi, f)` at points `x`: the target, the design matrix, `f`."""
+        """`(w (f - P), w Phi, f)` at points `x`: the target, the design matrix, `f`.
+
+        A relative error at a zero of `f` at `x = 0` is taken as its limit (a removable zero
+        when every monomial vanishes there at least as fast as `f`, as odd-only fits of
+        `tan` on `[0, b]`): the point is moved `_LIMIT_OFFSET` into the domain, so close that
+        the rows are the limit to the last bit.
+        """
         f = evaluate(self.fn, x)
+        if self.relative:
+            at_zero = (f == 0) & (x == 0)
+            if np.any(at_zero):
+                x = np.where(at_zero, _LIMIT_OFFSET if self.b > 0 else -_LIMIT_OFFSET, x)
+                f = evaluate(self.fn, x)
         if self.relative:
             w = 1 / np.abs(f)
         elif self.weight is None:
@@ -319,6 +366,7 @@ def check_problem(
 ) -> WeightedError:
     """Validate a linear minimax problem and build its weighted error (`ValueError`s name the
     problem)."""
+    float64_dtype()
     a, b = check_domain(a, b)
     if not isinstance(basis, AbstractBasis):
         raise ValueError(
@@ -371,10 +419,15 @@ def check_problem(
     # Poles between the samples (formulas only: interval arithmetic).
     require_bounded(fn, a, b)
     if relative and (np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0]))):
-        raise ValueError(
-            f"weight='relative' needs f != 0 on [{a}, {b}], but f vanishes there; use "
-            "'absolute' or a domain without zeros."
-        )
+        powers = [*free, *(j for j, v in fixed.items() if v != 0)]
+        lowest = min(powers)
+        if not (basis.label == "monomial" and removable_zero(fn, a, b, lowest, x)):
+            raise ValueError(
+                f"weight='relative' needs f != 0 on [{a!r}, {b!r}], but f vanishes there; use "
+                "'absolute', a domain without zeros, or, for a zero of order k at z = 0, "
+                "monomials z^j with j >= k only (odd-only for tan or sin), whose relative "
+                "error has a finite limit there."
+            )
     if weight_fn is not None:
         w = evaluate(weight_fn, x)
         if not np.all(np.isfinite(w) & (w > 0)):
@@ -405,6 +458,7 @@ def alternating_extrema(
 def _lp_correction(residual: np.ndarray, design: np.ndarray) -> tuple[np.ndarray, float]:
     """`d` minimising `max_i |residual_i - (design d)_i|` and that minimum."""
     from scipy.optimize import linprog  # imported when first needed: keeps `import fitting` light
+
     scale = float(np.max(np.abs(residual)))
     if scale == 0:
         return np.zeros(design.shape[1]), 0.0
@@ -475,7 +529,9 @@ def solve(problem: WeightedError, *, rtol: float, max_steps: int) -> LinearMinim
     points, signed = alternating_extrema(points, signed, 1e-3)
     return LinearMinimax(
         indices=problem.indices,
-        coefficients=coefficients,
+        coefficients=dense_coefficients(
+            [*zip(problem.indices, coefficients.tolist()), *problem.fixed]
+        ),
         fixed=problem.fixed,
         basis=problem.basis.label,
         domain=(problem.a, problem.b),

@@ -2,7 +2,8 @@
 
 import argparse
 
-from ._json import dumps
+from fitting import to_json
+
 from .formats import NULL_REASONS, add_bounds_options, run_bounds
 
 
@@ -53,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     jax.config.update("jax_enable_x64", True)
     import fitting
 
-    from .fit import parse_domain
+    from .fit import infinite_relative_note, parse_domain
 
     expr = fitting.Expr(args.function)
     a, b = parse_domain(args.domain)
@@ -100,10 +101,10 @@ def run(args: argparse.Namespace) -> int:
             f"{fmt}_fma_max_rel_error": f"infinite: f is 0 at a {fmt} value of the domain",
             **{f"shader.{k}": v for k, v in NULL_REASONS.items()},
         }
-        print(dumps(out, reasons, indent=2))
+        print(to_json(out, reasons, indent=2))
         return 0
     print(f"p(z) = {' + '.join(f'{c:g} z^{k}' for k, c in enumerate(coefficients))}")
-    print(f"against {args.function} on [{a:.17g}, {b:.17g}]")
+    print(f"against {args.function} on [{a!r}, {b!r}]")
     print(f"  {'':32} {'abs error':>12} {'rel error':>12}")
     print(f"  {'found max (reals)':32} {out['max_abs_error']:12.6g} {out['max_rel_error']:12.6g}")
     print(
@@ -120,9 +121,19 @@ def run(args: argparse.Namespace) -> int:
             )
         print(f"  {'certified, ' + fmt + ' Horner':32} {shader['horner_certified_abs']:12.6g}")
         print(f"  {fmt} values: {shader['horner_method']}, {shader['horner_note']}")
-    if formatted["not_representable"]:
+    literals = formatted["format_literals"]
+    rounded = [c for c in formatted["not_representable"] if c not in literals]
+    if literals:
         print(
-            f"  not values of the format (rounded as stored): "
-            f"{', '.join(formatted['not_representable'])}"
+            f"  {', '.join(literals)}: decimal literals of values of the format (the shortest "
+            "decimals that round to them, as GLSL writes them), checked as the shader stores them"
         )
+    if rounded:
+        print(
+            f"  {', '.join(rounded)}: not values of the format, rounded to the nearest as a "
+            "shader stores them"
+        )
+    note = infinite_relative_note(out["max_rel_error"], out["argmax_rel"])
+    if note:
+        print(f"  note: {note}")
     return 0

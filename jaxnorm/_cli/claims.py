@@ -4,7 +4,7 @@ import argparse
 import json
 import os
 
-from ._json import dumps
+from fitting import to_json
 
 
 def add_parser(subparsers) -> None:
@@ -13,14 +13,21 @@ def add_parser(subparsers) -> None:
         help="the paper's claims, each with a verdict (holds / fails / cannot be decided)",
         description="Re-check the paper's claims and print a verdict and the evidence for each.",
     )
+    parser.add_argument(
+        "claims",
+        nargs="*",
+        metavar="CLAIM",
+        help="only these claims (C1 ... C10), computing only their evidence (default: all)",
+    )
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--fine", action="store_true", help="finer scans (slower)")
     parser.add_argument(
         "--speed-evidence",
         metavar="PATH",
         default=None,
-        help="the folder with the JSON files experiments/speed_claims.py wrote, judged for "
-        "C7-C10 (default: experiments/results of the source checkout jaxnorm runs from)",
+        help="the folder with the JSON files experiments/speed_claims.py wrote (speed_c7.json "
+        "... speed_c10.json), judged for C7-C10: your own run (default: the evidence shipped "
+        "with jaxnorm, or experiments/results of the source checkout jaxnorm runs from)",
     )
     parser.set_defaults(func=run)
 
@@ -83,9 +90,11 @@ def run(args: argparse.Namespace) -> int:
     evidence = DEFAULT_SPEED_EVIDENCE if args.speed_evidence is None else args.speed_evidence
     if args.speed_evidence is not None and not os.path.isdir(args.speed_evidence):
         raise ValueError(f"--speed-evidence {args.speed_evidence!r} is not a folder")
-    table = claims_table(speed_evidence=evidence, fine=args.fine).to_dict()
+    table = claims_table(
+        speed_evidence=evidence, fine=args.fine, claims=args.claims or None
+    ).to_dict()
     if args.json:
-        print(dumps(table, indent=2))
+        print(to_json(table, indent=2))
         return 0
     if table["recovered_domain"] is not None:
         _print_domain(table["recovered_domain"])

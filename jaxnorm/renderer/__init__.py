@@ -25,6 +25,7 @@ from ._antialias import SilhouetteWalk as SilhouetteWalk
 from ._antialias import antialias as antialias
 from ._antialias import count_crossings as count_crossings
 from ._capacities import capacities as capacities
+from ._pixel_colours import pixel_colours as pixel_colours
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities
 from ._rasterize import GBuffer as GBuffer
@@ -42,3 +43,25 @@ from ._shade import Phong as Phong
 from ._shade import shade as shade
 from ._span_stats import SpanStatistics as SpanStatistics
 from ._span_stats import span_statistics as span_statistics
+
+# One home per name: the primitives, their buffers and `render` (`rasterize`, `GBuffer`,
+# `pixel_normals`, `shade`, `antialias`, the shading models, `Capacities`, ...) are exported at
+# the top level, `jaxnorm`, and `SpanStatistics` by `jaxnorm.paper`; importing them from here
+# keeps working. This module's own exports are the camera matrices, the silhouette rules of
+# `antialias` and the secondary types.
+__all__ = [
+    "look_at",
+    "orthographic",
+    "perspective",
+    "viewport",
+    "opposite_vertices",
+    "AbstractSilhouetteRule",
+    "CentreTriangle",
+    "SilhouetteWalk",
+    "count_crossings",
+    "pixel_colours",
+    "SpanTable",
+    "RenderResult",
+    "views_mesh",
+    "AbstractShadingModel",
+]

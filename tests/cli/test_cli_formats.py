@@ -2,36 +2,22 @@
 printed as C / GLSL source, with every error the shader sees; large float32 ranges and ranges
 through 0 answered (issue 9, class 5)."""
 
-import json
+import io
 import math
 
 import numpy as np
 import pytest
+from cli_contract import run, strict_json
 
 import fitting
-from jaxnorm._cli import main
-
-
-def _run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def _strict_json(text):
-    def reject(token):
-        raise AssertionError(f"non-strict JSON token {token}")
-
-    return json.loads(text, parse_constant=reject)
-
 
 EQ9 = ["--function", "1/sqrt(2+z)", "--domain", "sqrt(2),2"]
 
 
 def test_fit_float16_json_is_source_ready(capsys):
-    code, out, _ = _run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float16", "--json")
+    code, out, _ = run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float16", "--json")
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     f16 = fitting.Float16()
     for c, (name, literal) in zip(data["coefficients"], data["literals"].items()):
         assert f16.contains(c) and float.fromhex(literal["hex"]) == c
@@ -52,7 +38,7 @@ def test_fit_float16_json_is_source_ready(capsys):
 
 
 def test_fit_odd_monomials_with_a_fixed_coefficient(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -69,7 +55,7 @@ def test_fit_odd_monomials_with_a_fixed_coefficient(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     c = data["coefficients"]
     assert c[1] == 1.0 and c[0] == c[2] == c[4] == 0.0 and len(c) == 6
     assert data["monomials"] == [1, 3, 5] and data["fixed"] == {"c1": 1.0}
@@ -77,7 +63,7 @@ def test_fit_odd_monomials_with_a_fixed_coefficient(capsys):
 
 
 def test_fit_chebyshev_basis_reports_clenshaw_in_the_format(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -93,7 +79,7 @@ def test_fit_chebyshev_basis_reports_clenshaw_in_the_format(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     best = data["errors"]["best"]
     assert data["basis"] == "chebyshev" and best["evaluation"] == "Clenshaw"
     assert best["horner_method"] == "exhaustive" and best["horner_checked"] == 15361
@@ -104,7 +90,7 @@ def test_fit_chebyshev_basis_reports_clenshaw_in_the_format(capsys):
 
 
 def test_fit_weight_function_and_float16_always_exhaustive(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -122,7 +108,7 @@ def test_fit_weight_function_and_float16_always_exhaustive(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     assert data["weight"] == "weighted by 1/sqrt(z)"
     # The weighted error is what was minimised: |f - p| / sqrt(z) = relative error of sqrt.
     objective = data["objective"]
@@ -130,12 +116,12 @@ def test_fit_weight_function_and_float16_always_exhaustive(capsys):
     assert objective["best"] == pytest.approx(data["errors"]["best"]["reals_found_rel"], rel=1e-6)
     # float16 has fewer than 2^16 values: always checked exhaustively, whatever the limit.
     assert data["errors"]["best"]["horner_method"] == "exhaustive"
-    code, _, err = _run(capsys, "fit", *EQ9, "--degree", "2", "--weight", "1/z")
+    code, _, err = run(capsys, "fit", *EQ9, "--degree", "2", "--weight", "1/z")
     assert code == 2 and "add --format" in err
 
 
 def test_fit_table_prints_every_error(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "fit",
         "--function",
@@ -173,17 +159,19 @@ def test_fit_table_prints_every_error(capsys):
     ],
 )
 def test_fit_format_errors(capsys, extra, message):
-    code, _, err = _run(capsys, "fit", *EQ9, *extra)
+    code, _, err = run(capsys, "fit", *EQ9, *extra)
     assert code == 2 and message in err and "Traceback" not in err
 
 
 def test_bounds_format_reports_rounding_and_is_exhaustive(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys, "bounds", *EQ9, "--coeffs", "0.681,-0.119,0.014", "--format", "float16", "--json"
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     assert data["not_representable"] == ["c0", "c1", "c2"]
+    # 0.681, -0.119 and 0.014 are how float16 writes the values they round to.
+    assert data["format_literals"] == ["c0", "c1", "c2"]
     f16 = fitting.Float16()
     assert data["stored_coefficients"] == [float(f16.round(c)) for c in (0.681, -0.119, 0.014)]
     assert data["float16_method"] == "exhaustive" and data["float16_count"] == 600
@@ -192,7 +180,7 @@ def test_bounds_format_reports_rounding_and_is_exhaustive(capsys):
 def test_bounds_over_all_of_float32_zero_to_one(capsys):
     # Issue 9 class 5: 1.07e9 float32 values, refused before; now sampled per binade and said so,
     # beside a certified bound for the float32 evaluation.
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -206,7 +194,7 @@ def test_bounds_over_all_of_float32_zero_to_one(capsys):
         "--json",
     )
     assert code == 0
-    data = _strict_json(out)
+    data = strict_json(out)
     shader = data["shader"]
     assert (
         shader["horner_method"] == "sampled"
@@ -219,7 +207,7 @@ def test_bounds_over_all_of_float32_zero_to_one(capsys):
 
 
 def test_bounds_through_zero_and_exhaustive_on_request(capsys):
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -231,9 +219,9 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
         "32",
         "--json",
     )
-    assert code == 0 and _strict_json(out)["float32_method"] == "sampled"
+    assert code == 0 and strict_json(out)["float32_method"] == "sampled"
     a, b = 0.5, 0.5 + 2**-12  # 2049 float32 values: exhaustive, against numpy float32 Horner
-    code, out, _ = _run(
+    code, out, _ = run(
         capsys,
         "bounds",
         "--function",
@@ -243,7 +231,7 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
         "0,1,0,-0.1666",
         "--json",
     )
-    data = _strict_json(out)
+    data = strict_json(out)
     z = fitting.Float32().values(a, b).astype(np.float32)
     p = np.float32(0)
     for c in np.float32([0, 1, 0, -0.1666])[::-1]:
@@ -252,3 +240,84 @@ def test_bounds_through_zero_and_exhaustive_on_request(capsys):
     assert data["float32_max_abs_error"] == np.max(
         np.abs(p.astype(np.float64) - np.sin(z.astype(np.float64)))
     )
+
+
+def test_headline_is_the_error_in_the_shader_format_with_the_best_degree(capsys):
+    argv = ["fit", "--function", "1/sqrt(z)", "--domain", "1,4", "--degree", "6", "--relative"]
+    code, out, _ = run(capsys, *argv, "--format", "float16", "--json")
+    assert code == 0
+    data = strict_json(out)
+    head = data["headline"]
+    best = data["errors"]["best"]
+    assert head["format"] == "float16" and head["kind"] == "rel"
+    assert head["error"] == max(best["horner_rel"], best["horner_fma_rel"])
+    assert head["far_above_reals"] and head["error"] > 4 * data["objective"]["best"]
+    # The degree named does best in float16 among the degrees tried, each refitted.
+    rows = dict((d, e) for d, e in head["by_degree"])
+    assert head["best_degree"] < 6 and head["best_degree_error"] == min(rows.values())
+    refit = fitting.fpminimax(
+        fitting.Expr("1/sqrt(z)"),
+        1.0,
+        4.0,
+        head["best_degree"],
+        fitting.Float16(),
+        weight="relative",
+    )
+    check = fitting.format_error(
+        fitting.Expr("1/sqrt(z)"), refit.coefficients, 1.0, 4.0, fitting.Float16()
+    )
+    assert check.max_rel_error <= head["best_degree_error"]
+    code, out, _ = run(capsys, *argv, "--format", "float16")
+    lines = out.splitlines()
+    # Right under the coefficients (title, column names, c0 .. c6).
+    assert "as the shader computes it (float16 Horner" in lines[2 + 7]
+    assert f"warning: degree {head['best_degree']} does best in float16" in out
+
+
+def test_bounds_knows_the_format_literals_that_fit_prints(capsys):
+    code, out, _ = run(capsys, "fit", *EQ9, "--degree", "2", "--format", "float32", "--json")
+    literals = [v["glsl"] for v in strict_json(out)["literals"].values()]
+    coeffs = ",".join(literals)
+    code, out, _ = run(capsys, "bounds", *EQ9, f"--coeffs={coeffs}", "--json")
+    data = strict_json(out)
+    assert data["format_literals"] == data["not_representable"]  # all literals, none rounded
+    code, out, _ = run(capsys, "bounds", *EQ9, f"--coeffs={coeffs}")
+    assert "not values of the format" not in out and "decimal literals of values" in out
+    code, out, _ = run(capsys, "bounds", *EQ9, "--coeffs=0.68085000001,-0.119,0.014")
+    assert "c0: not values of the format" in out
+
+
+def test_degree_search_in_the_shader_format(capsys):
+    argv = ["fit", "--function", "exp(z)", "--domain", "0,1", "--degree", "8"]
+    code, out, err = run(capsys, *argv, "--format", "float16", "--max-error", "4e-3", "--json")
+    assert code == 0, err
+    data = strict_json(out)
+    search = data["degree_search"]
+    # float16 Horner on [0, 1]: 0.010 at degree 2, 0.0021 at degree 3.
+    assert [row["degree"] for row in search] == [0, 1, 2, 3]
+    assert data["headline"]["error"] <= 4e-3 and search[-1]["error"] == data["headline"]["error"]
+    assert all(row["error"] > 4e-3 for row in search[:-1])
+    assert "degree search for max error 0.004 (error in the format)" in err
+    code, _, err = run(capsys, *argv, "--format", "float16", "--max-error", "1e-7")
+    assert code == 2 and "no degree up to 8 meets --max-error 1e-07" in err
+    assert "format's rounding limits" in err
+
+
+def test_degree_table_draws_a_progress_bar_on_a_terminal(monkeypatch):
+    from jaxnorm._cli.formats import DegreeTable
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    screen = Terminal()
+    monkeypatch.setattr("sys.stderr", screen)
+    table = DegreeTable(1e-6, "max absolute error")
+    table.row(0, 0.5, "lower bound", 0.25)
+    table.row(1, 1e-7, "fit", 0.5)
+    table.close()
+    text = screen.getvalue()
+    assert "[" + "#" * 8 + "." * 22 + "] degree 0" in text  # a quarter of 30 columns
+    assert "\r\033[K" in text and text.endswith("\r\033[K")  # erased when done
+    rows = [line.split("\r\033[K")[-1] for line in text.split("\n") if "fit" in line]
+    assert "       1         1e-07  fit  meets" in rows

@@ -5,6 +5,7 @@ import math
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import lineax as lx
 import numpy as np
 import optimistix as optx
 import pytest
@@ -12,7 +13,7 @@ from scipy.optimize import brentq, linprog
 
 import fitting
 
-SUCCESS = optx.RESULTS.successful
+SUCCESS = fitting.RESULTS.successful
 
 
 class Trig(eqx.Module):
@@ -171,9 +172,11 @@ def test_chebyshev_fits_are_not_better_than_minimax():
 def test_new_domain_does_not_recompile():
     f = fitting.Expr("exp(z)")
     fitting.remez(f, 0.0, 1.0, 3)
-    before = fitting._remez._remez_jit._cached._cache_size()
+    compiled = fitting._remez._remez_jit.compiled["cpu"]
+    before = compiled._cache_size()
     fitting.remez(f, 0.5, 2.0, 3)
-    assert fitting._remez._remez_jit._cached._cache_size() == before
+    fitting.remez(f, 0.5, 2.0, 3, rtol=1e-12, max_steps=40)
+    assert compiled._cache_size() == before
 
 
 def test_errors():
@@ -184,8 +187,6 @@ def test_errors():
         fitting.remez(f, -2.0, 0.0, 2)
     with pytest.raises(ValueError, match="a < b"):
         fitting.remez(f, 2.0, 1.0, 2)
-    with pytest.raises(ValueError, match="too high for float64"):
-        fitting.remez(fitting.Expr("z**2 + 1"), 0.0, 1.0, 3)
     with pytest.raises(ValueError, match="f != 0"):
         fitting.remez(jnp.sin, -1.0, 1.0, 2, weight="relative")
     with pytest.raises(ValueError, match="weight"):
@@ -196,8 +197,101 @@ def test_errors():
 
 def test_non_convergence_status_and_throw():
     fit = fitting.remez(jnp.exp, -1.0, 1.0, 6, max_steps=1, throw=False)
-    assert fit.result == optx.RESULTS.nonlinear_max_steps_reached
+    assert fit.result == fitting.RESULTS.nonlinear_max_steps_reached
     assert int(fit.iterations) == 1
     assert fit.status == "nonlinear_max_steps_reached" and "max_steps" in fit.status_message
-    with pytest.raises(ValueError, match="nonlinear_max_steps_reached.*raise max_steps"):
+    # The status's own message, raised from inside the compiled exchange.
+    with pytest.raises(eqx.EquinoxRuntimeError, match="did not level the error.*raise max_steps"):
         fitting.remez(jnp.exp, -1.0, 1.0, 6, max_steps=1)
+    assert fit.to_dict()["result"] == "nonlinear_max_steps_reached"
+
+
+def test_remez_batch_statuses_and_throw():
+    a, b = np.array([-1.0, 0.0, 1.0]), np.array([1.0, 0.5, 3.0])
+    fits = fitting.remez_batch(jnp.exp, a, b, 6)
+    assert list(fitting.status_names(fits.result)) == ["successful"] * 3
+    for k in range(3):
+        one = fitting.remez(jnp.exp, float(a[k]), float(b[k]), 6)
+        # The same minimax: the error equal to 1e-9, the coefficients (flat directions of the
+        # error) to 1e-7.
+        assert float(fits.max_error[k]) == pytest.approx(float(one.max_error), rel=1e-9)
+        np.testing.assert_allclose(fits.coefficients[k], one.coefficients, rtol=1e-7)
+    stopped = fitting.remez_batch(jnp.exp, a, b, 6, max_steps=1, throw=False)
+    assert fitting.status_names(stopped.result).tolist() == ["nonlinear_max_steps_reached"] * 3
+    assert stopped.to_dict()["result"] == ["nonlinear_max_steps_reached"] * 3
+    with pytest.raises(eqx.EquinoxRuntimeError, match="did not level the error"):
+        fitting.remez_batch(jnp.exp, a, b, 6, max_steps=1)
+
+
+def test_statuses_are_one_enumeration_with_their_messages():
+    assert issubclass(fitting.RESULTS, optx.RESULTS)
+    assert fitting.RESULTS[fitting.RESULTS.successful] == ""
+    for name in ("nonlinear_max_steps_reached", "nonfinite", "unbounded_between_samples"):
+        message = fitting.RESULTS[getattr(fitting.RESULTS, name)]
+        assert "; " in message and len(message) > 60, name  # what happened; what to try
+    # A status of lineax's linear solve becomes one of fitting's, with lineax's message.
+    singular = fitting.RESULTS.promote(lx.RESULTS.singular)
+    assert fitting.status_names(singular) == "singular"
+
+
+def test_float64_is_required_in_one_place():
+    with jax.enable_x64(False):
+        for call in (
+            lambda: fitting.remez(jnp.exp, -1.0, 1.0, 3),
+            lambda: fitting.remez_batch(jnp.exp, [0.0], [1.0], 3),
+            lambda: fitting.error_bounds(jnp.exp, [1.0, 1.0], 0.0, 1.0),
+            lambda: fitting.chebyshev_interpolant(jnp.exp, 0.0, 1.0, 3),
+            lambda: fitting.fpminimax(jnp.exp, 0.0, 1.0, 2, fitting.Float32()),
+            lambda: fitting.format_error(jnp.exp, [1.0, 1.0], 0.0, 1.0, fitting.Float16()),
+        ):
+            with pytest.raises(ValueError, match="fitting computes in float64.*jax_enable_x64"):
+                call()
+
+
+def test_high_degree_returns_the_polynomial_at_rounding_level():
+    # exp on [-1, 1] at degree 20: float64 cannot tell the minimax error (~1e-27) from the
+    # rounding of evaluating it; the polynomial is returned and says so, with the level.
+    fit = fitting.remez(jnp.exp, -1.0, 1.0, 20)
+    assert fit.status == "successful" and fit.at_rounding_level
+    # 8 max |w| (eps (|f| + sum |q_k|) + noise): exp's Chebyshev coefficients are positive
+    # and sum to exp(1) (T_k(1) = 1), and jnp.exp is accurate to an ulp or two.
+    eps = np.finfo(np.float64).eps
+    level = float(fit.rounding_level)
+    assert 16 * eps * math.e <= level <= 1.5 * 16 * eps * math.e
+    assert "rounding level" in fit.rounding_message and f"{level:.3g}" in fit.rounding_message
+    x = np.linspace(-1.0, 1.0, 10001)
+    assert np.max(np.abs(np.exp(x) - np.asarray(fit(jnp.asarray(x))))) < 1e-14
+    assert not fitting.remez(jnp.exp, -1.0, 1.0, 4).at_rounding_level
+
+
+def test_degree_search_finds_the_smallest_degree():
+    rows = []
+    fit = fitting.remez(jnp.exp, -1.0, 1.0, max_error=1e-4, progress=lambda *r: rows.append(r))
+    # exp's minimax errors on [-1, 1]: 5.5e-4 at degree 4 (test above), 4.5e-5 at degree 5.
+    assert fit.degree == 5 and float(fit.max_error) <= 1e-4
+    assert rows == list(fit.search) and rows[-1][0] == 5 and rows[-1][2] == "fit"
+    for degree, error, how in rows[:-1]:
+        assert error > 1e-4 and degree < 5
+    # A lower bound is never above the degree's minimax error (degree 4, fitted above).
+    degree4 = float(fitting.remez(jnp.exp, -1.0, 1.0, 4).max_error)
+    assert rows[4][1] <= degree4 and (rows[4][2] == "fit" or rows[4][1] > 0.3 * degree4)
+    assert [r[0] for r in rows] == list(range(6))
+    with pytest.raises(ValueError, match="below what float64 can reach.*rounding noise"):
+        fitting.remez(jnp.exp, -1.0, 1.0, max_error=1e-20)
+    with pytest.raises(ValueError, match="No degree up to 3 meets.*lower bound is above it"):
+        fitting.remez(jnp.exp, -1.0, 1.0, 3, max_error=1e-6)
+    with pytest.raises(ValueError, match="`max_error` must be a positive"):
+        fitting.remez(jnp.exp, -1.0, 1.0, max_error=-1.0)
+    with pytest.raises(ValueError, match="Give `degree`"):
+        fitting.remez(jnp.exp, -1.0, 1.0)
+
+
+def test_bad_functions_name_the_problem():
+    with pytest.raises(ValueError, match="must be real"):
+        fitting.remez(lambda z: jnp.sqrt(z.astype(jnp.complex128)), -1.0, 1.0, 2)
+    with pytest.raises(ValueError, match=r"whole stretch z in \[-1.0, 0.0\]"):
+        fitting.remez(fitting.Expr("log(z)"), -1.0, 1.0, 2)
+    with pytest.raises(ValueError, match="not finite at z"):
+        fitting.remez(lambda z: jnp.where(z > 0.5, jnp.nan, z), 0.0, 1.0, 2)
+    with pytest.raises(ValueError, match="Did you mean 'sqrt'"):
+        fitting.Expr("sqr(z)")
