@@ -1,17 +1,16 @@
 """`jaxnorm.capacities`: the static work-list sizes a scene needs, by an eager pre-pass."""
 
-import equinox as eqx
 import jax
 
 from .._camera import Camera
 from .._io import Mesh
 from .._memory import check_memory, render_memory
 from ._antialias import count_crossings
+from ._buckets import padded_mesh
 from ._rasterize import (
     Capacities,
-    camera_views,
+    check_scene,
     exact_counts,
-    is_traced,
     round_up,
 )
 
@@ -31,8 +30,9 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     **Returns:**
 
-    `Capacities`, rounded up (by at most 12.5 %) so that similar scenes reuse the
-    compilation, with `near_clipping` on only if some triangle crosses the near plane.
+    `Capacities`, rounded up (by at most 25 %, on a ladder of four steps per octave) so that
+    similar scenes reuse the compilation,
+    with `near_clipping` on only if some triangle crosses the near plane.
     `antialias_pairs` is twice the crossings of silhouette edges with pixel centre lines
     that antialiasing examines in this view (an optimisation that moves the silhouettes
     keeps working), or `None` when the mesh has no edge topology.
@@ -48,34 +48,27 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
     image = jax.jit(lambda m: jaxnorm.render(m, camera, light, capacities=caps).image)(mesh)
     ```
     """
-    if not isinstance(mesh, Mesh):
-        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
-    if not isinstance(camera, Camera):
-        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
-    if is_traced((mesh, camera)):
-        raise ValueError(
-            "capacities() needs concrete mesh and camera values; call it outside jit/vmap/grad "
-            "and pass the result to render(..., capacities=...)."
-        )
+    check_scene(
+        mesh, camera, concrete="capacities",
+        advice=" and pass the result to render(..., capacities=...)",
+    )
     # Inside an outer `jit` with a concrete (closed-over) mesh and camera, evaluate the
     # pre-pass now instead of staging it into the outer trace.
     with jax.ensure_compile_time_eval():
-        spans, fragments, longest, crossing = exact_counts(mesh, camera, cull)
+        # The counting programs, like the render's, see the mesh padded to its size bucket.
+        num_faces, mesh = mesh.num_faces, padded_mesh(mesh)
+        # The silhouette crossings (antialiasing's work list) in the same program.
+        walk = count_crossings if mesh.opposite is not None else None
+        spans, fragments, longest, crossing, crossings = exact_counts(mesh, camera, cull, walk)
         caps = Capacities(
             round_up(spans, 256), round_up(fragments, 1024), round_up(longest, 8), crossing > 0
         )
         check_memory(
-            f"A {camera.width}x{camera.height} render of {mesh.num_faces} faces "
+            f"A {camera.width}x{camera.height} render of {num_faces} faces "
             f"({fragments} fragments)",
             render_memory(camera.width, camera.height, mesh.num_faces, caps.spans, caps.fragments),
             "lower the image size or use a coarser mesh",
         )
-        if mesh.opposite is not None and mesh.num_faces > 0:
-            crossings = max(int(_count_crossings(mesh, c)) for c in camera_views(camera))
+        if walk is not None and mesh.num_faces > 0:
             caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * crossings, 256))
     return caps
-
-
-# The crossing count needs the geometry only (no rasterisation): one small program per
-# mesh shape and image size.
-_count_crossings = eqx.filter_jit(count_crossings)

@@ -8,7 +8,6 @@ triangle, the span and the pixel's span parameter `t`, the depth and the world p
 Normals and colours are computed afterwards, once per pixel (`pixel_normals`, `shade`).
 """
 
-import math
 from typing import Literal, NamedTuple
 
 import equinox as eqx
@@ -21,6 +20,7 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
+from ._buckets import padded_mesh, round_up
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -152,6 +152,24 @@ def is_traced(tree) -> bool:
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
 
 
+def check_scene(
+    mesh: Mesh, camera: Camera, *, concrete: str | None = None, advice: str = ""
+) -> None:
+    """Raise a `ValueError` naming the problem unless `mesh` is a `jaxnorm.Mesh` and `camera`
+    a `jaxnorm.Camera`; with `concrete` (the calling function's name), also when either is
+    traced (inside jit/vmap/grad), which that function cannot work with (`advice` ends the
+    message)."""
+    if not isinstance(mesh, Mesh):
+        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
+    if not isinstance(camera, Camera):
+        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    if concrete is not None and is_traced((mesh, camera)):
+        raise ValueError(
+            f"{concrete}() needs concrete mesh and camera values; call it outside "
+            f"jit/vmap/grad{advice}."
+        )
+
+
 def check_cull(cull: str) -> None:
     if cull not in ("none", "back", "front"):
         raise ValueError(f"Unknown cull mode {cull!r}; use 'none', 'back' or 'front'.")
@@ -186,42 +204,46 @@ def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = Tr
 
 
 # The counting pass runs first at a guessed span capacity, which depends only on the mesh's
-# face count and the image height: every view of a mesh at one image size shares that
-# program, and a second pass (at the exact capacity) is only needed when the guess is short.
-_SPAN_GUESS_LIMIT = 2**16
+# (padded) face count and the image height: every view of a mesh at one image size shares
+# that program, and a second pass (at the exact capacity, rounded up) is only needed when
+# the guess is short. 2^18 spans (about 20 MB of span tables, by `jaxnorm._memory`'s
+# estimate) hold the views of meshes up to 100k faces at 512^2 that the first-frame
+# benchmark renders.
+_SPAN_GUESS_LIMIT = 2**18
 
 
 def span_guess(mesh: Mesh, camera: Camera) -> int:
     """Two primitives per face (near clipping) of at most `height` rows each, capped."""
-    return max(min(2 * mesh.num_faces * camera.height, _SPAN_GUESS_LIMIT), 1)
+    return round_up(min(2 * mesh.num_faces * camera.height, _SPAN_GUESS_LIMIT), 1)
 
 
 @eqx.filter_jit
-def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
-    """`(spans, crossing, fragments, longest)`: `spans` (the total the scene needs) and
-    `crossing` are exact at any capacity; the fragment counts only when `spans` fits."""
+def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int, also):
+    """`(spans, crossing, fragments, longest, also)`: `spans` (the total the scene needs) and
+    `crossing` are exact at any capacity; the fragment counts only when `spans` fits; `also`
+    is `also(mesh, camera)` (0 for `None`), counted in the same program."""
     prims, _, crossing = setup(mesh, camera, cull, float_dtype(mesh, camera))
     spans, total = _raster.make_spans(prims, span_capacity, camera.width)
-    return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns)
+    extra = jnp.zeros((), jnp.int32) if also is None else also(mesh, camera)
+    return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns), extra
 
 
-def round_up(n: int, minimum: int) -> int:
-    """Round up on a ladder of ratio 2^(1/8) so nearby scenes share one compilation."""
-    n = max(int(n), minimum)
-    step = 2 ** math.floor(math.log2(n) - 3)
-    return int(math.ceil(n / step) * step)
-
-
-def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, int]:
+def exact_counts(
+    mesh: Mesh, camera: Camera, cull: str, also=None
+) -> tuple[int, int, int, int, int]:
     """Spans, fragments, the longest span and the triangles crossing the near plane that the
-    scene needs (the maximum over a camera batch)."""
+    scene needs (the maximum over a camera batch), and the maximum of `also(mesh, camera)`
+    (an int32 count of the scene, such as the antialias work list; 0 for `None`), computed
+    in the same program: a first frame compiles one counting program, not two."""
     if mesh.num_faces == 0:
-        return 0, 0, 0, 0
+        return 0, 0, 0, 0, 0
     views = camera_views(camera)
 
     def count_views(span_capacity: int) -> np.ndarray:
-        """`(views, 4)` the counts of every view at `span_capacity`."""
-        return np.array([[int(v) for v in _count(mesh, c, cull, span_capacity)] for c in views])
+        """`(views, 5)` the counts of every view at `span_capacity`."""
+        return np.array(
+            [[int(v) for v in _count(mesh, c, cull, span_capacity, also)] for c in views]
+        )
 
     # Always in this context (which `capacities` needs inside an outer `jit`): a compiled
     # program is cached per context, so every caller then shares the same programs.
@@ -231,8 +253,8 @@ def exact_counts(mesh: Mesh, camera: Camera, cull: str) -> tuple[int, int, int, 
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
             counted = count_views(round_up(spans, 256))
-    spans, crossing, fragments, longest = (int(v) for v in counted.max(axis=0))
-    return spans, fragments, longest, crossing
+    spans, crossing, fragments, longest, extra = (int(v) for v in counted.max(axis=0))
+    return spans, fragments, longest, crossing, extra
 
 
 def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
@@ -240,7 +262,7 @@ def exact_span_count(mesh: Mesh, camera: Camera, cull: str) -> int:
     if mesh.num_faces == 0:
         return 0
     with jax.ensure_compile_time_eval():  # the context of `exact_counts`: the same program
-        return int(_count(mesh, camera, cull, span_guess(mesh, camera))[0])
+        return int(_count(mesh, camera, cull, span_guess(mesh, camera), None)[0])
 
 
 def camera_views(camera: Camera) -> list[Camera]:
@@ -287,7 +309,9 @@ def rasterize(
     a centre on an edge follows the top-left rule; attributes are linear in screen space
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
-    non-finite triangles cover nothing.
+    non-finite triangles cover nothing. The compiled program sees the mesh padded to
+    coarse face and vertex counts (by at most 25 %; zero-area faces after the real ones,
+    which change nothing in the result), so that meshes of similar sizes share it.
 
     **Example:**
 
@@ -297,12 +321,10 @@ def rasterize(
     gbuffer = jaxnorm.rasterize(mesh, camera, jaxnorm.capacities(mesh, camera))
     ```
     """
-    if not isinstance(mesh, Mesh):
-        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
-    if not isinstance(camera, Camera):
-        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    check_scene(mesh, camera)
     check_cull(cull)
-    return rasterize_unchecked(mesh, camera, checked_capacities(capacities), cull)
+    # Padded to its size bucket: meshes of similar sizes share the compiled program.
+    return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)
 
 
 @eqx.filter_jit

@@ -29,14 +29,17 @@ from ._antialias import (
     antialias_colour,
     check_rule,
     check_topology,
+    count_crossings,
     walk_capacity,
 )
+from ._buckets import padded_mesh, padded_triangle_method
 from ._capacities import capacities as automatic_capacities
 from ._pixel_colours import pixel_colours
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
     Capacities,
     check_cull,
+    check_scene,
     checked_capacities,
     exact_counts,
     float_dtype,
@@ -103,8 +106,7 @@ def _render(
     cull: str,
     caps: Capacities,
     antialias: AbstractSilhouetteRule | None,
-    check: bool,
-) -> RenderResult:
+) -> tuple[RenderResult, Bool[Array, " 2"]]:
     dtype = float_dtype(mesh, camera, lights, material)
     gbuffer = rasterize_unchecked(mesh, camera, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
@@ -128,35 +130,18 @@ def _render(
     else:
         num_pairs = jnp.zeros((), jnp.int32)
 
-    if check:
-        # Inside a transformation the wrapper cannot look at the values: check them here.
-        # The check is tied to the image through a cheap scalar dependency (`+ 0 * flag`),
-        # not by passing the big arrays through the check, which costs ~30 % of a render.
-        out_of_range = jnp.any((mesh.faces < 0) | (mesh.faces >= mesh.vertices.shape[0]))
-        overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
-        if any(m.recurrent for m in methods):
-            overflow = overflow | (gbuffer.longest_span > caps.span_length)
-        if antialias is not None and antialias.needs_capacity():
-            pairs = walk_capacity(caps.antialias_pairs, camera.height, camera.width)
-            overflow = overflow | (num_pairs > pairs)
-        crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
-        problem = jnp.stack([out_of_range, overflow, crossing])
-        flag = eqx.branched_error_if(
-            jnp.zeros((), dtype),
-            jnp.any(problem),
-            jnp.argmax(problem),
-            [
-                "Mesh faces index vertices out of range [0, V).",
-                "The scene needs more spans, fragments, span length or antialias pairs than "
-                "`capacities` gives; compute enough with jaxnorm.capacities(mesh, camera) "
-                "outside the transformation (it returns the exact counts, rounded up), or "
-                "render without transforms to get the counts in the error message.",
-                "A triangle crosses the near plane but `capacities.near_clipping` is False; "
-                "pass capacities with near_clipping=True.",
-            ],
-        )
-        colour = colour + 0 * flag
-    return RenderResult(
+    # What went wrong, as flags returned with the result: `render` raises outside the compiled
+    # program (a check inside it would be a host callback, which keeps the program out of
+    # JAX's persistent compilation cache).
+    overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
+    if any(m.recurrent for m in methods):
+        overflow = overflow | (gbuffer.longest_span > caps.span_length)
+    if antialias is not None and antialias.needs_capacity():
+        pairs = walk_capacity(caps.antialias_pairs, camera.height, camera.width)
+        overflow = overflow | (num_pairs > pairs)
+    crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
+    problems = jnp.stack([overflow, crossing])
+    result = RenderResult(
         image=jnp.moveaxis(colour, 0, -1),
         coverage=covered,
         depth=gbuffer.depth,
@@ -168,6 +153,40 @@ def _render(
         num_crossing=gbuffer.num_crossing,
         num_antialias_pairs=num_pairs,
     )
+    return result, problems
+
+
+# The messages of `_checked`'s problems, in their order: face indices, then `_render`'s flags.
+_PROBLEMS = (
+    "Mesh faces index vertices out of range [0, V).",
+    "The scene needs more spans, fragments, span length or antialias pairs than "
+    "`capacities` gives; compute enough with jaxnorm.capacities(mesh, camera) "
+    "outside the transformation (it returns the exact counts, rounded up), or "
+    "render without transforms to get the counts in the error message.",
+    "A triangle crosses the near plane but `capacities.near_clipping` is False; "
+    "pass capacities with near_clipping=True.",
+)
+
+
+@eqx.filter_jit
+def _checked(
+    image: Float[Array, "H W 3"],
+    faces: Int[Array, "F 3"],
+    num_vertices: int,
+    problems: Bool[Array, " 2"],
+) -> Float[Array, "H W 3"]:
+    """`image`, with an equinox runtime error if `faces` index vertices out of range or a
+    problem flag of `_render` is set: the check of a traced render (the values cannot be
+    looked at outside). A small program of its own, so that the render's program has no
+    host callback; under an outer `jit` both are inlined there. (The faces are checked
+    against the mesh's own vertices, not the padded ones.)"""
+    out_of_range = jnp.any((faces < 0) | (faces >= num_vertices))
+    problems = jnp.concatenate([out_of_range[None], problems])
+    flag = eqx.branched_error_if(
+        jnp.zeros((), image.dtype), jnp.any(problems), jnp.argmax(problems), list(_PROBLEMS)
+    )
+    # Tied to the image by a cheap scalar dependency, so that the check is not dropped.
+    return image + 0 * flag
 
 
 def render(
@@ -249,10 +268,7 @@ def render(
     result = jaxnorm.render(mesh, camera, jaxnorm.Light([2, 2, 3]), method=jaxnorm.Dichotomy())
     ```
     """
-    if not isinstance(mesh, Mesh):
-        raise ValueError(f"`mesh` must be a jaxnorm.Mesh; got {type(mesh).__name__}.")
-    if not isinstance(camera, Camera):
-        raise ValueError(f"`camera` must be a jaxnorm.Camera; got {type(camera).__name__}.")
+    check_scene(mesh, camera)
     if isinstance(lights, Light):
         lights = (lights,)
     lights = tuple(lights)
@@ -285,12 +301,22 @@ def render(
     else:
         capacities = checked_capacities(capacities)
     traced = is_traced((mesh, camera, lights, material, methods, triangle_method))
-    result = _render(
-        mesh, camera, lights, material, methods, triangle_method, shading, cull, capacities,
-        rule, traced,
+    # Padded to its size bucket, and without the capacities this render does not use: scenes
+    # of similar sizes share the compiled program.
+    padded = padded_mesh(mesh)
+    used = capacities
+    if not any(m.recurrent for m in methods):
+        used = used._replace(span_length=1)
+    if rule is None or not rule.needs_capacity():
+        used = used._replace(antialias_pairs=None)
+    result, problems = _render(
+        padded, camera, lights, material, methods,
+        padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, used, rule,
     )
-    if not traced:
-        _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule)
+    if traced:
+        image = _checked(result.image, mesh.faces, mesh.vertices.shape[0], problems)
+        return eqx.tree_at(lambda r: r.image, result, image)
+    _raise_on_overflow(result, capacities, methods, padded, camera, cull, rule)
     return result
 
 
@@ -309,7 +335,9 @@ def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule) ->
         or (recurrent and needed[2] > capacities.span_length)
     ):
         if needed[0] > capacities.spans:  # the fragment count is then incomplete
-            needed = exact_counts(mesh, camera, cull)[:3]
+            # (With the crossing count, as `capacities` counts: the same program.)
+            walk = count_crossings if mesh.opposite is not None else None
+            needed = exact_counts(mesh, camera, cull, walk)[:3]
         raise ValueError(
             f"The scene needs {needed[0]} spans, {needed[1]} fragments and spans up to "
             f"{needed[2]} pixels long, more than the capacities {tuple(capacities)} "
