@@ -218,11 +218,15 @@ class _EdgeCrossings(eqx.Module):
     lines it crosses, entry `E + e` for the column ones. `first` is the first line crossed,
     `count` how many, `blends` whether the entry's pairs are the edge's own (the rows of an
     edge more vertical than horizontal, the columns of the others): an edge blends only its
-    own pairs, but competes for visibility in both."""
+    own pairs, but competes for visibility in both. `start`, `end`, `own`: each face edge's
+    vertices, as `_edge_endpoints` gives them."""
 
     first: Int[Array, " 2E"]
     count: Int[Array, " 2E"]
     blends: Bool[Array, " 2E"]
+    start: Int[Array, " E"]
+    end: Int[Array, " E"]
+    own: Int[Array, " E"]
 
 
 def _edge_endpoints(mesh: Mesh) -> tuple[Int[Array, " E"], Int[Array, " E"], Int[Array, " E"]]:
@@ -239,7 +243,7 @@ def _edge_endpoints(mesh: Mesh) -> tuple[Int[Array, " E"], Int[Array, " E"], Int
 def _edge_crossings(mesh: Mesh, window: _WindowVertices, height: int, width: int):
     """The crossings of every silhouette edge with the row and column centre lines."""
     silhouette = _silhouette_edges(mesh, window).reshape(-1)  # (3F,), edge-major
-    start, end, _ = _edge_endpoints(mesh)
+    start, end, own = _edge_endpoints(mesh)
     x, y = jax.lax.stop_gradient((window.x, window.y))
     x0, y0, x1, y1 = x[start], y[start], x[end], y[end]
     steep = jnp.abs(y1 - y0) >= jnp.abs(x1 - x0)
@@ -253,7 +257,7 @@ def _edge_crossings(mesh: Mesh, window: _WindowVertices, height: int, width: int
     finite = jnp.isfinite(low) & jnp.isfinite(high)
     walked = jnp.concatenate([silhouette, silhouette]) & finite
     count = jnp.where(walked, jnp.maximum(stop - first, 0), 0)
-    return _EdgeCrossings(first, count, jnp.concatenate([steep, ~steep]))
+    return _EdgeCrossings(first, count, jnp.concatenate([steep, ~steep]), start, end, own)
 
 
 def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
@@ -275,21 +279,13 @@ def _walk_blends(
     height, width = gbuffer.triangle.shape
     dtype = window.x.dtype
     crossings = _edge_crossings(mesh, window, height, width)
-    total = jnp.sum(crossings.count).astype(jnp.int32)
-    # The crossings in order, by binary search in the running count (a scatter of every
-    # edge, as jnp.nonzero does, would cost more).
-    running = jnp.cumsum(crossings.count)
-    slot = jnp.arange(capacity, dtype=jnp.int32)
-    edge = jnp.minimum(jnp.searchsorted(running, slot, side="right"), running.shape[0] - 1)
-    valid = slot < total
-    line = crossings.first[edge] + slot - (running[edge] - crossings.count[edge])
+    edge, local, valid, total = _raster.enumerate_sparse_segments(crossings.count, capacity)
+    line = crossings.first[edge] + local
     blends = crossings.blends[edge]
     num_edges = 3 * mesh.num_faces
     rows = edge < num_edges  # a row centre line: a horizontal pair
     edge = edge % num_edges
-
-    start, end, own = _edge_endpoints(mesh)
-    a, b, k = start[edge], end[edge], own[edge]
+    a, b, k = crossings.start[edge], crossings.end[edge], crossings.own[edge]
     # Along: the axis the centre line fixes (y for a row); across: the pair's axis.
     along0 = jnp.where(rows, window.y[a], window.x[a])
     along1 = jnp.where(rows, window.y[b], window.x[b])
@@ -334,12 +330,13 @@ def _walk_blends(
     pair = jnp.where(outline, 2 * (jnp.minimum(inner, outer)) + rows.astype(jnp.int32),
                      2 * height * width)
     order_pair, _, order = jax.lax.sort(
-        (pair, jnp.where(outline, edge_depth, jnp.inf), slot), num_keys=2
+        (pair, jnp.where(outline, edge_depth, jnp.inf), jnp.arange(capacity, dtype=jnp.int32)),
+        num_keys=2,
     )
     first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
     keep = jnp.zeros(capacity, bool).at[order].set(first)
     blended = _Blends(inner, outer, 0.5 - jnp.clip(dc, 0, 1), outline & keep & blends)
-    return blended, total
+    return blended, total.astype(jnp.int32)
 
 
 # ----------------------------------------------------------------------------------------
@@ -378,14 +375,9 @@ def _centre_triangle_blends(
     silhouette = _silhouette_edges(mesh, window)  # (3, F)
     right, down = _candidate_pairs(gbuffer, jnp.any(silhouette, axis=0))
     num_right = height * (width - 1)
-    flags = jnp.concatenate([right.reshape(-1), down.reshape(-1)])
-    total = flags.shape[0]
-    count = jnp.sum(flags).astype(jnp.int32)
-    # The flagged pairs in order, by binary search in the running count.
-    running = jax.lax.associative_scan(jnp.add, flags.astype(jnp.int32))  # 3x jnp.cumsum
-    slot = jnp.arange(1, total + 1, dtype=jnp.int32)
-    pair = jnp.minimum(jnp.searchsorted(running, slot, side="left"), total - 1).astype(jnp.int32)
-    valid = slot <= count
+    flags = jnp.concatenate([right.reshape(-1), down.reshape(-1)]).astype(jnp.int32)
+    # The flagged pairs in order (every pair could be one: no capacity).
+    pair, _, valid, count = _raster.enumerate_sparse_segments(flags, flags.shape[0])
 
     # The two pixels of each pair, and which of them holds the nearer triangle.
     is_down = pair >= num_right

@@ -59,6 +59,22 @@ def enumerate_segments(
     return owner, local, valid, total
 
 
+def enumerate_sparse_segments(
+    counts: Int[Array, " n"], capacity: int
+) -> tuple[Int[Array, " capacity"], Int[Array, " capacity"], Bool[Array, " capacity"], Array]:
+    """`enumerate_segments` for counts that are mostly zero (the silhouette edges among all
+    face edges, the flagged pixel pairs among all pairs): the same `(owner, local, valid,
+    total)`, found by a binary search of each slot in the running count, so the work follows
+    `capacity` rather than `n` (one mark per owner, as `enumerate_segments` scatters, would
+    cost more than the rest of the antialiasing stage)."""
+    ends = jax.lax.associative_scan(jnp.add, counts)  # 3x jnp.cumsum on XLA's CPU backend
+    slot = jnp.arange(capacity, dtype=jnp.int32)
+    owner = jnp.minimum(jnp.searchsorted(ends, slot, side="right"), counts.shape[0] - 1)
+    owner = owner.astype(jnp.int32)
+    local = slot - (ends[owner] - counts[owner])
+    return owner, local, slot < ends[-1], ends[-1]
+
+
 def unstack(array: Array, axis: int = 0) -> list[Array]:
     """The slices of `array` along `axis`, as a list (`list(array)` for `axis=0`).
 
