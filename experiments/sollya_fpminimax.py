@@ -254,16 +254,26 @@ def main() -> None:
                 "sollya_supnorm_upper": results[name]["supnorm_upper"],
             }
         )
+    write_reference(args.out, "experiments/sollya_fpminimax.py", version, text, cases)
+
+
+def write_reference(
+    path: pathlib.Path, generator: str, version: str, text: str, cases: list, **notes
+) -> None:
+    """Write a reference file of Sollya's answers: the generating script's name, Sollya's
+    version and command line, `notes` (more top-level fields), the exact script and the
+    cases."""
     data = {
-        "generator": "experiments/sollya_fpminimax.py",
+        "generator": generator,
         "sollya_version": version,
         "sollya_command": "sollya --warnonstderr < script",
+        **notes,
         "script": text,
         "cases": cases,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(data, indent=1) + "\n")
-    print(f"wrote {args.out} ({len(cases)} cases, Sollya {version})")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=1) + "\n")
+    print(f"wrote {path} ({len(cases)} cases, Sollya {version})")
 
 
 if __name__ == "__main__":

@@ -15,10 +15,9 @@ cases with an endpoint singularity (`sqrt`, `x log x`), and the cases need one m
 """
 
 import argparse
-import json
 import pathlib
 
-from sollya_fpminimax import run_sollya
+from sollya_fpminimax import run_sollya, write_reference
 
 # name, formula in z (jaxnorm syntax), formula in x (Sollya syntax), a and b (formulas valid
 # in both syntaxes), degree, weight ("absolute" or "relative").
@@ -94,18 +93,10 @@ def main() -> None:
                 "sollya_seconds": results[name]["seconds"],
             }
         )
-    data = {
-        "generator": "experiments/sollya_remez.py",
-        "sollya_version": version,
-        "sollya_command": "sollya --warnonstderr < script",
-        "error_measure": "dirtyinfnorm of Sollya's remez polynomial's error, 300-bit precision",
-        "script": text,
-        "cases": cases,
-    }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(data, indent=1) + "\n")
-    print(f"wrote {args.out} ({len(cases)} cases, Sollya {version})")
-
+    write_reference(
+        args.out, "experiments/sollya_remez.py", version, text, cases,
+        error_measure="dirtyinfnorm of Sollya's remez polynomial's error, 300-bit precision",
+    )
 
 if __name__ == "__main__":
     main()
