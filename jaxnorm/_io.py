@@ -112,17 +112,7 @@ class Mesh(eqx.Module):
             flat = _flat_normals(vertices, faces)
             normals = jnp.broadcast_to(flat[:, None, :], (num_faces, 3, 3))
         else:
-            normals = as_host(normals)
-            if not is_traced(normals):
-                check_finite("Mesh `normals`", normals, dtype)
-            normals = jnp.asarray(normals).astype(dtype)
-            if normals.shape == (vertices.shape[0], 3) and normals.shape != (num_faces, 3, 3):
-                normals = normals[faces]
-            elif normals.shape != (num_faces, 3, 3):
-                raise ValueError(
-                    f"`normals` must have shape (F, 3, 3) = {(num_faces, 3, 3)} (per corner) or "
-                    f"(V, 3) = {(vertices.shape[0], 3)} (per vertex); got {normals.shape}."
-                )
+            normals = _per_corner("normals", normals, faces, vertices.shape[0], dtype)
         if opposite is not None:
             opposite = jnp.asarray(opposite)
             if opposite.shape != faces.shape or not jnp.issubdtype(opposite.dtype, jnp.integer):
@@ -134,18 +124,7 @@ class Mesh(eqx.Module):
         elif host_faces is not None:
             opposite = jnp.asarray(opposite_vertices(host_faces, host_vertices))
         if colours is not None:
-            colours = as_host(colours)
-            if not is_traced(colours):
-                check_finite("Mesh `colours`", colours, dtype)
-                check_at_least("Mesh `colours`", colours, 0)
-            colours = jnp.asarray(colours).astype(dtype)
-            if colours.shape == (vertices.shape[0], 3) and colours.shape != (num_faces, 3, 3):
-                colours = colours[faces]
-            elif colours.shape != (num_faces, 3, 3):
-                raise ValueError(
-                    f"`colours` must have shape (F, 3, 3) = {(num_faces, 3, 3)} (per corner) or "
-                    f"(V, 3) = {(vertices.shape[0], 3)} (per vertex); got {colours.shape}."
-                )
+            colours = _per_corner("colours", colours, faces, vertices.shape[0], dtype, at_least=0)
         self.vertices = vertices
         self.faces = faces
         self.normals = normals
@@ -215,6 +194,26 @@ class Mesh(eqx.Module):
                 )
             corner = np.asarray(corner_normals(vertices, faces, angle))
         return cls(vertices, faces, corner, colours=_trimesh_colours(mesh) if colours else None)
+
+
+def _per_corner(name: str, values, faces, num_vertices: int, dtype, at_least=None):
+    """A `Mesh` attribute given per corner `(F, 3, 3)` or per vertex `(V, 3)` (gathered per
+    corner), checked finite (and `>= at_least`) when concrete and cast to `dtype`."""
+    values = as_host(values)
+    if not is_traced(values):
+        check_finite(f"Mesh `{name}`", values, dtype)
+        if at_least is not None:
+            check_at_least(f"Mesh `{name}`", values, at_least)
+    values = jnp.asarray(values).astype(dtype)
+    per_corner = (faces.shape[0], 3, 3)
+    if values.shape == (num_vertices, 3) and values.shape != per_corner:
+        return values[faces]
+    if values.shape != per_corner:
+        raise ValueError(
+            f"`{name}` must have shape (F, 3, 3) = {per_corner} (per corner) or "
+            f"(V, 3) = {(num_vertices, 3)} (per vertex); got {values.shape}."
+        )
+    return values
 
 
 def _flatten_scene(scene):
