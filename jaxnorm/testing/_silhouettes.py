@@ -80,14 +80,10 @@ def _box_downsample(image: jax.Array, factor: int) -> jax.Array:
     return image.reshape(height, factor, width, factor).mean(axis=(1, 3))
 
 
-def _covering_capacities(scene: Scene, thetas, factor: int) -> Capacities:
-    """Capacities covering the scene at every `theta`, at `factor` times the resolution,
-    with headroom (one compiled program for the whole motion)."""
-    counted = []
-    posed = eqx.filter_jit(scene)  # one program, not one per operation of the scene
-    for theta in thetas:
-        mesh, camera = posed(theta)
-        counted.append(scene_capacities(mesh, _resized(camera, factor)))
+def _covering_capacities(posed: list[tuple[Mesh, Camera]], factor: int) -> Capacities:
+    """Capacities covering every posed scene at `factor` times the resolution, with headroom
+    (one compiled program for the whole motion)."""
+    counted = [scene_capacities(mesh, _resized(camera, factor)) for mesh, camera in posed]
     caps = Capacities(
         *(int(1.25 * max(c[i] for c in counted)) + 8 for i in range(3)),
         near_clipping=any(c.near_clipping for c in counted),
@@ -164,8 +160,10 @@ def silhouette_gradient_ratios(
         material = Material(ka=1.0, kd=0.0, ks=0.0, albedo=(1.0, 1.0, 1.0))
     if light is None:
         light = Light([0.0, 0.0, 1.0])
-    caps = _covering_capacities(scene, [theta, *ends], 1)
-    fine_caps = _covering_capacities(scene, [theta, *ends], supersample)
+    pose = eqx.filter_jit(scene)  # one program, not one per operation of the scene
+    posed = [pose(t) for t in (theta, *ends)]
+    caps = _covering_capacities(posed, 1)
+    fine_caps = _covering_capacities(posed, supersample)
 
     @eqx.filter_jit
     def fine_image(theta):
@@ -186,6 +184,7 @@ def silhouette_gradient_ratios(
         gradients = jax.vmap(jax.grad(loss), in_axes=(0, None))(points, weights)
         return jnp.mean(gradients @ direction)
 
+    value = eqx.filter_jit(loss)
     start_fine = np.asarray(fine_image(theta), np.float64)
     checks = []
     for motion, end in zip(motions, ends):
@@ -200,7 +199,6 @@ def silhouette_gradient_ratios(
         gradient = float(mean_derivative(theta, direction, step, traced_weights))
         moved = float("nan")
         if secant:
-            value = eqx.filter_jit(loss)
             moved = (float(value(end, traced_weights)) - float(value(theta, traced_weights)))
             moved /= motion.step
         ratio = gradient / truth if truth != 0 else float("nan")
