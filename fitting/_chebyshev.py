@@ -24,6 +24,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import check_degree_and_domain, float64_dtype
+from ._compile import function_values
 from ._polynomial import horner
 from ._result import AbstractResult
 from ._singularity import require_bounded
@@ -39,8 +40,15 @@ def to_unit(x: Float[ArrayLike, "..."], a, b) -> Float[Array, "..."]:
 
 
 def from_unit(t: Float[ArrayLike, "..."], a, b) -> Float[Array, "..."]:
-    """`x = (a + b) / 2 + (b - a) / 2 t`: `[-1, 1] -> [a, b]`."""
-    return 0.5 * (a + b) + 0.5 * (b - a) * t
+    """`x = (a + b) / 2 + (b - a) / 2 t`: `[-1, 1] -> [a, b]`, computed from the nearer end
+    (`a + (b - a) (t + 1) / 2` for `t < 0`, `t + 1` being exact there), so that `x` is within
+    about an ulp of `x` itself, not of `|a| + |b|`: next to an end far from 0 (`x = 0.001` on
+    `[0.001, pi/4]`) the midpoint form is off by `eps (|a| + |b|)`, which a relative fit
+    near a zero of `f` would see as error."""
+    xp = np if isinstance(t, np.ndarray | float) and not isinstance(a, jax.Array) else jnp
+    t = xp.asarray(t)
+    half = 0.5 * (b - a)
+    return xp.where(t < 0, a + half * (t + 1), b - half * (1 - t))
 
 
 def clenshaw(q: Float[ArrayLike, " n"], t: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
@@ -60,6 +68,65 @@ def clenshaw(q: Float[ArrayLike, " n"], t: Float[ArrayLike, "..."]) -> Float[Arr
 
         (b1, b2), _ = jax.lax.scan(step, (b1, b2), q[:0:-1])
     return t * b1 - b2 + q[0]
+
+
+def _two_sum(a, b):
+    """`a + b = s + e` exactly (Knuth's TwoSum)."""
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+def _split(a):
+    """`a = high + low` with 26-bit halves (Dekker's split, float64)."""
+    c = 134217729.0 * a  # 2^27 + 1
+    high = c - (c - a)
+    return high, a - high
+
+
+def _two_product(a, b):
+    """`a b = p + e` exactly (Dekker's TwoProduct, float64, no FMA needed)."""
+    p = a * b
+    a_high, a_low = _split(a)
+    b_high, b_low = _split(b)
+    e = a_low * b_low - (((p - a_high * b_high) - a_low * b_high) - a_high * b_low)
+    return p, e
+
+
+def clenshaw_compensated(
+    q: Float[ArrayLike, " n"], t: Float[ArrayLike, "..."]
+) -> Float[Array, "..."]:
+    """`clenshaw(q, t)` with the rounding errors of every step carried in a second
+    recurrence (compensated Clenshaw, after Graillat et al.): as accurate as Clenshaw in twice
+    the precision, then rounded, for about four times the work. The exchange evaluates its
+    error `w (f - p)` this way: where `|p|` is far below `sum |q_k|` (next to a zero of `f` in
+    a relative fit) plain Clenshaw's absolute rounding, `eps sum |q_k|`, would be a large
+    part of the error, and a search for its maximum would find the largest rounding spike.
+    Float64 only (Dekker's split)."""
+    q = jnp.asarray(q)
+    t = jnp.asarray(t)
+    zero = jnp.zeros_like(t * q[0])
+    two_t = 2 * t  # exact
+
+    def step(carry, qk):
+        b1, b2, c1, c2 = carry
+        s1, e1 = _two_product(two_t, b1)
+        s2, e2 = _two_sum(s1, -b2)
+        bk, e3 = _two_sum(s2, qk)
+        ck = two_t * c1 - c2 + (e1 + e2 + e3)
+        return (bk, b1, ck, c1), None
+
+    carry = (zero, zero, zero, zero)
+    if q.shape[0] <= _UNROLL:
+        for k in range(q.shape[0] - 1, 0, -1):
+            carry, _ = step(carry, q[k])
+    else:
+        carry, _ = jax.lax.scan(step, carry, q[:0:-1])
+    b1, b2, c1, c2 = carry
+    s1, e1 = _two_product(t, b1)
+    s2, e2 = _two_sum(s1, -b2)
+    p, e3 = _two_sum(s2, q[0])
+    return p + (t * c1 - c2 + (e1 + e2 + e3))
 
 
 def vandermonde(t: Float[ArrayLike, " m"], n: int) -> Float[Array, "m n"]:
@@ -110,10 +177,13 @@ def to_monomial(q: Float[ArrayLike, " n"], a, b) -> Float[Array, " n"]:
 
     `p(x) = sum_k q_k T_k(alpha x + beta)` with `alpha = 2 / (b - a)`,
     `beta = -(a + b) / (b - a)`; expanded exactly (binomial theorem), rounded once per term.
+    A numpy `q` is converted with numpy (no compiled program: a first fit of a new degree
+    pays nothing for it), a JAX one with `jax.numpy` (traceable).
     """
-    q = jnp.asarray(q)
+    xp = np if isinstance(q, np.ndarray) else jnp
+    q = xp.asarray(q)
     n = q.shape[0]
-    power_t = jnp.asarray(_chebyshev_to_power_matrix(n), dtype=q.dtype) @ q
+    power_t = xp.asarray(_chebyshev_to_power_matrix(n), dtype=q.dtype) @ q
     alpha = 2 / (b - a)
     beta = -(a + b) / (b - a)
     # c_j = sum_{k >= j} power_t[k] C(k, j) alpha^j beta^(k - j), as one matrix product (a
@@ -125,10 +195,11 @@ def to_monomial(q: Float[ArrayLike, " n"], a, b) -> Float[Array, " n"]:
     upper = k >= j
     binomial = _binomial_matrix(n)
     dtype = power_t.dtype
-    alpha_j = jnp.asarray(alpha, dtype) ** jnp.asarray(np.arange(n), dtype)
-    beta_kj = jnp.asarray(beta, dtype) ** jnp.asarray(np.where(upper, k - j, 0), dtype)
-    matrix = jnp.where(upper, jnp.asarray(binomial, dtype) * alpha_j[:, None] * beta_kj, 0.0)
-    return matrix @ power_t
+    with np.errstate(over="ignore", invalid="ignore"):
+        alpha_j = xp.asarray(alpha, dtype) ** xp.asarray(np.arange(n), dtype)
+        beta_kj = xp.asarray(beta, dtype) ** xp.asarray(np.where(upper, k - j, 0), dtype)
+        matrix = xp.where(upper, xp.asarray(binomial, dtype) * alpha_j[:, None] * beta_kj, 0.0)
+        return matrix @ power_t
 
 
 def from_monomial(c: Float[ArrayLike, " n"], a, b) -> Float[Array, " n"]:
@@ -166,25 +237,24 @@ class ChebyshevFit(AbstractResult):
         return horner(self.coefficients, x)
 
 
-def finite_values(fn: Callable, x: Array, what: str, a: float, b: float) -> Array:
-    values = jnp.asarray(fn(x))
-    if values.shape != x.shape:
-        raise ValueError(
-            f"`fn` must be scalar and elementwise: fn(x) for x of shape {x.shape} gave shape "
-            f"{values.shape}."
-        )
-    if jnp.iscomplexobj(values):
+def finite_values(fn: Callable, x: ArrayLike, what: str, a: float, b: float) -> np.ndarray:
+    """`fn` at the points `x` (`evaluate`'s one small program), checked real and finite: a
+    `ValueError` names the first point and the stretch where it is not (`what`: which points,
+    for the message)."""
+    x = np.asarray(x, np.float64)
+    values = function_values(fn, x)
+    if np.iscomplexobj(values):
         raise ValueError(
             f"f must be real on [{a!r}, {b!r}]; fn returned {values.dtype} values ({what})."
         )
-    bad = ~jnp.isfinite(values)
-    if bool(jnp.any(bad)):
-        where = float(x[jnp.argmax(bad)])
+    bad = ~np.isfinite(values)
+    if bool(np.any(bad)):
+        where = float(x[np.argmax(bad)])
         raise ValueError(
             f"f is not finite at z = {where!r} in [{a!r}, {b!r}] ({what}): {_stretch(x, bad)}; "
             "choose a domain on which f is finite."
         )
-    return values
+    return values.astype(np.float64)
 
 
 def _stretch(x: Array, bad: Array) -> str:

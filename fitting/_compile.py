@@ -1,6 +1,7 @@
 """Compiling fitting's programs: `fast_compiling`, `eqx.filter_jit` with XLA's quick CPU
 options, since compiling is most of the time of a first fit (the programs run in
-milliseconds)."""
+milliseconds); and `evaluate`, a user's function at many points in one small program of its
+own (the only program of a fit that depends on the function)."""
 
 import dataclasses
 import functools
@@ -9,6 +10,8 @@ from collections.abc import Callable
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
+import numpy as np
 
 # XLA's CPU options for fitting's programs: without LLVM optimisation and with the classic loop
 # emitters the program compiles about 4x faster (1.2 s instead of 5 s for a degree-8 fit on a
@@ -35,14 +38,66 @@ def _cpu_options() -> dict:
     return known
 
 
+def _options(backend: str) -> dict:
+    return {"compiler_options": _cpu_options()} if backend == "cpu" else {}
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled_function(fn: Callable, backend: str) -> Callable:
+    return jax.jit(fn, **_options(backend))
+
+
+# Every evaluation of a user's function runs on float64 chunks of this length (the last one
+# padded), so that the many small evaluations of an exchange or a search share one program.
+EVALUATION_CHUNK = 2048
+
+
+def function_values(fn: Callable, x: np.ndarray) -> np.ndarray:
+    """`fn` at float64 points `x` (1-D), as a numpy array of the same shape and `fn`'s own
+    dtype (complex stays complex). A hashable JAX function (`fitting.Expr` is one) is compiled
+    once per backend with the quick options, at one chunk length; another callable is called
+    as it is on each chunk. Raises `ValueError` unless `fn` maps the chunk elementwise."""
+    x = np.asarray(x, np.float64)
+    n = x.shape[0]
+    backend = "cpu" if jax.default_backend() == "cpu" else "other"
+    try:
+        compiled = _compiled_function(fn, backend)
+    except TypeError:  # unhashable callable
+        compiled = fn
+    size = EVALUATION_CHUNK
+    pieces = []
+    for start in range(0, max(n, 1), size):
+        piece = x[start : start + size]
+        padded = np.concatenate([piece, np.full(size - piece.shape[0], piece[-1] if n else 0.0)])
+        out = np.asarray(compiled(jnp.asarray(padded, jnp.float64)))
+        if out.shape != padded.shape:
+            raise ValueError(
+                f"`fn` must be scalar and elementwise: fn(x) for x of shape {padded.shape} gave "
+                f"shape {out.shape}."
+            )
+        pieces.append(out[: piece.shape[0]])
+    return np.concatenate(pieces)[:n]
+
+
+def evaluate(fn: Callable, x: np.ndarray) -> np.ndarray:
+    """`function_values(fn, x)` as float64; raises `ValueError` if `fn` returns complex
+    values."""
+    values = function_values(fn, x)
+    if np.iscomplexobj(values):
+        raise ValueError(f"f must be real; fn returned {values.dtype} values.")
+    return values.astype(np.float64, copy=False)
+
+
 def _quiet_callback(record: logging.LogRecord) -> bool:
     return record.getMessage() != "jax.pure_callback failed"
 
 
-def fast_compiling(body: Callable) -> Callable:
+def fast_compiling(body: Callable, *, quick: bool = True) -> Callable:
     """`eqx.filter_jit(body)` with `_COMPILER_OPTIONS` on the CPU: array leaves of every
     argument are traced (a new domain, tolerance or random function of the same structure
-    does not recompile), everything else is static."""
+    does not recompile), everything else is static. `quick=False` keeps XLA's optimising
+    defaults, for programs compiled once and run many times (the exchange's steps, which do
+    not depend on the function)."""
 
     def split(args):
         return eqx.partition(args, eqx.is_array)
@@ -54,7 +109,7 @@ def fast_compiling(body: Callable) -> Callable:
 
     def program(backend: str):
         if backend not in compiled:
-            options = {"compiler_options": _cpu_options()} if backend == "cpu" else {}
+            options = _options(backend) if quick else {}
             compiled[backend] = jax.jit(run, static_argnums=1, **options)
         return compiled[backend]
 

@@ -19,17 +19,15 @@ fail; the linear program needs no such assumption:
 """
 
 import abc
-import functools
 import math
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 
 import equinox as eqx
-import jax
-import jax.numpy as jnp
 import numpy as np
 
 from ._checks import check_domain, float64_dtype
+from ._compile import evaluate
 from ._result import AbstractResult
 from ._singularity import require_bounded
 
@@ -73,42 +71,6 @@ class ChebyshevBasis(AbstractBasis):
         for _ in range(2, top + 1):
             columns.append(2 * t * columns[-1] - columns[-2])
         return np.stack([columns[j] for j in indices], axis=-1).reshape(t.shape[0], len(indices))
-
-
-_CHUNK = 2048
-
-
-@functools.lru_cache(maxsize=64)
-def _compiled(fn: Callable) -> Callable:
-    return jax.jit(fn)
-
-
-def evaluate(fn: Callable, x: np.ndarray) -> np.ndarray:
-    """`fn` at float64 points `x` (1-D), as a float64 numpy array of the same shape.
-
-    A JAX function is compiled once (when it is hashable, as `fitting.Expr` is) and called on
-    float64 chunks of one fixed length (the last one padded), so that the many small
-    evaluations of an exchange or a search reuse one compilation.
-    """
-    x = np.asarray(x, np.float64)
-    n = x.shape[0]
-    try:
-        compiled = _compiled(fn)
-    except TypeError:  # unhashable callable
-        compiled = fn
-    size = _CHUNK if n > 64 else 64
-    pieces = []
-    for start in range(0, max(n, 1), size):
-        piece = x[start : start + size]
-        padded = np.concatenate([piece, np.full(size - piece.shape[0], piece[-1] if n else 0.0)])
-        out = np.asarray(compiled(jnp.asarray(padded, jnp.float64)), np.float64)
-        if out.shape != padded.shape:
-            raise ValueError(
-                f"fn must be elementwise; it mapped shape {padded.shape} to {out.shape}."
-            )
-        pieces.append(out[: piece.shape[0]])
-    out = np.concatenate(pieces)
-    return out[:n]
 
 
 class LinearMinimax(AbstractResult):

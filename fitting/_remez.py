@@ -30,20 +30,24 @@ from typing import Literal
 import equinox as eqx
 import jax
 import jax.numpy as jnp
-import lineax as lx
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._chebyshev import (
-    clenshaw,
-    finite_values,
-    from_unit,
-    to_monomial,
-    vandermonde,
-)
+from ._chebyshev import finite_values, from_unit, to_monomial
 from ._checks import check_degree_and_domain, float64_dtype
 from ._compile import fast_compiling
-from ._extrema import maximise_on_bracket, maximise_sampled, sign_change
+from ._exchange import (
+    MAX_ROUNDS,
+    ROUNDING_ULPS,
+    capacity,
+    grid_size,
+    initial_references,
+    level,
+    refine_round,
+    select_and_sample,
+    status,
+    unit_grid,
+)
 from ._linear_minimax import evaluate
 from ._polynomial import horner
 from ._result import AbstractResult
@@ -51,14 +55,6 @@ from ._singularity import require_bounded
 from ._status import RESULTS, status_name
 
 Weight = Literal["absolute", "relative"] | Callable
-
-# The rounding noise of evaluating `w (f - p)` in a format of machine epsilon `eps` is taken
-# as `ROUNDING_ULPS eps max |w| (|f| + sum_k |q_k|)` (`f` rounded to an ulp or so, Clenshaw's
-# sum of the Chebyshev coefficients `q_k` to a few ulps of `sum |q_k|`, both scaled by the
-# weight, which is large next to a zero of f in a relative fit): an error below it cannot be
-# told from rounding (the exchange counts extrema levelled within it as level, and a fit
-# whose whole error is below it reports `at_rounding_level`).
-ROUNDING_ULPS = 8
 
 
 class MinimaxResult(AbstractResult):
@@ -155,18 +151,6 @@ class MinimaxResult(AbstractResult):
         )
 
 
-class _RemezState(eqx.Module):
-    references: Float[Array, " m"]
-    chebyshev_coefficients: Float[Array, " n"]
-    levelled: Float[Array, ""]
-    extrema: Float[Array, " m"]
-    extrema_errors: Float[Array, " m"]
-    max_error: Float[Array, ""]
-    iteration: Int[Array, ""]
-    converged: jax.Array
-    result: RESULTS
-
-
 @dataclasses.dataclass(frozen=True)
 class _AbsoluteWeight:
     def __call__(self, x):
@@ -194,150 +178,151 @@ def _weight_function(fn: Callable, weight: Weight) -> Callable:
     )
 
 
-def _remez_loop(
-    fn: Callable,
-    weight_fn: Callable,
-    a: Float[Array, ""],
-    b: Float[Array, ""],
-    degree: int,
-    rtol: float | Float[Array, ""],
-    max_steps: int | Int[Array, ""],
-    num_samples: int,
-    dense_check: bool = True,
-    f_noise: float | Float[Array, ""] = 0.0,
-) -> MinimaxResult:
-    """The jit-able, vmap-able core (no Python-level checks). `dense_check`: also take
-    `max_error` from a dense check of the returned polynomial (a few thousand evaluations).
-    `f_noise`: the measured noise of evaluating `f` beyond an ulp of `|f|` (`_f_noise`)."""
-    n = degree + 1  # number of coefficients
-    m = degree + 2  # number of references
-    dtype = jnp.result_type(a, b)
-    eps = float(jnp.finfo(dtype).eps)
-    alternation = jnp.asarray((-1.0) ** np.arange(m), dtype=dtype)
+class _HostSampler:
+    """`f` and `w` at unit points `t` (numpy, float64), evaluated by `evaluate` (each function
+    in a small program of its own); the absolute and relative weights follow from `f`."""
 
-    def x_of(t):
-        return from_unit(t, a, b)
+    def __init__(self, fn: Callable, weight_fn: Callable, a: float, b: float):
+        self.fn, self.weight_fn, self.a, self.b = fn, weight_fn, a, b
 
-    def f_t(t):
-        return fn(x_of(t))
+    def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        x = from_unit(np.asarray(t, np.float64), self.a, self.b)
+        f = evaluate(self.fn, x)
+        if isinstance(self.weight_fn, _AbsoluteWeight):
+            w = np.ones_like(f)
+        elif isinstance(self.weight_fn, _RelativeWeight):
+            with np.errstate(divide="ignore"):
+                w = 1 / np.abs(f)
+        else:
+            w = evaluate(self.weight_fn, x)
+        return f, w
 
-    def w_t(t):
-        return weight_fn(x_of(t))
 
-    def error(q, t):
-        return w_t(t) * (f_t(t) - clenshaw(q, t))
-
-    dense = jnp.linspace(-1.0, 1.0, 32 * m, dtype=dtype)
-
-    def body(state: _RemezState) -> _RemezState:
-        t = state.references
-        w = w_t(t)
-        f = f_t(t)
-        matrix = jnp.concatenate([vandermonde(t, n), (alternation / w)[:, None]], axis=1)
-        solution = lx.linear_solve(lx.MatrixLinearOperator(matrix), f, lx.LU(), throw=False)
-        q = solution.value[:n]
-        levelled = solution.value[n]
-        sign0 = jnp.where(levelled < 0, -1.0, 1.0).astype(dtype)
-        signs = sign0 * alternation
-
-        def zero(lower, upper, s):
-            x, _ = sign_change(lambda u: s * error(q, u), lower, upper)
-            return x
-
-        zeros = jax.vmap(zero)(t[:-1], t[1:], signs[:-1])
-        edges = jnp.concatenate([jnp.array([-1.0], dtype), zeros, jnp.array([1.0], dtype)])
-
-        def extremum(lower, upper, s):
-            x, value, _ = maximise_on_bracket(
-                lambda u: s * error(q, u), lower, upper, num_samples=num_samples
-            )
-            return x, value
-
-        new_t, values = jax.vmap(extremum)(edges[:-1], edges[1:], signs)
-        signed = signs * values
-        dense_max = jnp.max(jnp.abs(jax.vmap(lambda u: error(q, u))(dense)))
-        max_error = jnp.maximum(jnp.max(values), dense_max)
-        floor = ROUNDING_ULPS * jnp.max(
-            jnp.abs(w) * (eps * (jnp.abs(f) + jnp.sum(jnp.abs(q))) + f_noise)
-        )
-        spread = max_error - jnp.min(values)
-        converged = spread <= rtol * max_error + floor
-        finite = (
-            jnp.all(jnp.isfinite(q))
-            & jnp.isfinite(levelled)
-            & jnp.all(jnp.isfinite(signed))
-            & jnp.isfinite(max_error)
-        )
-        result = RESULTS.where(
-            finite,
-            RESULTS.promote(solution.result),
-            RESULTS.nonfinite,
-        )
-        return _RemezState(
-            references=jnp.where(finite, new_t, t),
-            chebyshev_coefficients=q,
-            levelled=jnp.abs(levelled),
-            extrema=new_t,
-            extrema_errors=signed,
-            max_error=max_error,
-            iteration=state.iteration + 1,
-            converged=converged,
-            result=result,
-        )
-
-    def cond(state: _RemezState):
-        return (
-            ~state.converged & (state.iteration < max_steps) & (state.result == RESULTS.successful)
-        )
-
-    t0 = jnp.asarray(-np.cos(np.pi * np.arange(m) / (m - 1)), dtype=dtype)
-    zero_m = jnp.zeros(m, dtype)
-    init = _RemezState(
-        references=t0,
-        chebyshev_coefficients=jnp.zeros(n, dtype),
-        levelled=jnp.zeros((), dtype),
-        extrema=t0,
-        extrema_errors=zero_m,
-        max_error=jnp.asarray(jnp.inf, dtype),
-        iteration=jnp.asarray(0),
-        converged=jnp.asarray(False),
-        result=RESULTS.successful,
-    )
-    final = jax.lax.while_loop(cond, body, init)
-    result = RESULTS.where(
-        (final.result == RESULTS.successful) & ~final.converged,
-        RESULTS.nonlinear_max_steps_reached,
-        final.result,
-    )
-    q = final.chebyshev_coefficients
-    # The exchange only searches each piece between consecutive zeros of the error; for an
-    # unconverged (or wildly oscillating) error that misses maxima. Report the maximum of the
-    # returned polynomial from a dense check, whatever the status.
-    max_error = final.max_error
-    grid = jnp.linspace(-1.0, 1.0, max(4097, 64 * m) if dense_check else 32 * m, dtype=dtype)
-    if dense_check:
-        _, dense_max = maximise_sampled(lambda u: jnp.abs(error(q, u)), grid, 32)
-        max_error = jnp.maximum(max_error, dense_max)
-    # |E| <= E* <= max |w f| (the zero polynomial), so a levelled error above every sampled
-    # |w f| proves that |w f| is larger between the samples than on them: a singularity (or a
-    # spike narrower than the grid) that the sampling missed. Never report that as success.
-    w_grid, f_grid = w_t(grid), f_t(grid)
-    scale = jnp.max(jnp.abs(w_grid * f_grid))
-    noise = jnp.max(jnp.abs(w_grid) * (eps * (jnp.abs(f_grid) + jnp.sum(jnp.abs(q))) + f_noise))
-    unbounded = final.levelled > scale * (1 + 1e-6) + jnp.finfo(dtype).tiny
-    result = RESULTS.where(unbounded, RESULTS.unbounded_between_samples, result)
-    return MinimaxResult(
+def _result(selection, brackets, level, result, iterations, degree, a, b) -> MinimaxResult:
+    """The fit from the last iteration's arrays: numpy ones (the host driver: assembled with
+    numpy, no compiled program for a new degree) or traced ones (`_exchange_traced`)."""
+    xp = np if isinstance(selection.q, np.ndarray) else jnp
+    n, m = degree + 1, degree + 2
+    q = selection.q[:n]
+    fields = dict(
         coefficients=to_monomial(q, a, b),
         chebyshev_coefficients=q,
-        domain=jnp.stack([a, b]),
-        levelled_error=final.levelled,
-        max_error=max_error,
-        rounding_level=ROUNDING_ULPS * noise,
-        extrema=x_of(final.extrema),
-        extrema_errors=final.extrema_errors,
-        iterations=final.iteration,
-        result=result,
+        domain=xp.stack([xp.asarray(a, q.dtype), xp.asarray(b, q.dtype)]),
+        levelled_error=selection.levelled,
+        max_error=level.max_error,
+        rounding_level=ROUNDING_ULPS * selection.noise,
+        extrema=from_unit(brackets.x[:m], a, b),
+        extrema_errors=(brackets.sign * brackets.v)[:m],
+        iterations=xp.asarray(iterations),
     )
+    fields = {k: jnp.asarray(v) for k, v in fields.items()}
+    return MinimaxResult(**fields, result=result)
+
+
+def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_noise):
+    """The Remez exchange driven from Python: the steps (`fitting._exchange`) are compiled
+    once per capacity, whatever `fn`, and `fn` is evaluated on the host at the points they
+    ask for. Returns the fit and whether it levelled."""
+    m = degree + 2
+    size = capacity(m)
+    sample = _HostSampler(fn, weight_fn, a, b)
+    t_grid = unit_grid(grid_size(size))
+    f_grid, w_grid = sample(t_grid)
+    t_ref = initial_references(m, size)
+    f_ref, w_ref = sample(t_ref)
+    dtype = jnp.float64
+    m_, rtol_, noise = jnp.asarray(m), jnp.asarray(rtol, dtype), jnp.asarray(f_noise, dtype)
+    grid = (jnp.asarray(t_grid), jnp.asarray(f_grid), jnp.asarray(w_grid))
+    for iteration in range(1, max_steps + 1):
+        selection, points = _select_jit(t_ref, f_ref, w_ref, m_, *grid, noise, samples)
+        brackets = selection.brackets
+        for rounds in range(1, MAX_ROUNDS + 1):
+            t = np.asarray(points)
+            f, w = sample(t.ravel())
+            brackets, points, done, level, result = _refine_jit(
+                selection,
+                brackets,
+                t,
+                f.reshape(t.shape),
+                w.reshape(t.shape),
+                m_,
+                rtol_,
+                jnp.asarray(rounds),
+                noise,
+            )
+            if bool(done):
+                break
+        converged, finite, alternating = jax.device_get(
+            (level.converged, level.finite, selection.alternating)
+        )
+        if converged or not finite or not alternating:
+            break
+        t_ref, f_ref, w_ref = brackets.x, brackets.f, brackets.w
+    arrays = jax.device_get((selection, brackets, level))
+    return _result(*arrays, result, iteration, degree, a, b)
+
+
+# Compiled once per capacity and run many times, for every function: XLA's optimising defaults.
+_select_jit = fast_compiling(select_and_sample)
+_refine_jit = fast_compiling(refine_round)
+
+
+def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_noise=0.0):
+    """The same exchange as `_exchange_on_host` as one traced loop, `fn` traced into it
+    (jit-able, vmap-able; what `remez_batch` runs)."""
+    m = degree + 2
+    size = capacity(m)
+    dtype = jnp.result_type(a, b)
+
+    def sample(t):
+        x = from_unit(t, a, b)
+        return fn(x), weight_fn(x)
+
+    t_grid = jnp.asarray(unit_grid(grid_size(size)), dtype)
+    f_grid, w_grid = sample(t_grid)
+    t0 = jnp.asarray(initial_references(m, size), dtype)
+    f0, w0 = sample(t0)
+    m_ = jnp.asarray(m)
+    rtol = jnp.asarray(rtol, dtype)
+    f_noise = jnp.asarray(f_noise, dtype)
+
+    def refine_all(selection, points):
+        def cond(carry):
+            return ~carry[3]
+
+        def body(carry):
+            brackets, points, rounds, _, _ = carry
+            f, w = sample(points)
+            brackets, points, done, level_, _ = refine_round(
+                selection, brackets, points, f, w, m_, rtol, rounds + 1, f_noise
+            )
+            return brackets, points, rounds + 1, done, level_
+
+        level0 = level(selection, selection.brackets, m_, rtol, f_noise)
+        init = (selection.brackets, points, jnp.asarray(0), jnp.asarray(False), level0)
+        brackets, _, _, _, level_ = jax.lax.while_loop(cond, body, init)
+        return brackets, level_
+
+    def iterate(carry):
+        t_ref, f_ref, w_ref, iteration, _, _, _, _ = carry
+        selection, points = select_and_sample(
+            t_ref, f_ref, w_ref, m_, t_grid, f_grid, w_grid, f_noise, samples
+        )
+        brackets, level_ = refine_all(selection, points)
+        stop = level_.converged | ~level_.finite | ~selection.alternating
+        new_references = (brackets.x, brackets.f, brackets.w)
+        return (*new_references, iteration + 1, stop, selection, brackets, level_)
+
+    def cond(carry):
+        return ~carry[4] & (carry[3] < max_steps)
+
+    start = (t0, f0, w0, jnp.asarray(0), jnp.asarray(False))
+    shapes = jax.eval_shape(iterate, start + (None,) * 3)
+    init = start + jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)[5:]
+    final = jax.lax.while_loop(cond, iterate, init)
+    _, _, _, iterations, _, selection, brackets, level_ = final
+    result = status(selection, level_, level_.converged)
+    return _result(selection, brackets, level_, result, iterations, degree, a, b)
 
 
 def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
@@ -346,14 +331,6 @@ def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
     if not throw:
         return fit
     return fit.result.error_if(fit, fit.result != RESULTS.successful)
-
-
-def _remez_body(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw, f_noise):
-    fit = _remez_loop(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, f_noise=f_noise)
-    return _thrown(fit, throw)
-
-
-_remez_jit = fast_compiling(_remez_body)
 
 
 # Each exchange step costs O(degree^2) evaluations (a bisection per piece, each evaluation
@@ -427,10 +404,9 @@ def remez(
     - `rtol`: levelling tolerance (default `1e-13`).
     - `max_steps`: Remez iterations allowed.
     - `num_samples`: samples per piece used to bracket each extremum before bisection.
-    - `throw`: raise unless successful, from inside the compiled exchange
-      (`result.error_if`, as optimistix does): an `equinox.EquinoxRuntimeError` with the
-      status's message; with `False`, inspect `result.status` / `result.result` and
-      `result.status_message`.
+    - `throw`: raise unless successful: an `equinox.EquinoxRuntimeError` with the status's
+      message, as optimistix's `throw=True` raises; with `False`, inspect `result.status` /
+      `result.result` and `result.status_message`.
 
     **Returns:**
 
@@ -484,19 +460,20 @@ def remez(
         rtol = default_rtol(dtype)
     if not (0 < rtol < 1 and math.isfinite(rtol)):
         raise ValueError(f"`rtol` must lie in (0, 1); got {rtol}.")
-    return _remez_jit(
+    fit = _exchange_on_host(
         fn,
         weight_fn,
-        jnp.asarray(a, dtype),
-        jnp.asarray(b, dtype),
+        a,
+        b,
         int(degree),
-        # Arrays, not Python numbers: a new tolerance or step limit does not recompile.
-        jnp.asarray(rtol, dtype),
-        jnp.asarray(max_steps),
+        float(rtol),
+        int(max_steps),
         int(num_samples),
-        bool(throw),
-        jnp.asarray(_f_noise(fn, a, b), dtype),
+        _f_noise(fn, a, b),
     )
+    if throw and fit.status != "successful":
+        raise eqx.EquinoxRuntimeError(RESULTS[fit.result])
+    return fit
 
 
 def _f_noise(fn: Callable, a: float, b: float) -> float:
@@ -638,12 +615,9 @@ def remez_batch(
 
 def _remez_batch_body(fn, weight_fn, a, b, degree, rtol, max_steps, num_samples, throw):
     def one(lo, hi):
-        fit = _remez_loop(
-            fn, weight_fn, lo, hi, degree, rtol, max_steps, num_samples, dense_check=False
-        )
-        return _thrown(fit, throw)
+        return _exchange_traced(fn, weight_fn, lo, hi, degree, rtol, max_steps, num_samples)
 
-    return jax.vmap(one)(a, b)
+    return _thrown(jax.vmap(one)(a, b), throw)
 
 
 _remez_batch_jit = fast_compiling(_remez_batch_body)

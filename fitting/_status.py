@@ -34,6 +34,11 @@ with warnings.catch_warnings():
             "f, the weight or the levelled linear solve produced inf or NaN (f may be "
             f"unbounded between the samples); {_ADVICE_FINITE}."
         )
+        too_few_alternations = (
+            "The error of the levelled polynomial has fewer than degree + 2 alternating "
+            "extrema on the sampling grid, so the exchange cannot go on (f may oscillate "
+            f"faster than the grid resolves, or the solve failed); {_ADVICE_FINITE}."
+        )
         unbounded_between_samples = (
             "The levelled error is above every sampled |w f|, which proves that |w f| is "
             "larger between the samples than on them: a singularity or a spike narrower than "

@@ -12,6 +12,7 @@ import pytest
 from scipy.optimize import brentq, linprog
 
 import fitting
+from compiled_checks import compiles_recorded
 
 SUCCESS = fitting.RESULTS.successful
 
@@ -169,14 +170,19 @@ def test_chebyshev_fits_are_not_better_than_minimax():
             assert best <= error <= 1.2 * best
 
 
-def test_new_domain_does_not_recompile():
-    f = fitting.Expr("exp(z)")
-    fitting.remez(f, 0.0, 1.0, 3)
-    compiled = fitting._remez._remez_jit.compiled["cpu"]
-    before = compiled._cache_size()
-    fitting.remez(f, 0.5, 2.0, 3)
-    fitting.remez(f, 0.5, 2.0, 3, rtol=1e-12, max_steps=40)
-    assert compiled._cache_size() == before
+def test_a_new_function_compiles_only_its_own_evaluation():
+    # The exchange's steps do not depend on the function, the domain, the degree (up to a
+    # capacity), the weight or the tolerances: a first fit of a new function compiles only the
+    # small program that evaluates it.
+    fitting.remez(fitting.Expr("exp(z)"), 0.0, 1.0, 3)
+    steps = [fitting._remez._select_jit, fitting._remez._refine_jit]
+    before = [step.compiled["cpu"]._cache_size() for step in steps]
+    with compiles_recorded() as compiled:
+        fit = fitting.remez(fitting.Expr("cos(z/3) + z/7"), -0.5, 2.0, 9, weight="relative")
+        fitting.remez(fitting.Expr("exp(z)"), 0.5, 2.0, 5, rtol=1e-12, max_steps=40)
+    assert fit.status == "successful"
+    assert [step.compiled["cpu"]._cache_size() for step in steps] == before
+    assert len(compiled) <= 1, compiled  # cos(z/3) + z/7 at one chunk length
 
 
 def test_errors():
