@@ -24,7 +24,8 @@ One exchange iteration:
    holding a reference reaches `|E|`; smaller runs are rounding noise at zero crossings),
    merge neighbouring kept runs of one sign, and choose `m` consecutive alternating runs
    that include the largest error. Each chosen run's grid maximum, with its two grid
-   neighbours, is a bracket.
+   neighbours, is a bracket; so is each of the `M` largest runs outside them, to check that
+   no other peak of the error rises above the references'.
 2. `refine` (repeated): sample `L` equispaced points inside each bracket plus the vertex of
    the parabola through the bracket's three known points, keep the best, and shrink the
    bracket to its neighbours, until no bracket improved by more than `rtol |e| / 4` in the
@@ -93,7 +94,8 @@ def initial_references(m: int, capacity: int) -> np.ndarray:
 
 
 class Brackets(eqx.Module):
-    """One bracket per reference slot, shape `(M,)` each: the best point `x` found so far with
+    """One bracket per slot, shape `(2 M,)` each (the `M` reference slots, then `M` for the
+    largest other runs of the error): the best point `x` found so far with
     its value `v = sign * e(x)` (so that larger is better) and `f`, `w` there; the bracket ends
     `lo <= x <= hi` with their values; `sign` of the error in the bracket (+1 or -1);
     `improved`: by how much the last round raised `v`."""
@@ -268,6 +270,14 @@ def select(
     alternating = (groups >= m) & jnp.all(jnp.isfinite(e))
     slot = jnp.arange(capacity)
     chosen = jnp.clip(first + jnp.minimum(slot, m - 1), 0, size_ext - 1)
+    # The largest runs outside the window are refined as well (the second `M` slots): the
+    # fit is level only if none of them rises above the references' errors, which grid
+    # samples alone cannot tell to `rtol` (an error oscillating faster than the degree).
+    index = jnp.arange(size_ext)
+    outside = in_groups & ((index < first) | (index >= first + m))
+    score, others = jax.lax.top_k(jnp.where(outside, group_max, -1.0), capacity)
+    others = jnp.where(score >= 0, others, chosen[0])
+    chosen = jnp.concatenate([chosen, others])
     at = group_at[chosen]
     below, above = jnp.maximum(at - 1, 0), jnp.minimum(at + 1, size - 1)
     sign = jnp.where(group_sign[chosen], 1.0, -1.0).astype(dtype)
@@ -281,7 +291,7 @@ def select(
         hi=t_grid[above],
         v_hi=sign * e[above],
         sign=sign,
-        improved=jnp.full(capacity, jnp.inf, dtype),
+        improved=jnp.full(2 * capacity, jnp.inf, dtype),
     )
     sum_q = jnp.sum(jnp.abs(q))
     return Selection(
@@ -390,7 +400,8 @@ def refined_enough(
 ) -> Bool[Array, ""]:
     """Whether refinement can stop (module docs, step 2)."""
     eps = float(jnp.finfo(brackets.x.dtype).eps)
-    used = jnp.arange(brackets.x.shape[0]) < m
+    slot = jnp.arange(brackets.x.shape[0])
+    used = (slot < m) | (slot >= brackets.x.shape[0] // 2)
     tolerance = 0.25 * rtol * jnp.abs(brackets.v)
     # Settled: the last round gained nothing, or the parabola through the best point and its
     # neighbours (a good model of a smooth peak once the bracket is this narrow) promises no
@@ -423,8 +434,10 @@ def level(
 ) -> Level:
     """Step 3 of an exchange iteration (module docs)."""
     eps = float(jnp.finfo(brackets.x.dtype).eps)
-    used = jnp.arange(brackets.x.shape[0]) < m
-    top = jnp.max(jnp.where(used, brackets.v, -jnp.inf))
+    slot = jnp.arange(brackets.x.shape[0])
+    used = slot < m
+    others = slot >= brackets.x.shape[0] // 2
+    top = jnp.max(jnp.where(used | others, brackets.v, -jnp.inf))
     bottom = jnp.min(jnp.where(used, brackets.v, jnp.inf))
     max_error = jnp.maximum(top, selection.grid_max)
     sum_q = jnp.sum(jnp.abs(selection.q))

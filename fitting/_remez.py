@@ -35,7 +35,7 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._chebyshev import finite_values, from_unit, to_monomial
 from ._checks import check_degree_and_domain, float64_dtype
-from ._compile import fast_compiling
+from ._compile import evaluate, fast_compiling, function_values
 from ._exchange import (
     MAX_ROUNDS,
     ROUNDING_ULPS,
@@ -48,7 +48,6 @@ from ._exchange import (
     status,
     unit_grid,
 )
-from ._linear_minimax import evaluate
 from ._polynomial import horner
 from ._result import AbstractResult
 from ._singularity import require_bounded
@@ -215,7 +214,8 @@ def _result(selection, brackets, level, result, iterations, degree, a, b) -> Min
         extrema_errors=(brackets.sign * brackets.v)[:m],
         iterations=xp.asarray(iterations),
     )
-    fields = {k: jnp.asarray(v) for k, v in fields.items()}
+    # `device_put`, not `jnp.asarray`, which compiles a small program per shape.
+    fields = {k: jax.device_put(v) if xp is np else v for k, v in fields.items()}
     return MinimaxResult(**fields, result=result)
 
 
@@ -257,7 +257,7 @@ def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_n
         )
         if converged or not finite or not alternating:
             break
-        t_ref, f_ref, w_ref = brackets.x, brackets.f, brackets.w
+        t_ref, f_ref, w_ref = brackets.x[:size], brackets.f[:size], brackets.w[:size]
     arrays = jax.device_get((selection, brackets, level))
     return _result(*arrays, result, iteration, degree, a, b)
 
@@ -310,7 +310,7 @@ def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_no
         )
         brackets, level_ = refine_all(selection, points)
         stop = level_.converged | ~level_.finite | ~selection.alternating
-        new_references = (brackets.x, brackets.f, brackets.w)
+        new_references = (brackets.x[:size], brackets.f[:size], brackets.w[:size])
         return (*new_references, iteration + 1, stop, selection, brackets, level_)
 
     def cond(carry):
@@ -496,16 +496,18 @@ def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callabl
     """The weight function, after checking `fn` and the weight on a dense grid of `[a, b]`."""
     weight_fn = _weight_function(fn, weight)
     grid = np.linspace(a, b, 4097)
-    f = finite_values(fn, jnp.asarray(grid), "on a dense grid", a, b)
+    f = finite_values(fn, grid, "on a dense grid", a, b)
     require_bounded(fn, a, b)
     if isinstance(weight, str) and weight == "relative":
-        if bool(jnp.any(f == 0)) or bool(jnp.any(jnp.sign(f) != jnp.sign(f[0]))):
+        if np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0])):
             raise ValueError(
                 "weight='relative' needs f != 0 on the whole domain, but f vanishes on "
                 f"[{a!r}, {b!r}]; use weight='absolute' or a domain without zeros."
             )
-    w = jnp.asarray(weight_fn(jnp.asarray(grid)))
-    if w.shape != grid.shape or not bool(jnp.all(jnp.isfinite(w) & (w > 0))):
+    if isinstance(weight_fn, _AbsoluteWeight | _RelativeWeight):
+        return weight_fn
+    w = function_values(weight_fn, grid)
+    if w.shape != grid.shape or not bool(np.all(np.isfinite(w) & (w > 0))):
         raise ValueError("The weight must be finite and positive on the whole domain.")
     return weight_fn
 
