@@ -88,6 +88,24 @@ def evaluate(fn: Callable, x: np.ndarray) -> np.ndarray:
     return values.astype(np.float64, copy=False)
 
 
+def quick_jit(fn: Callable, **jit_options) -> Callable:
+    """`jax.jit(fn, **jit_options)` with the quick CPU options where the default backend is
+    the CPU: for functions of array pytrees only (no functions or other static leaves among
+    the arguments), with less work per call than `fast_compiling`, for steps called many
+    times per fit."""
+    programs = {}
+
+    def call(*args, **kwargs):
+        backend = "cpu" if jax.default_backend() == "cpu" else "other"
+        program = programs.get(backend)
+        if program is None:
+            program = programs[backend] = jax.jit(fn, **jit_options, **_options(backend))
+        return program(*args, **kwargs)
+
+    call.compiled = programs
+    return call
+
+
 def _quiet_callback(record: logging.LogRecord) -> bool:
     return record.getMessage() != "jax.pure_callback failed"
 

@@ -122,6 +122,9 @@ class Selection(eqx.Module):
     - `grid_max`: `max |e|` over the grid; `scale`: `max |w f|` over it; `noise`: the rounding
       noise `max |w| (eps (|f| + sum |q|) + f_noise)` over it.
     - `result`: the linear solve's status.
+    - `tolerance`: how far (relative) refinement goes in this iteration: `rtol / 4`, or a
+      thousandth of the spread the grid shows if that is larger (early iterations, far from
+      level, need no extrema to `rtol`: the exchange converges from rough ones).
     """
 
     q: Float[Array, " n"]
@@ -132,6 +135,7 @@ class Selection(eqx.Module):
     scale: Float[Array, ""]
     noise: Float[Array, ""]
     result: RESULTS
+    tolerance: Float[Array, ""]
 
 
 def levelled_solve(
@@ -210,6 +214,7 @@ def select(
     f_grid: Float[Array, " K"],
     w_grid: Float[Array, " K"],
     f_noise: Float[Array, ""],
+    rtol: Float[Array, ""],
 ) -> Selection:
     """Step 1 of an exchange iteration (module docs)."""
     capacity = t_ref.shape[0]
@@ -273,10 +278,13 @@ def select(
     # The largest runs outside the window are refined as well (the second `M` slots): the
     # fit is level only if none of them rises above the references' errors, which grid
     # samples alone cannot tell to `rtol` (an error oscillating faster than the degree).
+    # (The first `M` in order of those within half of the largest error: a top-k would cost
+    # more than all the rest of the step under the quick compile options.)
     index = jnp.arange(size_ext)
     outside = in_groups & ((index < first) | (index >= first + m))
-    score, others = jax.lax.top_k(jnp.where(outside, group_max, -1.0), capacity)
-    others = jnp.where(score >= 0, others, chosen[0])
+    outside = outside & (group_max >= 0.5 * jnp.max(jnp.where(in_groups, group_max, 0.0)))
+    (others,), count = _compact(outside, index)
+    others = jnp.where(jnp.arange(capacity) < count, others[:capacity], chosen[0])
     chosen = jnp.concatenate([chosen, others])
     at = group_at[chosen]
     below, above = jnp.maximum(at - 1, 0), jnp.minimum(at + 1, size - 1)
@@ -294,6 +302,8 @@ def select(
         improved=jnp.full(2 * capacity, jnp.inf, dtype),
     )
     sum_q = jnp.sum(jnp.abs(q))
+    largest = jnp.max(jnp.where(slot < m, brackets.v[:capacity], 0.0))
+    spread = jnp.clip((largest - h) / jnp.where(largest > 0, largest, 1.0), 0.0, 1.0)
     return Selection(
         q=q,
         levelled=h,
@@ -303,6 +313,7 @@ def select(
         scale=jnp.max(jnp.abs(w_grid * f_grid)),
         noise=jnp.max(jnp.abs(w_grid) * (eps * (jnp.abs(f_grid) + sum_q) + f_noise)),
         result=result,
+        tolerance=jnp.maximum(0.25 * rtol, 1e-3 * spread),
     )
 
 
@@ -396,13 +407,13 @@ def refine(
 
 
 def refined_enough(
-    brackets: Brackets, m: Int[Array, ""], rtol: Float[Array, ""], rounds: Int[Array, ""]
+    brackets: Brackets, m: Int[Array, ""], relative: Float[Array, ""], rounds: Int[Array, ""]
 ) -> Bool[Array, ""]:
-    """Whether refinement can stop (module docs, step 2)."""
+    """Whether refinement can stop (module docs, step 2), to `relative` of each value."""
     eps = float(jnp.finfo(brackets.x.dtype).eps)
     slot = jnp.arange(brackets.x.shape[0])
     used = (slot < m) | (slot >= brackets.x.shape[0] // 2)
-    tolerance = 0.25 * rtol * jnp.abs(brackets.v)
+    tolerance = relative * jnp.abs(brackets.v)
     # Settled: the last round gained nothing, or the parabola through the best point and its
     # neighbours (a good model of a smooth peak once the bracket is this narrow) promises no
     # more than the tolerance beyond it.
@@ -474,34 +485,85 @@ def rounding_level(selection: Selection) -> Float[Array, ""]:
     return ROUNDING_ULPS * selection.noise
 
 
-def select_and_sample(
-    t_ref, f_ref, w_ref, m, t_grid, f_grid, w_grid, f_noise, samples: int
-) -> tuple[Selection, Float[Array, "M L1"]]:
-    """`select`, and the points of its first refinement round (`sample_points`)."""
-    selection = select(t_ref, f_ref, w_ref, m, t_grid, f_grid, w_grid, f_noise)
-    return selection, sample_points(selection.brackets, samples)
+class Exchange(eqx.Module):
+    """The state of an exchange between two evaluations of `f`: the current iteration's
+    `selection` and `brackets`, the `points` (`(2 M, L + 1)`) where `f` and `w` are wanted
+    next, the refinement `rounds` of this iteration, the completed `iterations`, the `level`
+    and `result` of the last round, and whether the fit has stopped (`stop`: levelled, failed
+    or out of iterations)."""
+
+    selection: Selection
+    brackets: Brackets
+    points: Float[Array, "M2 L1"]
+    rounds: Int[Array, ""]
+    iterations: Int[Array, ""]
+    level: Level
+    result: RESULTS
+    stop: Bool[Array, ""]
 
 
-def refine_round(
-    selection: Selection,
-    brackets: Brackets,
-    t: Float[Array, "M L1"],
-    f: Float[Array, "M L1"],
-    w: Float[Array, "M L1"],
-    m: Int[Array, ""],
-    rtol: Float[Array, ""],
-    rounds: Int[Array, ""],
-    f_noise: Float[Array, ""],
-) -> tuple[Brackets, Float[Array, "M L1"], Bool[Array, ""], Level, RESULTS]:
-    """One round of step 2 (`rounds` counts it), the next round's points, whether to stop
-    refining, step 3 on the brackets so far, and the status if the fit stopped here."""
-    brackets = refine(selection.q, brackets, t, f, w)
-    done = refined_enough(brackets, m, rtol, rounds)
+def start(t_ref, f_ref, w_ref, m, t_grid, f_grid, w_grid, f_noise, rtol, samples: int) -> Exchange:
+    """The exchange's first iteration from references `t_ref` (with `f`, `w` there), up to
+    its first refinement round's points; `samples` (static) points per bracket and round."""
+    selection = select(t_ref, f_ref, w_ref, m, t_grid, f_grid, w_grid, f_noise, rtol)
+    brackets = selection.brackets
     level_ = level(selection, brackets, m, rtol, f_noise)
-    return (
-        brackets,
-        sample_points(brackets, t.shape[1] - 1),
-        done,
-        level_,
-        status(selection, level_, level_.converged),
+    zero = jnp.zeros((), jnp.int32)
+    return Exchange(
+        selection=selection,
+        brackets=brackets,
+        points=sample_points(brackets, samples),
+        rounds=zero,
+        iterations=zero,
+        level=level_,
+        result=status(selection, level_, level_.converged),
+        stop=jnp.asarray(False),
+    )
+
+
+def step(
+    state: Exchange,
+    f: Float[Array, "M2 L1"],
+    w: Float[Array, "M2 L1"],
+    m: Int[Array, ""],
+    t_grid: Float[Array, " K"],
+    f_grid: Float[Array, " K"],
+    w_grid: Float[Array, " K"],
+    f_noise: Float[Array, ""],
+    rtol: Float[Array, ""],
+    max_steps: Int[Array, ""],
+) -> Exchange:
+    """One refinement round with `f`, `w` at `state.points`; when refinement is done, the
+    iteration ends (step 3) and, unless the fit stops, the next one starts (step 1) within
+    the same call, so that each evaluation of `f` costs one call."""
+    selection = state.selection
+    brackets = refine(selection.q, state.brackets, state.points, f, w)
+    rounds = state.rounds + 1
+    done = refined_enough(brackets, m, selection.tolerance, rounds)
+    level_ = level(selection, brackets, m, rtol, f_noise)
+    result = status(selection, level_, level_.converged)
+    iterations = state.iterations + done.astype(jnp.int32)
+    failed = ~level_.finite | ~selection.alternating
+    stop = done & (level_.converged | failed | (iterations >= max_steps))
+    samples = state.points.shape[1] - 1
+    capacity = brackets.x.shape[0] // 2
+
+    def next_iteration():
+        references = (brackets.x[:capacity], brackets.f[:capacity], brackets.w[:capacity])
+        following = select(*references, m, t_grid, f_grid, w_grid, f_noise, rtol)
+        return following, following.brackets, jnp.zeros((), jnp.int32)
+
+    def same_iteration():
+        return selection, brackets, rounds
+
+    selection, brackets, rounds = jax.lax.cond(done & ~stop, next_iteration, same_iteration)
+    return Exchange(
+        selection=selection,
+        brackets=brackets,
+        points=sample_points(brackets, samples),
+        rounds=rounds,
+        iterations=iterations,
+        level=level_,
+        result=result,
+        stop=stop,
     )

@@ -23,7 +23,6 @@ import jax
 import jax.numpy as jnp
 import jax.scipy.special
 import numpy as np
-import scipy.special
 
 from ._interval import Interval, Taylor1
 
@@ -362,7 +361,7 @@ class _NumpyOps:
     @staticmethod
     def call(name, u):
         if name == "erf":
-            return float(scipy.special.erf(np.float64(u)))
+            return math.erf(float(u))
         numpy_name = {"atan": "arctan"}.get(name, name)
         with np.errstate(all="ignore"):
             return getattr(np, numpy_name)(np.float64(u))

@@ -22,7 +22,6 @@ hi = +inf`, which makes any bound built on it infinite (never silently finite).
 import math
 
 import numpy as np
-import scipy.special
 
 _LIBM_ULPS = 4
 _INF = np.inf
@@ -170,6 +169,8 @@ class Interval:
 
     def erf(self) -> "Interval":
         # Increasing; |erf| <= 1.
+        import scipy.special  # on first use: importing scipy costs a command 0.2 s
+
         lo = np.maximum(_down(scipy.special.erf(self.lo), _LIBM_ULPS), -1.0)
         hi = np.minimum(_up(scipy.special.erf(self.hi), _LIBM_ULPS), 1.0)
         return Interval(lo, hi)

@@ -23,6 +23,7 @@ By de la Vallee Poussin's theorem `|E| <= E* <= max |e|` at every step, so the g
 """
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 from typing import Literal
@@ -35,17 +36,14 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._chebyshev import finite_values, from_unit, to_monomial
 from ._checks import check_degree_and_domain, float64_dtype
-from ._compile import evaluate, fast_compiling, function_values
+from ._compile import evaluate, fast_compiling, function_values, quick_jit
 from ._exchange import (
-    MAX_ROUNDS,
     ROUNDING_ULPS,
     capacity,
     grid_size,
     initial_references,
-    level,
-    refine_round,
-    select_and_sample,
-    status,
+    start,
+    step,
     unit_grid,
 )
 from ._polynomial import horner
@@ -185,16 +183,17 @@ class _HostSampler:
         self.fn, self.weight_fn, self.a, self.b = fn, weight_fn, a, b
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x = from_unit(np.asarray(t, np.float64), self.a, self.b)
-        f = evaluate(self.fn, x)
+        f = evaluate(self.fn, from_unit(np.asarray(t, np.float64), self.a, self.b))
+        return f, self.weight(t, f)
+
+    def weight(self, t: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """`w` at the unit points `t`, given `f` there."""
         if isinstance(self.weight_fn, _AbsoluteWeight):
-            w = np.ones_like(f)
-        elif isinstance(self.weight_fn, _RelativeWeight):
+            return np.ones_like(f)
+        if isinstance(self.weight_fn, _RelativeWeight):
             with np.errstate(divide="ignore"):
-                w = 1 / np.abs(f)
-        else:
-            w = evaluate(self.weight_fn, x)
-        return f, w
+                return 1 / np.abs(f)
+        return evaluate(self.weight_fn, from_unit(np.asarray(t, np.float64), self.a, self.b))
 
 
 def _result(selection, brackets, level, result, iterations, degree, a, b) -> MinimaxResult:
@@ -220,51 +219,39 @@ def _result(selection, brackets, level, result, iterations, degree, a, b) -> Min
 
 
 def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_noise):
-    """The Remez exchange driven from Python: the steps (`fitting._exchange`) are compiled
+    """The Remez exchange driven from Python: its steps (`fitting._exchange`) are compiled
     once per capacity, whatever `fn`, and `fn` is evaluated on the host at the points they
-    ask for. Returns the fit and whether it levelled."""
+    ask for (one call of a compiled step per evaluation)."""
     m = degree + 2
     size = capacity(m)
     sample = _HostSampler(fn, weight_fn, a, b)
     t_grid = unit_grid(grid_size(size))
-    f_grid, w_grid = sample(t_grid)
+    f_grid = _grid_values(fn, a, b, t_grid.shape[0])
+    grid = jax.device_put((t_grid, f_grid, sample.weight(t_grid, f_grid)))
     t_ref = initial_references(m, size)
     f_ref, w_ref = sample(t_ref)
     dtype = jnp.float64
-    m_, rtol_, noise = jnp.asarray(m), jnp.asarray(rtol, dtype), jnp.asarray(f_noise, dtype)
-    grid = (jnp.asarray(t_grid), jnp.asarray(f_grid), jnp.asarray(w_grid))
-    for iteration in range(1, max_steps + 1):
-        selection, points = _select_jit(t_ref, f_ref, w_ref, m_, *grid, noise, samples)
-        brackets = selection.brackets
-        for rounds in range(1, MAX_ROUNDS + 1):
-            t = np.asarray(points)
-            f, w = sample(t.ravel())
-            brackets, points, done, level, result = _refine_jit(
-                selection,
-                brackets,
-                t,
-                f.reshape(t.shape),
-                w.reshape(t.shape),
-                m_,
-                rtol_,
-                jnp.asarray(rounds),
-                noise,
-            )
-            if bool(done):
-                break
-        converged, finite, alternating = jax.device_get(
-            (level.converged, level.finite, selection.alternating)
+    scalars = jax.device_put(
+        (np.asarray(m, np.int32), np.asarray(f_noise, dtype), np.asarray(rtol, dtype))
+    )
+    limit = jax.device_put(np.asarray(max_steps, np.int32))
+    state = _start_jit(t_ref, f_ref, w_ref, scalars[0], *grid, *scalars[1:], samples=samples)
+    while True:
+        t = np.asarray(state.points)
+        f, w = sample(t.ravel())
+        state = _step_jit(
+            state, f.reshape(t.shape), w.reshape(t.shape), scalars[0], *grid, *scalars[1:], limit
         )
-        if converged or not finite or not alternating:
+        if bool(state.stop):
             break
-        t_ref, f_ref, w_ref = brackets.x[:size], brackets.f[:size], brackets.w[:size]
-    arrays = jax.device_get((selection, brackets, level))
-    return _result(*arrays, result, iteration, degree, a, b)
+    host = jax.device_get(state)
+    return _result(
+        host.selection, host.brackets, host.level, state.result, host.iterations, degree, a, b
+    )
 
 
-# Compiled once per capacity and run many times, for every function: XLA's optimising defaults.
-_select_jit = fast_compiling(select_and_sample)
-_refine_jit = fast_compiling(refine_round)
+_start_jit = quick_jit(start, static_argnames="samples")
+_step_jit = quick_jit(step)
 
 
 def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_noise=0.0):
@@ -279,50 +266,20 @@ def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_no
         return fn(x), weight_fn(x)
 
     t_grid = jnp.asarray(unit_grid(grid_size(size)), dtype)
-    f_grid, w_grid = sample(t_grid)
+    grid = (t_grid, *sample(t_grid))
     t0 = jnp.asarray(initial_references(m, size), dtype)
-    f0, w0 = sample(t0)
-    m_ = jnp.asarray(m)
-    rtol = jnp.asarray(rtol, dtype)
-    f_noise = jnp.asarray(f_noise, dtype)
+    scalars = (jnp.asarray(m, jnp.int32), jnp.asarray(f_noise, dtype), jnp.asarray(rtol, dtype))
+    limit = jnp.asarray(max_steps, jnp.int32)
+    state = start(t0, *sample(t0), scalars[0], *grid, *scalars[1:], samples)
 
-    def refine_all(selection, points):
-        def cond(carry):
-            return ~carry[3]
+    def body(state):
+        f, w = sample(state.points)
+        return step(state, f, w, scalars[0], *grid, *scalars[1:], limit)
 
-        def body(carry):
-            brackets, points, rounds, _, _ = carry
-            f, w = sample(points)
-            brackets, points, done, level_, _ = refine_round(
-                selection, brackets, points, f, w, m_, rtol, rounds + 1, f_noise
-            )
-            return brackets, points, rounds + 1, done, level_
-
-        level0 = level(selection, selection.brackets, m_, rtol, f_noise)
-        init = (selection.brackets, points, jnp.asarray(0), jnp.asarray(False), level0)
-        brackets, _, _, _, level_ = jax.lax.while_loop(cond, body, init)
-        return brackets, level_
-
-    def iterate(carry):
-        t_ref, f_ref, w_ref, iteration, _, _, _, _ = carry
-        selection, points = select_and_sample(
-            t_ref, f_ref, w_ref, m_, t_grid, f_grid, w_grid, f_noise, samples
-        )
-        brackets, level_ = refine_all(selection, points)
-        stop = level_.converged | ~level_.finite | ~selection.alternating
-        new_references = (brackets.x[:size], brackets.f[:size], brackets.w[:size])
-        return (*new_references, iteration + 1, stop, selection, brackets, level_)
-
-    def cond(carry):
-        return ~carry[4] & (carry[3] < max_steps)
-
-    start = (t0, f0, w0, jnp.asarray(0), jnp.asarray(False))
-    shapes = jax.eval_shape(iterate, start + (None,) * 3)
-    init = start + jax.tree.map(lambda s: jnp.zeros(s.shape, s.dtype), shapes)[5:]
-    final = jax.lax.while_loop(cond, iterate, init)
-    _, _, _, iterations, _, selection, brackets, level_ = final
-    result = status(selection, level_, level_.converged)
-    return _result(selection, brackets, level_, result, iterations, degree, a, b)
+    state = jax.lax.while_loop(lambda state: ~state.stop, body, state)
+    return _result(
+        state.selection, state.brackets, state.level, state.result, state.iterations, degree, a, b
+    )
 
 
 def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
@@ -476,6 +433,46 @@ def remez(
     return fit
 
 
+def _per_function(compute: Callable) -> Callable:
+    """`compute(fn, *args)` memoised on its arguments (the last 32) while `fn` is hashable (a
+    `fitting.Expr` is; a Python function by identity, as `jax.jit` caches its traces): the
+    host's checks and samples of one function on one domain are the same for every degree,
+    weight and tolerance fitted to it, and a degree search fits many. Arrays it returns are
+    read-only."""
+    cached = functools.lru_cache(maxsize=32)(compute)
+
+    @functools.wraps(compute)
+    def call(fn, *args):
+        try:
+            hash(fn)
+        except TypeError:
+            return compute(fn, *args)
+        return cached(fn, *args)
+
+    return call
+
+
+def _read_only(values: np.ndarray) -> np.ndarray:
+    values.setflags(write=False)
+    return values
+
+
+@_per_function
+def _checked_function(fn: Callable, a: float, b: float) -> np.ndarray:
+    """`fn` on 4097 equispaced points of `[a, b]`, after checking that it is real and finite
+    there and, for a `fitting.Expr`, bounded in between (interval arithmetic)."""
+    f = finite_values(fn, np.linspace(a, b, 4097), "on a dense grid", a, b)
+    require_bounded(fn, a, b)
+    return _read_only(f)
+
+
+@_per_function
+def _grid_values(fn: Callable, a: float, b: float, size: int) -> np.ndarray:
+    """`fn` on the exchange's grid of `size` points (`fitting._exchange.unit_grid`)."""
+    return _read_only(evaluate(fn, from_unit(unit_grid(size), a, b)))
+
+
+@_per_function
 def _f_noise(fn: Callable, a: float, b: float) -> float:
     """How much the evaluation of `f` is off beyond an ulp of `|f|`, measured: half the
     largest second difference `|f(x - u) - 2 f(x) + f(x + u)|` over 4097 points at a spacing
@@ -495,9 +492,7 @@ def _f_noise(fn: Callable, a: float, b: float) -> float:
 def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callable:
     """The weight function, after checking `fn` and the weight on a dense grid of `[a, b]`."""
     weight_fn = _weight_function(fn, weight)
-    grid = np.linspace(a, b, 4097)
-    f = finite_values(fn, grid, "on a dense grid", a, b)
-    require_bounded(fn, a, b)
+    f = _checked_function(fn, a, b)
     if isinstance(weight, str) and weight == "relative":
         if np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0])):
             raise ValueError(
@@ -506,8 +501,8 @@ def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callabl
             )
     if isinstance(weight_fn, _AbsoluteWeight | _RelativeWeight):
         return weight_fn
-    w = function_values(weight_fn, grid)
-    if w.shape != grid.shape or not bool(np.all(np.isfinite(w) & (w > 0))):
+    w = function_values(weight_fn, np.linspace(a, b, f.shape[0]))
+    if np.iscomplexobj(w) or not bool(np.all(np.isfinite(w) & (w > 0))):
         raise ValueError("The weight must be finite and positive on the whole domain.")
     return weight_fn
 

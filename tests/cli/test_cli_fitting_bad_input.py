@@ -79,7 +79,9 @@ def test_ill_conditioned_monomials_report_their_own_error_and_offer_chebyshev(ca
 
 
 def test_unrepresentable_monomials_are_refused_with_the_limit(capsys):
-    message = error(capsys, "fit", *SHARED, "--domain=40,41")
+    # On [50, 51] the rounded coefficients are about 4.6x worse than the fit, far beyond the
+    # 2x limit whatever the last bits of their rounding (on [40, 41] they are 1.8-2.4x).
+    message = error(capsys, "fit", *SHARED, "--domain=50,51")
     assert "cannot represent the fit" in message and "beyond 2x" in message
     assert "--basis chebyshev" in message and "lower --degree" in message
 

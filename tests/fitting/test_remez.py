@@ -175,7 +175,7 @@ def test_a_new_function_compiles_only_its_own_evaluation():
     # capacity), the weight or the tolerances: a first fit of a new function compiles only the
     # small program that evaluates it.
     fitting.remez(fitting.Expr("exp(z)"), 0.0, 1.0, 3)
-    steps = [fitting._remez._select_jit, fitting._remez._refine_jit]
+    steps = [fitting._remez._start_jit, fitting._remez._step_jit]
     before = [step.compiled["cpu"]._cache_size() for step in steps]
     with compiles_recorded() as compiled:
         fit = fitting.remez(fitting.Expr("cos(z/3) + z/7"), -0.5, 2.0, 9, weight="relative")
