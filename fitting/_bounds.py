@@ -12,22 +12,32 @@
   computes it.
 """
 
+import math
 from collections.abc import Callable
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._chebyshev import from_unit
 from ._checks import check_coefficients, check_domain, float64_dtype
-from ._compile import fast_compiling
+from ._compile import evaluate, per_function, quick_jit, read_only
+from ._exchange import capacity
 from ._expr import Expr
-from ._extrema import maximise_sampled
 from ._format_error import FormatEvaluation, format_error
 from ._formats import Float32
 from ._interval import Interval, Taylor1
-from ._polynomial import horner
+from ._refine import (
+    MAX_ROUNDS,
+    Brackets,
+    MonomialError,
+    local_maxima,
+    refine,
+    refined_enough,
+    sample_points,
+)
 from ._result import AbstractResult
 from ._singularity import require_bounded
 
@@ -45,28 +55,51 @@ class ErrorBounds(AbstractResult):
     argmax_rel: Float[Array, ""]
 
 
-def _error_bounds_body(fn, coefficients, a, b, num_samples, num_peaks):
-    def abs_error(t):
-        x = from_unit(t, a, b)
-        return jnp.abs(fn(x) - horner(coefficients, x))
+def _peaks(c, a, b, t, f, num_peaks: int, samples: int):
+    """The `num_peaks` largest local maxima of the sampled absolute and relative errors of
+    `c` as brackets (absolute first), the grid's largest values, and the first round's
+    points; `f` at the equispaced unit points `t`."""
+    absolute = MonomialError(c, a, b)(t, f, jnp.ones_like(f))
+    relative = absolute / jnp.abs(f)
+    step = t[1] - t[0]
 
-    def rel_error(t):
-        x = from_unit(t, a, b)
-        f = fn(x)
-        return jnp.abs(f - horner(coefficients, x)) / jnp.abs(f)
+    def brackets_of(e):
+        magnitude = jnp.where(jnp.isnan(e), jnp.inf, jnp.abs(e))
+        k = local_maxima(magnitude, num_peaks)
+        sign = jnp.where(e[k] < 0, -1.0, 1.0).astype(t.dtype)
+        lo, hi = jnp.maximum(t[k] - step, t[0]), jnp.minimum(t[k] + step, t[-1])
+        below, above = jnp.maximum(k - 1, 0), jnp.minimum(k + 1, t.shape[0] - 1)
+        return Brackets(
+            lo=lo,
+            v_lo=sign * e[below],
+            x=t[k],
+            v=sign * e[k],
+            f=f[k],
+            w=jnp.ones_like(lo),
+            hi=hi,
+            v_hi=sign * e[above],
+            sign=sign,
+            improved=jnp.full(k.shape, jnp.inf, t.dtype),
+        ), jnp.max(magnitude)
 
-    t = jnp.linspace(-1.0, 1.0, num_samples, dtype=coefficients.dtype)
-
-    def refine(h):
-        x, value = maximise_sampled(h, t, num_peaks)
-        return from_unit(x, a, b), value
-
-    x_abs, e_abs = refine(abs_error)
-    x_rel, e_rel = refine(rel_error)
-    return ErrorBounds(e_abs, x_abs, e_rel, x_rel)
+    (abs_brackets, abs_max), (rel_brackets, rel_max) = map(brackets_of, (absolute, relative))
+    rel_brackets = eqx.tree_at(lambda r: r.w, rel_brackets, 1 / jnp.abs(rel_brackets.f))
+    brackets = jax.tree.map(lambda u, v: jnp.concatenate([u, v]), abs_brackets, rel_brackets)
+    return brackets, jnp.stack([abs_max, rel_max]), sample_points(brackets, samples)
 
 
-_error_bounds_jit = fast_compiling(_error_bounds_body)
+def _round(c, a, b, brackets, t, f, rounds):
+    """One refinement round with `f` at the points `t`; the next points and whether to stop."""
+    half = brackets.x.shape[0] // 2
+    w = jnp.concatenate([jnp.ones_like(f[:half]), 1 / jnp.abs(f[half:])])
+    brackets = refine(MonomialError(c, a, b), brackets, t, f, w)
+    eps = float(jnp.finfo(c.dtype).eps)
+    done = refined_enough(brackets, jnp.ones_like(brackets.x, bool), 4 * eps, rounds)
+    return brackets, sample_points(brackets, t.shape[1] - 1), done
+
+
+_peaks_jit = quick_jit(_peaks, static_argnames=("num_peaks", "samples"))
+_round_jit = quick_jit(_round)
 
 
 def error_bounds(
@@ -80,13 +113,14 @@ def error_bounds(
 ) -> ErrorBounds:
     """Maximum absolute and relative error of `p = horner(coefficients, .)` against `fn` on
     `[a, b]`, found by sampling `num_samples` equispaced points and refining the `num_peaks`
-    largest local maxima of the sampled error by bisection on the sign of its derivative
-    (`optimistix.Bisection`). Computed in float64.
+    largest local maxima of each sampled error (`fitting._refine`: equispaced samples and the
+    parabola's vertex, round by round, to a few ulps). Computed in float64. `fn` is evaluated
+    in a small program of its own; the search is compiled once for every function.
 
     This is a found maximum (never above the true one, up to rounding); for a guarantee use
-    `certified_bound`. Raises `ValueError` if `fn` is not finite on a 1025-point grid of
-    `[a, b]`, or is a `fitting.Expr` with a pole or singularity anywhere in `[a, b]` (interval
-    arithmetic, `fitting.find_singularity`): a found maximum would then be meaningless.
+    `certified_bound`. Raises `ValueError` if `fn` is not finite on the samples, or is a
+    `fitting.Expr` with a pole or singularity anywhere in `[a, b]` (interval arithmetic,
+    `fitting.find_singularity`): a found maximum would then be meaningless.
 
     **Arguments:**
 
@@ -102,23 +136,42 @@ def error_bounds(
     c = check_coefficients(coefficients)
     if num_samples < 3 or num_peaks < 1:
         raise ValueError("`num_samples` must be >= 3 and `num_peaks` >= 1.")
-    dtype = float64_dtype()
-    grid = jnp.linspace(a, b, 1025, dtype=dtype)
-    f = jnp.asarray(fn(grid))
-    if not bool(jnp.all(jnp.isfinite(f))):
+    float64_dtype()
+    t = np.linspace(-1.0, 1.0, num_samples)
+    f = _sampled(fn, a, b, num_samples)
+    padded = np.zeros(capacity(c.shape[0]))
+    padded[: c.shape[0]] = c
+    args = jax.device_put((padded, np.float64(a), np.float64(b)))
+    peaks = min(num_peaks, num_samples)
+    brackets, grid_max, points = _peaks_jit(*args, t, f, num_peaks=peaks, samples=16)
+    for rounds in range(1, MAX_ROUNDS + 1):
+        u = np.asarray(points)
+        values = evaluate(fn, from_unit(u.ravel(), a, b)).reshape(u.shape)
+        brackets, points, done = _round_jit(*args, brackets, u, values, np.int32(rounds))
+        if bool(done):
+            break
+    v, x = np.asarray(brackets.v), np.asarray(brackets.x)
+    grid_max = np.asarray(grid_max)
+    answers = []
+    for part, largest in zip(np.split(np.arange(2 * peaks), 2), grid_max):
+        k = part[np.argmax(v[part])]
+        # The grid can only be above the refined peaks where a NaN was counted as inf.
+        value = max(float(v[k]), float(largest)) if np.isfinite(largest) else math.inf
+        answers.append((value, float(from_unit(x[k], a, b))))
+    (e_abs, x_abs), (e_rel, x_rel) = answers
+    return ErrorBounds(*map(jnp.float64, (e_abs, x_abs, e_rel, x_rel)))
+
+
+@per_function
+def _sampled(fn: Callable, a: float, b: float, count: int) -> np.ndarray:
+    """`fn` on `count` equispaced points of `[a, b]`, checked finite (and, for a
+    `fitting.Expr`, bounded in between)."""
+    x = np.linspace(a, b, count)
+    f = evaluate(fn, x)
+    if not np.all(np.isfinite(f)):
         raise ValueError(f"f is not finite somewhere on [{a}, {b}]; choose a domain where it is.")
     require_bounded(fn, a, b)
-    out = _error_bounds_jit(
-        fn,
-        jnp.asarray(c, dtype),
-        jnp.asarray(a, dtype),
-        jnp.asarray(b, dtype),
-        int(num_samples),
-        int(num_peaks),
-    )
-    if not bool(jnp.isfinite(out.max_rel_error)):
-        out = eqx.tree_at(lambda o: o.max_rel_error, out, jnp.asarray(jnp.inf, dtype))
-    return out
+    return read_only(f)
 
 
 class CertifiedBound(AbstractResult):

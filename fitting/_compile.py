@@ -47,15 +47,16 @@ def _compiled_function(fn: Callable, backend: str) -> Callable:
     return jax.jit(fn, **_options(backend))
 
 
-# Every evaluation of a user's function runs on float64 chunks of this length (the last one
-# padded), so that the many small evaluations of an exchange or a search share one program.
-EVALUATION_CHUNK = 2048
+# Every evaluation of a user's function runs on float64 chunks of one of these lengths (the
+# last one padded), so that the many evaluations of an exchange or a search share two
+# programs: the short one for the many small evaluations of a search, the long one for grids.
+EVALUATION_CHUNKS = (64, 2048)
 
 
 def function_values(fn: Callable, x: np.ndarray) -> np.ndarray:
     """`fn` at float64 points `x` (1-D), as a numpy array of the same shape and `fn`'s own
     dtype (complex stays complex). A hashable JAX function (`fitting.Expr` is one) is compiled
-    once per backend with the quick options, at one chunk length; another callable is called
+    once per backend with the quick options, at two chunk lengths; another callable is called
     as it is on each chunk. Raises `ValueError` unless `fn` maps the chunk elementwise."""
     x = np.asarray(x, np.float64)
     n = x.shape[0]
@@ -64,7 +65,7 @@ def function_values(fn: Callable, x: np.ndarray) -> np.ndarray:
         compiled = _compiled_function(fn, backend)
     except TypeError:  # unhashable callable
         compiled = fn
-    size = EVALUATION_CHUNK
+    size = EVALUATION_CHUNKS[0] if n <= EVALUATION_CHUNKS[0] else EVALUATION_CHUNKS[1]
     pieces = []
     for start in range(0, max(n, 1), size):
         piece = x[start : start + size]
@@ -104,6 +105,30 @@ def quick_jit(fn: Callable, **jit_options) -> Callable:
 
     call.compiled = programs
     return call
+
+
+def per_function(compute: Callable) -> Callable:
+    """`compute(fn, *args)` memoised on its arguments (the last 32) while `fn` is hashable (a
+    `fitting.Expr` is; a Python function by identity, as `jax.jit` caches its traces): the
+    host's checks and samples of one function on one domain are the same for every degree,
+    weight and tolerance fitted to it, and a degree search fits many. Arrays it returns are
+    read-only."""
+    cached = functools.lru_cache(maxsize=32)(compute)
+
+    @functools.wraps(compute)
+    def call(fn, *args):
+        try:
+            hash(fn)
+        except TypeError:
+            return compute(fn, *args)
+        return cached(fn, *args)
+
+    return call
+
+
+def read_only(values: np.ndarray) -> np.ndarray:
+    values.setflags(write=False)
+    return values
 
 
 def _quiet_callback(record: logging.LogRecord) -> bool:

@@ -43,6 +43,13 @@ import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from ._chebyshev import clenshaw_compensated, vandermonde
+from ._refine import (
+    Brackets,
+    ChebyshevError,
+    refine,
+    refined_enough,
+    sample_points,
+)
 from ._status import RESULTS
 
 # The rounding noise of evaluating `w (f - p)` in a format of machine epsilon `eps` is taken
@@ -55,12 +62,6 @@ ROUNDING_ULPS = 8
 
 # Reference capacities: degrees up to 14 share one program, as do those up to 62, 254 and 1022.
 CAPACITIES = (16, 64, 256, 1024)
-
-# Samples per bracket and refinement round (the bracket shrinks about (L + 1) / 2 times).
-SAMPLES_PER_BRACKET = 16
-
-# Refinement rounds allowed per exchange iteration (a kink needs about 13 to reach eps).
-MAX_ROUNDS = 24
 
 
 def capacity(m: int) -> int:
@@ -91,25 +92,6 @@ def initial_references(m: int, capacity: int) -> np.ndarray:
     t[:m] = -np.cos(np.pi * np.arange(m) / (m - 1))
     t[0], t[m - 1] = -1.0, 1.0
     return t
-
-
-class Brackets(eqx.Module):
-    """One bracket per slot, shape `(2 M,)` each (the `M` reference slots, then `M` for the
-    largest other runs of the error): the best point `x` found so far with
-    its value `v = sign * e(x)` (so that larger is better) and `f`, `w` there; the bracket ends
-    `lo <= x <= hi` with their values; `sign` of the error in the bracket (+1 or -1);
-    `improved`: by how much the last round raised `v`."""
-
-    lo: Float[Array, " M"]
-    v_lo: Float[Array, " M"]
-    x: Float[Array, " M"]
-    v: Float[Array, " M"]
-    f: Float[Array, " M"]
-    w: Float[Array, " M"]
-    hi: Float[Array, " M"]
-    v_hi: Float[Array, " M"]
-    sign: Float[Array, " M"]
-    improved: Float[Array, " M"]
 
 
 class Selection(eqx.Module):
@@ -317,112 +299,6 @@ def select(
     )
 
 
-def _parabola(brackets: Brackets) -> tuple[Float[Array, " M"], Float[Array, " M"]]:
-    """The vertex of the parabola through the bracket's three points, clipped to the bracket
-    (the best point where the parabola is degenerate), and the parabola's value there."""
-    lo, x, hi = brackets.lo, brackets.x, brackets.hi
-    v_lo, v, v_hi = brackets.v_lo, brackets.v, brackets.v_hi
-    left, right = x - lo, x - hi
-    numerator = left**2 * (v - v_hi) - right**2 * (v - v_lo)
-    denominator = left * (v - v_hi) - right * (v - v_lo)
-    safe = jnp.where(denominator != 0, denominator, 1.0)
-    ok = (denominator != 0) & jnp.isfinite(numerator / safe)
-    vertex = jnp.clip(x - jnp.where(ok, 0.5 * numerator / safe, 0.0), lo, hi)
-    # Lagrange form of the parabola at the vertex (its value is v where degenerate).
-    d = vertex
-    with_lo = jnp.where((lo != x) & (lo != hi), 1.0, 0.0)
-    span = jnp.where(hi != lo, hi - lo, 1.0)
-
-    def basis(p, q, r):
-        return (d - q) * (d - r) / jnp.where((p - q) * (p - r) != 0, (p - q) * (p - r), 1.0)
-
-    value = v_lo * basis(lo, x, hi) + v * basis(x, lo, hi) + v_hi * basis(hi, lo, x)
-    proper = ok & (with_lo > 0) & (hi != x) & (span > 0)
-    return vertex, jnp.where(proper, value, v)
-
-
-def _vertex(brackets: Brackets) -> Float[Array, " M"]:
-    return _parabola(brackets)[0]
-
-
-def sample_points(brackets: Brackets, samples: int) -> Float[Array, "M L1"]:
-    """The points of the next refinement round: `samples` equispaced interior points of each
-    bracket and the parabola's vertex, shape `(M, samples + 1)`."""
-    s = jnp.arange(1, samples + 1, dtype=brackets.x.dtype) / (samples + 1)
-    width = brackets.hi - brackets.lo
-    interior = brackets.lo[:, None] + width[:, None] * s[None, :]
-    return jnp.concatenate([interior, _vertex(brackets)[:, None]], axis=1)
-
-
-def refine(
-    q: Float[Array, " n"],
-    brackets: Brackets,
-    t: Float[Array, "M L1"],
-    f: Float[Array, "M L1"],
-    w: Float[Array, "M L1"],
-) -> Brackets:
-    """Step 2, one round: the best of the bracket's known points and the new samples `t`
-    (with `f`, `w` there) becomes `x`, and its neighbours among them the new ends."""
-    value = brackets.sign[:, None] * w * (f - clenshaw_compensated(q, t))
-    value = jnp.where(jnp.isnan(value), -jnp.inf, value)
-    known = (brackets.lo, brackets.x, brackets.hi)
-    points = jnp.concatenate([*(k[:, None] for k in known), t], 1)
-    values = jnp.concatenate(
-        [brackets.v_lo[:, None], brackets.v[:, None], brackets.v_hi[:, None], value], 1
-    )
-    fs = jnp.concatenate([brackets.f[:, None], brackets.f[:, None], brackets.f[:, None], f], 1)
-    ws = jnp.concatenate([brackets.w[:, None], brackets.w[:, None], brackets.w[:, None], w], 1)
-    # The ends' own f and w are not kept: an end (columns 0 and 2) is never the best.
-    candidate = jnp.arange(points.shape[1]) != 0
-    candidate = candidate & (jnp.arange(points.shape[1]) != 2)
-    best = jnp.argmax(jnp.where(candidate[None, :], values, -jnp.inf), axis=1)
-    rows = jnp.arange(points.shape[0])
-    # A sample replaces the best point only if it is better by more than the rounding noise
-    # of evaluating the error there: otherwise the search would pick the largest noise spike
-    # (a relative fit next to a zero of f evaluates `p` with an absolute rounding of
-    # `eps sum |q|`, much more than an ulp of `f`).
-    eps = float(jnp.finfo(q.dtype).eps)
-    noise = jnp.abs(brackets.w) * eps * (jnp.abs(brackets.f) + jnp.sum(jnp.abs(q)))
-    better = values[rows, best] > brackets.v + noise
-    best = jnp.where(better, best, 1)
-    x = points[rows, best]
-    v = values[rows, best]
-    below = points < x[:, None]
-    above = points > x[:, None]
-    lo_at = jnp.argmax(jnp.where(below, points, -jnp.inf), axis=1)
-    hi_at = jnp.argmin(jnp.where(above, points, jnp.inf), axis=1)
-    has_lo, has_hi = jnp.any(below, axis=1), jnp.any(above, axis=1)
-    return Brackets(
-        lo=jnp.where(has_lo, points[rows, lo_at], x),
-        v_lo=jnp.where(has_lo, values[rows, lo_at], v),
-        x=x,
-        v=v,
-        f=fs[rows, best],
-        w=ws[rows, best],
-        hi=jnp.where(has_hi, points[rows, hi_at], x),
-        v_hi=jnp.where(has_hi, values[rows, hi_at], v),
-        sign=brackets.sign,
-        improved=v - brackets.v,
-    )
-
-
-def refined_enough(
-    brackets: Brackets, m: Int[Array, ""], relative: Float[Array, ""], rounds: Int[Array, ""]
-) -> Bool[Array, ""]:
-    """Whether refinement can stop (module docs, step 2), to `relative` of each value."""
-    eps = float(jnp.finfo(brackets.x.dtype).eps)
-    slot = jnp.arange(brackets.x.shape[0])
-    used = (slot < m) | (slot >= brackets.x.shape[0] // 2)
-    tolerance = relative * jnp.abs(brackets.v)
-    # Settled: the last round gained nothing, or the parabola through the best point and its
-    # neighbours (a good model of a smooth peak once the bracket is this narrow) promises no
-    # more than the tolerance beyond it.
-    _, promised = _parabola(brackets)
-    settled = (brackets.improved <= tolerance) | (promised - brackets.v <= tolerance)
-    narrow = brackets.hi - brackets.lo <= 16 * eps
-    return jnp.all(~used | settled | narrow) | (rounds >= MAX_ROUNDS)
-
-
 class Level(eqx.Module):
     """Step 3: how level the refined extrema are.
 
@@ -537,9 +413,11 @@ def step(
     iteration ends (step 3) and, unless the fit stops, the next one starts (step 1) within
     the same call, so that each evaluation of `f` costs one call."""
     selection = state.selection
-    brackets = refine(selection.q, state.brackets, state.points, f, w)
+    brackets = refine(ChebyshevError(selection.q), state.brackets, state.points, f, w)
     rounds = state.rounds + 1
-    done = refined_enough(brackets, m, selection.tolerance, rounds)
+    slot = jnp.arange(brackets.x.shape[0])
+    used = (slot < m) | (slot >= brackets.x.shape[0] // 2)
+    done = refined_enough(brackets, used, selection.tolerance, rounds)
     level_ = level(selection, brackets, m, rtol, f_noise)
     result = status(selection, level_, level_.converged)
     iterations = state.iterations + done.astype(jnp.int32)

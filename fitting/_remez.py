@@ -9,21 +9,28 @@ points. The Remez exchange algorithm finds it:
 2. solve the *levelled* linear system `p(x_i) + (-1)^i E / w(x_i) = f(x_i)` for the
    coefficients of `p` (Chebyshev basis on `[a, b]`, well conditioned) and the levelled error
    `E` (`lineax.linear_solve` with LU);
-3. find the `n + 1` zeros of the error between consecutive references, then the extremum of
-   the error on each of the `n + 2` pieces they cut `[a, b]` into (`optimistix.Bisection` on
-   the sign of the error, then on the sign of its derivative, vmapped over pieces); those
+3. sample the weighted error on a fixed Chebyshev grid, cut it into runs of one sign, and
+   choose `n + 2` alternating runs including the largest error; refine each run's maximum
+   (equispaced samples and a parabola's vertex, round by round, `fitting._refine`); those
    extrema are the new references;
 4. stop when the extrema are level: `max |e| - min |e_i| <= rtol max |e| + floor`, where
-   `floor = 8 eps max |w f|` is the rounding noise of evaluating `w (f - p)`.
+   `floor = 8 eps max |w f|` is the rounding noise of evaluating `w (f - p)`; the largest
+   runs outside the references are refined too, so that a peak the grid under-samples cannot
+   pass for level.
 
 By de la Vallee Poussin's theorem `|E| <= E* <= max |e|` at every step, so the gap
-`max |e| - |E|` bounds the distance to the optimal error `E*`. The whole iteration is one
-`lax.while_loop`, compiled once per function and degree with XLA's quick CPU options
-(`fitting._compile.fast_compiling`: new domains, tolerances and step limits do not recompile).
+`max |e| - |E|` bounds the distance to the optimal error `E*`.
+
+**What compiles.** The steps (`fitting._exchange`) take sampled values of `f` and `w`, never
+`f`: they compile once per reference capacity (degrees up to 14, 62, 254, 1022) for every
+function, domain, weight and tolerance, with XLA's quick CPU options. `remez` drives them
+from Python and evaluates `f` at the points they ask for in a small program of `f`'s own
+(`fitting._compile.evaluate`), so a first fit of a new function costs that program and the
+run. `remez_batch` runs the same steps in one traced `lax.while_loop`, `f` traced into it
+(vmapped over intervals).
 """
 
 import dataclasses
-import functools
 import math
 from collections.abc import Callable
 from typing import Literal
@@ -36,7 +43,14 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._chebyshev import finite_values, from_unit, to_monomial
 from ._checks import check_degree_and_domain, float64_dtype
-from ._compile import evaluate, fast_compiling, function_values, quick_jit
+from ._compile import (
+    evaluate,
+    fast_compiling,
+    function_values,
+    per_function,
+    quick_jit,
+    read_only,
+)
 from ._exchange import (
     ROUNDING_ULPS,
     capacity,
@@ -47,6 +61,7 @@ from ._exchange import (
     unit_grid,
 )
 from ._polynomial import horner
+from ._refine import SAMPLES_PER_BRACKET
 from ._result import AbstractResult
 from ._singularity import require_bounded
 from ._status import RESULTS, status_name
@@ -290,8 +305,8 @@ def _thrown(fit: MinimaxResult, throw: bool) -> MinimaxResult:
     return fit.result.error_if(fit, fit.result != RESULTS.successful)
 
 
-# Each exchange step costs O(degree^2) evaluations (a bisection per piece, each evaluation
-# O(degree)); beyond this a fit takes minutes, and Chebyshev interpolation (near-minimax,
+# Each exchange step refines O(degree) extrema of O(degree) work each, on a grid of 64 points
+# per reference; beyond this a fit takes minutes, and Chebyshev interpolation (near-minimax,
 # within a factor 2 + (2 / pi) log(n + 1) of the best error) is the practical tool.
 MAX_DEGREE = 512
 
@@ -337,7 +352,7 @@ def remez(
     progress: Callable[[int, float, str], None] | None = None,
     rtol: float | None = None,
     max_steps: int = 64,
-    num_samples: int = 33,
+    num_samples: int = SAMPLES_PER_BRACKET,
     throw: bool = True,
 ) -> MinimaxResult:
     """Minimax polynomial of degree `degree` for `fn` on `[a, b]` by the Remez exchange; with
@@ -360,7 +375,8 @@ def remez(
       (`how`: `"fit"` or `"lower bound"`), e.g. to print the table.
     - `rtol`: levelling tolerance (default `1e-13`).
     - `max_steps`: Remez iterations allowed.
-    - `num_samples`: samples per piece used to bracket each extremum before bisection.
+    - `num_samples`: samples per bracket and refinement round of each extremum (a new
+      value compiles the steps anew).
     - `throw`: raise unless successful: an `equinox.EquinoxRuntimeError` with the status's
       message, as optimistix's `throw=True` raises; with `False`, inspect `result.status` /
       `result.result` and `result.status_message`.
@@ -433,46 +449,22 @@ def remez(
     return fit
 
 
-def _per_function(compute: Callable) -> Callable:
-    """`compute(fn, *args)` memoised on its arguments (the last 32) while `fn` is hashable (a
-    `fitting.Expr` is; a Python function by identity, as `jax.jit` caches its traces): the
-    host's checks and samples of one function on one domain are the same for every degree,
-    weight and tolerance fitted to it, and a degree search fits many. Arrays it returns are
-    read-only."""
-    cached = functools.lru_cache(maxsize=32)(compute)
-
-    @functools.wraps(compute)
-    def call(fn, *args):
-        try:
-            hash(fn)
-        except TypeError:
-            return compute(fn, *args)
-        return cached(fn, *args)
-
-    return call
-
-
-def _read_only(values: np.ndarray) -> np.ndarray:
-    values.setflags(write=False)
-    return values
-
-
-@_per_function
+@per_function
 def _checked_function(fn: Callable, a: float, b: float) -> np.ndarray:
     """`fn` on 4097 equispaced points of `[a, b]`, after checking that it is real and finite
     there and, for a `fitting.Expr`, bounded in between (interval arithmetic)."""
     f = finite_values(fn, np.linspace(a, b, 4097), "on a dense grid", a, b)
     require_bounded(fn, a, b)
-    return _read_only(f)
+    return read_only(f)
 
 
-@_per_function
+@per_function
 def _grid_values(fn: Callable, a: float, b: float, size: int) -> np.ndarray:
     """`fn` on the exchange's grid of `size` points (`fitting._exchange.unit_grid`)."""
-    return _read_only(evaluate(fn, from_unit(unit_grid(size), a, b)))
+    return read_only(evaluate(fn, from_unit(unit_grid(size), a, b)))
 
 
-@_per_function
+@per_function
 def _f_noise(fn: Callable, a: float, b: float) -> float:
     """How much the evaluation of `f` is off beyond an ulp of `|f|`, measured: half the
     largest second difference `|f(x - u) - 2 f(x) + f(x + u)|` over 4097 points at a spacing
@@ -576,7 +568,7 @@ def remez_batch(
     weight: Literal["absolute", "relative"] = "absolute",
     rtol: float | None = None,
     max_steps: int = 64,
-    num_samples: int = 17,
+    num_samples: int = SAMPLES_PER_BRACKET,
     throw: bool = True,
 ) -> MinimaxResult:
     """`remez` for many intervals at once (vmapped, one compilation), without the Python-level

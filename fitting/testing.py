@@ -157,7 +157,7 @@ def assert_error_bound(
       (outward-rounded interval arithmetic, `fitting.certified_bound`); passing proves the
       bound.
     - `"sampled"` (default when `fn` is a Python callable): the found maximum over the reals,
-      16385 samples refined by bisection (`fitting.error_bounds`); a lower bound on the true
+      16385 samples, their peaks refined (`fitting.error_bounds`); a lower bound on the true
       maximum, sharp for smooth errors.
 
     Every mode works in float64 (x64 is switched on inside the call and restored after).

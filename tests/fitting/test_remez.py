@@ -182,7 +182,7 @@ def test_a_new_function_compiles_only_its_own_evaluation():
         fitting.remez(fitting.Expr("exp(z)"), 0.5, 2.0, 5, rtol=1e-12, max_steps=40)
     assert fit.status == "successful"
     assert [step.compiled["cpu"]._cache_size() for step in steps] == before
-    assert len(compiled) <= 1, compiled  # cos(z/3) + z/7 at one chunk length
+    assert len(compiled) <= 2, compiled  # cos(z/3) + z/7 at its two chunk lengths
 
 
 def test_errors():
