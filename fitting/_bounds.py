@@ -19,18 +19,17 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, ArrayLike, Float
+from jaxtyping import Array, ArrayLike, Bool, Float, Int
 
 from ._chebyshev import from_unit
 from ._checks import check_coefficients, check_domain, float64_dtype
-from ._compile import evaluate, per_function, quick_jit, read_only
+from ._compile import evaluate, per_function, read_only, state_jit
 from ._exchange import capacity
 from ._expr import Expr
 from ._format_error import FormatEvaluation, format_error
 from ._formats import Float32
 from ._interval import Interval, Taylor1
 from ._refine import (
-    MAX_ROUNDS,
     Brackets,
     MonomialError,
     local_maxima,
@@ -55,10 +54,10 @@ class ErrorBounds(AbstractResult):
     argmax_rel: Float[Array, ""]
 
 
-def _peaks(c, a, b, t, f, num_peaks: int, samples: int):
+def _peaks(c, a, b, t, f, num_peaks: int):
     """The `num_peaks` largest local maxima of the sampled absolute and relative errors of
-    `c` as brackets (absolute first), the grid's largest values, and the first round's
-    points; `f` at the equispaced unit points `t`."""
+    `c` as brackets (absolute first), and the grid's largest values; `f` at the equispaced
+    unit points `t`."""
     absolute = MonomialError(c, a, b)(t, f, jnp.ones_like(f))
     relative = absolute / jnp.abs(f)
     step = t[1] - t[0]
@@ -85,21 +84,63 @@ def _peaks(c, a, b, t, f, num_peaks: int, samples: int):
     (abs_brackets, abs_max), (rel_brackets, rel_max) = map(brackets_of, (absolute, relative))
     rel_brackets = eqx.tree_at(lambda r: r.w, rel_brackets, 1 / jnp.abs(rel_brackets.f))
     brackets = jax.tree.map(lambda u, v: jnp.concatenate([u, v]), abs_brackets, rel_brackets)
-    return brackets, jnp.stack([abs_max, rel_max]), sample_points(brackets, samples)
+    return brackets, jnp.stack([abs_max, rel_max])
 
 
-def _round(c, a, b, brackets, t, f, rounds):
-    """One refinement round with `f` at the points `t`; the next points and whether to stop."""
-    half = brackets.x.shape[0] // 2
-    w = jnp.concatenate([jnp.ones_like(f[:half]), 1 / jnp.abs(f[half:])])
-    brackets = refine(MonomialError(c, a, b), brackets, t, f, w)
+class _Search(eqx.Module):
+    """`error_bounds`'s search between two evaluations of `f`: the brackets (`2 P`, the
+    absolute error's peaks first), the `points` where `f` is wanted next, the grid's largest
+    absolute and relative errors, the rounds done, whether to stop, and whether it has not
+    started (`fresh`: the first step finds the peaks on the grid)."""
+
+    brackets: Brackets
+    points: Float[Array, "P2 L1"]
+    grid_max: Float[Array, " 2"]
+    rounds: Int[Array, ""]
+    done: Bool[Array, ""]
+    fresh: Bool[Array, ""]
+
+
+def _initial_search(peaks: int, samples: int) -> _Search:
+    """The search before its first step (numpy leaves: building it compiles nothing)."""
+    zeros = np.zeros(2 * peaks)
+    return _Search(
+        brackets=Brackets(*([zeros] * 8), sign=np.ones(2 * peaks), improved=zeros),
+        points=np.zeros((2 * peaks, samples + 1)),
+        grid_max=np.zeros(2),
+        rounds=np.zeros((), np.int32),
+        done=np.asarray(False),
+        fresh=np.asarray(True),
+    )
+
+
+def _search_step(state, c, a, b, t, f_grid, f):
+    """The first step finds the peaks on the grid (`t`, `f_grid`); each later one refines
+    them with `f` at `state.points`."""
+    half = state.brackets.x.shape[0] // 2
+
+    def first():
+        return _peaks(c, a, b, t, f_grid, half)
+
+    def later():
+        w = jnp.concatenate([jnp.ones_like(f[:half]), 1 / jnp.abs(f[half:])])
+        return refine(MonomialError(c, a, b), state.brackets, state.points, f, w), state.grid_max
+
+    brackets, grid_max = jax.lax.cond(state.fresh, first, later)
+    rounds = jnp.where(state.fresh, 0, state.rounds + 1).astype(jnp.int32)
     eps = float(jnp.finfo(c.dtype).eps)
-    done = refined_enough(brackets, jnp.ones_like(brackets.x, bool), 4 * eps, rounds)
-    return brackets, sample_points(brackets, t.shape[1] - 1), done
+    settled = refined_enough(brackets, jnp.ones_like(brackets.x, bool), 4 * eps, rounds)
+    return _Search(
+        brackets=brackets,
+        points=sample_points(brackets, state.points.shape[1] - 1),
+        grid_max=grid_max,
+        rounds=rounds,
+        done=settled & ~state.fresh,
+        fresh=jnp.asarray(False),
+    )
 
 
-_peaks_jit = quick_jit(_peaks, static_argnames=("num_peaks", "samples"))
-_round_jit = quick_jit(_round)
+_search_jit = state_jit(_search_step)
 
 
 def error_bounds(
@@ -141,17 +182,18 @@ def error_bounds(
     f = _sampled(fn, a, b, num_samples)
     padded = np.zeros(capacity(c.shape[0]))
     padded[: c.shape[0]] = c
-    args = jax.device_put((padded, np.float64(a), np.float64(b)))
     peaks = min(num_peaks, num_samples)
-    brackets, grid_max, points = _peaks_jit(*args, t, f, num_peaks=peaks, samples=16)
-    for rounds in range(1, MAX_ROUNDS + 1):
-        u = np.asarray(points)
-        values = evaluate(fn, from_unit(u.ravel(), a, b)).reshape(u.shape)
-        brackets, points, done = _round_jit(*args, brackets, u, values, np.int32(rounds))
-        if bool(done):
+    args = jax.device_put((padded, np.float64(a), np.float64(b), t, f))
+    state = _initial_search(peaks, 16)
+    values = np.zeros(state.points.shape)
+    while True:
+        state = _search_jit(state, *args, values)
+        if bool(state.done):
             break
-    v, x = np.asarray(brackets.v), np.asarray(brackets.x)
-    grid_max = np.asarray(grid_max)
+        u = np.asarray(state.points)
+        values = evaluate(fn, from_unit(u.ravel(), a, b)).reshape(u.shape)
+    brackets, grid_max = jax.device_get((state.brackets, state.grid_max))
+    v, x = brackets.v, brackets.x
     answers = []
     for part, largest in zip(np.split(np.arange(2 * peaks), 2), grid_max):
         k = part[np.argmax(v[part])]
@@ -159,7 +201,8 @@ def error_bounds(
         value = max(float(v[k]), float(largest)) if np.isfinite(largest) else math.inf
         answers.append((value, float(from_unit(x[k], a, b))))
     (e_abs, x_abs), (e_rel, x_rel) = answers
-    return ErrorBounds(*map(jnp.float64, (e_abs, x_abs, e_rel, x_rel)))
+    # `device_put`, not `jnp.float64`, which compiles a small program.
+    return ErrorBounds(*jax.device_put(tuple(map(np.float64, (e_abs, x_abs, e_rel, x_rel)))))
 
 
 @per_function

@@ -6,6 +6,7 @@ own (the only program of a fit that depends on the function)."""
 import dataclasses
 import functools
 import logging
+import os
 from collections.abc import Callable
 
 import equinox as eqx
@@ -105,6 +106,96 @@ def quick_jit(fn: Callable, **jit_options) -> Callable:
 
     call.compiled = programs
     return call
+
+
+@functools.cache
+def _source_key() -> str:
+    """A digest of this package's code and the JAX it runs on: exported programs from other
+    code are never loaded."""
+    import hashlib
+    import pathlib
+
+    import jaxlib
+
+    digest = hashlib.sha256(f"{jax.__version__} {jaxlib.__version__}".encode())
+    for path in sorted(pathlib.Path(__file__).parent.glob("*.py")):
+        digest.update(path.name.encode() + path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def _exports_folder():
+    """Where exported step programs are kept: beside JAX's persistent compilation cache when
+    one is configured (the `jaxnorm` commands configure one), else nowhere."""
+    import pathlib
+
+    folder = jax.config.jax_compilation_cache_dir
+    if not folder:
+        return None
+    try:
+        import flatbuffers  # noqa: F401 - JAX's serialization of exported programs needs it
+    except ImportError:
+        return None
+    return pathlib.Path(folder) / "fitting-steps"
+
+
+def state_jit(fn: Callable) -> Callable:
+    """`quick_jit(fn)` for a step `fn(state, *arrays) -> state` that returns a pytree of the
+    structure of `state`. Where a persistent compilation cache is configured, the traced and
+    lowered program is also kept there (`jax.export`, keyed by this package's code, JAX's
+    version, the backend and the arguments' shapes), so that a new process loads it instead
+    of tracing and lowering it again, which costs more than loading its compiled executable
+    from the cache."""
+    traced = quick_jit(fn)
+    runners = {}
+
+    def call(state, *arrays):
+        folder = _exports_folder()
+        if folder is None:
+            return traced(state, *arrays)
+        backend = "cpu" if jax.default_backend() == "cpu" else "other"
+        leaves, treedef = jax.tree.flatten((state, arrays))
+        state_tree = jax.tree.structure(state)
+        avals = tuple((np.shape(leaf), str(_dtype(leaf))) for leaf in leaves)
+        key = (backend, str(treedef), avals)
+        runner = runners.get(key)
+        if runner is None:
+            runner = runners[key] = _exported_runner(fn, treedef, leaves, key, backend, folder)
+        return jax.tree.unflatten(state_tree, runner(*leaves))
+
+    call.compiled = traced.compiled
+    return call
+
+
+def _dtype(leaf) -> np.dtype:
+    return leaf.dtype if hasattr(leaf, "dtype") else np.result_type(leaf)
+
+
+def _exported_runner(fn, treedef, leaves, key, backend, folder) -> Callable:
+    import hashlib
+
+    def flat(*flat_leaves):
+        state, arrays = jax.tree.unflatten(treedef, flat_leaves)
+        return jax.tree.leaves(fn(state, *arrays))
+
+    name = hashlib.sha256(f"{fn.__module__}.{fn.__qualname__} {key}".encode()).hexdigest()
+    path = folder / f"{_source_key()}-{name[:24]}.jaxexport"
+    exported = None
+    if path.exists():
+        try:
+            exported = jax.export.deserialize(bytearray(path.read_bytes()))
+        except Exception:  # noqa: BLE001 - a damaged or foreign file: export anew
+            exported = None
+    if exported is None:
+        specs = [jax.ShapeDtypeStruct(np.shape(leaf), _dtype(leaf)) for leaf in leaves]
+        exported = jax.export.export(jax.jit(flat))(*specs)
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            partial = path.with_suffix(f".{os.getpid()}.partial")
+            partial.write_bytes(exported.serialize())
+            partial.replace(path)
+        except OSError:
+            pass  # a read-only cache: this process keeps its export in memory
+    return jax.jit(exported.call, **_options(backend))
 
 
 def per_function(compute: Callable) -> Callable:

@@ -365,8 +365,9 @@ class Exchange(eqx.Module):
     """The state of an exchange between two evaluations of `f`: the current iteration's
     `selection` and `brackets`, the `points` (`(2 M, L + 1)`) where `f` and `w` are wanted
     next, the refinement `rounds` of this iteration, the completed `iterations`, the `level`
-    and `result` of the last round, and whether the fit has stopped (`stop`: levelled, failed
-    or out of iterations)."""
+    and `result` of the last round, whether the fit has stopped (`stop`: levelled, failed or
+    out of iterations), and whether it has not started (`fresh`: `points[:M, 0]` are the
+    first references)."""
 
     selection: Selection
     brackets: Brackets
@@ -376,24 +377,41 @@ class Exchange(eqx.Module):
     level: Level
     result: RESULTS
     stop: Bool[Array, ""]
+    fresh: Bool[Array, ""]
 
 
-def start(t_ref, f_ref, w_ref, m, t_grid, f_grid, w_grid, f_noise, rtol, samples: int) -> Exchange:
-    """The exchange's first iteration from references `t_ref` (with `f`, `w` there), up to
-    its first refinement round's points; `samples` (static) points per bracket and round."""
-    selection = select(t_ref, f_ref, w_ref, m, t_grid, f_grid, w_grid, f_noise, rtol)
-    brackets = selection.brackets
-    level_ = level(selection, brackets, m, rtol, f_noise)
-    zero = jnp.zeros((), jnp.int32)
+def initial(t_ref: np.ndarray, samples: int) -> Exchange:
+    """The state before the first iteration, references `t_ref` (`(M,)`, numpy; the state's
+    leaves are numpy arrays, so building it compiles nothing), `samples` points per bracket
+    and round; the first `step` needs `f` and `w` at its `points`."""
+    capacity = t_ref.shape[0]
+    zeros = np.zeros(2 * capacity)
+    brackets = Brackets(*([zeros] * 8), sign=np.ones(2 * capacity), improved=zeros)
+    scalar = np.zeros(())
+    no = np.asarray(False)
+    selection = Selection(
+        q=np.zeros(capacity - 1),
+        levelled=scalar,
+        brackets=brackets,
+        alternating=no,
+        grid_max=scalar,
+        scale=scalar,
+        noise=scalar,
+        result=RESULTS.successful,
+        tolerance=scalar,
+    )
+    points = np.broadcast_to(np.concatenate([t_ref, t_ref])[:, None], (2 * capacity, samples + 1))
+    count = np.zeros((), np.int32)
     return Exchange(
         selection=selection,
         brackets=brackets,
-        points=sample_points(brackets, samples),
-        rounds=zero,
-        iterations=zero,
-        level=level_,
-        result=status(selection, level_, level_.converged),
-        stop=jnp.asarray(False),
+        points=np.array(points),
+        rounds=count,
+        iterations=count,
+        level=Level(max_error=scalar, converged=no, finite=np.asarray(True)),
+        result=RESULTS.successful,
+        stop=no,
+        fresh=np.asarray(True),
     )
 
 
@@ -411,13 +429,14 @@ def step(
 ) -> Exchange:
     """One refinement round with `f`, `w` at `state.points`; when refinement is done, the
     iteration ends (step 3) and, unless the fit stops, the next one starts (step 1) within
-    the same call, so that each evaluation of `f` costs one call."""
+    the same call, so that each evaluation of `f` costs one call of one program. A `fresh`
+    state starts the first iteration from the references at its points."""
     selection = state.selection
     brackets = refine(ChebyshevError(selection.q), state.brackets, state.points, f, w)
     rounds = state.rounds + 1
     slot = jnp.arange(brackets.x.shape[0])
     used = (slot < m) | (slot >= brackets.x.shape[0] // 2)
-    done = refined_enough(brackets, used, selection.tolerance, rounds)
+    done = refined_enough(brackets, used, selection.tolerance, rounds) & ~state.fresh
     level_ = level(selection, brackets, m, rtol, f_noise)
     result = status(selection, level_, level_.converged)
     iterations = state.iterations + done.astype(jnp.int32)
@@ -425,23 +444,30 @@ def step(
     stop = done & (level_.converged | failed | (iterations >= max_steps))
     samples = state.points.shape[1] - 1
     capacity = brackets.x.shape[0] // 2
+    references = jax.tree.map(
+        lambda first, refined: jnp.where(state.fresh, first, refined),
+        (state.points[:capacity, 0], f[:capacity, 0], w[:capacity, 0]),
+        (brackets.x[:capacity], brackets.f[:capacity], brackets.w[:capacity]),
+    )
 
     def next_iteration():
-        references = (brackets.x[:capacity], brackets.f[:capacity], brackets.w[:capacity])
         following = select(*references, m, t_grid, f_grid, w_grid, f_noise, rtol)
         return following, following.brackets, jnp.zeros((), jnp.int32)
 
     def same_iteration():
         return selection, brackets, rounds
 
-    selection, brackets, rounds = jax.lax.cond(done & ~stop, next_iteration, same_iteration)
+    selection, brackets, rounds = jax.lax.cond(
+        (done & ~stop) | state.fresh, next_iteration, same_iteration
+    )
     return Exchange(
         selection=selection,
         brackets=brackets,
         points=sample_points(brackets, samples),
         rounds=rounds,
         iterations=iterations,
-        level=level_,
-        result=result,
+        level=jax.tree.map(lambda new, old: jnp.where(state.fresh, old, new), level_, state.level),
+        result=RESULTS.where(state.fresh, state.result, result),
         stop=stop,
+        fresh=jnp.asarray(False),
     )

@@ -48,15 +48,15 @@ from ._compile import (
     fast_compiling,
     function_values,
     per_function,
-    quick_jit,
     read_only,
+    state_jit,
 )
 from ._exchange import (
     ROUNDING_ULPS,
     capacity,
     grid_size,
+    initial,
     initial_references,
-    start,
     step,
     unit_grid,
 )
@@ -243,20 +243,17 @@ def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_n
     t_grid = unit_grid(grid_size(size))
     f_grid = _grid_values(fn, a, b, t_grid.shape[0])
     grid = jax.device_put((t_grid, f_grid, sample.weight(t_grid, f_grid)))
-    t_ref = initial_references(m, size)
-    f_ref, w_ref = sample(t_ref)
     dtype = jnp.float64
     scalars = jax.device_put(
         (np.asarray(m, np.int32), np.asarray(f_noise, dtype), np.asarray(rtol, dtype))
     )
     limit = jax.device_put(np.asarray(max_steps, np.int32))
-    state = _start_jit(t_ref, f_ref, w_ref, scalars[0], *grid, *scalars[1:], samples=samples)
+    state = initial(initial_references(m, size), samples)
     while True:
         t = np.asarray(state.points)
         f, w = sample(t.ravel())
-        state = _step_jit(
-            state, f.reshape(t.shape), w.reshape(t.shape), scalars[0], *grid, *scalars[1:], limit
-        )
+        f, w = f.reshape(t.shape), w.reshape(t.shape)
+        state = _step_jit(state, f, w, scalars[0], *grid, *scalars[1:], limit)
         if bool(state.stop):
             break
     host = jax.device_get(state)
@@ -265,8 +262,7 @@ def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_n
     )
 
 
-_start_jit = quick_jit(start, static_argnames="samples")
-_step_jit = quick_jit(step)
+_step_jit = state_jit(step)
 
 
 def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_noise=0.0):
@@ -282,10 +278,9 @@ def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_no
 
     t_grid = jnp.asarray(unit_grid(grid_size(size)), dtype)
     grid = (t_grid, *sample(t_grid))
-    t0 = jnp.asarray(initial_references(m, size), dtype)
     scalars = (jnp.asarray(m, jnp.int32), jnp.asarray(f_noise, dtype), jnp.asarray(rtol, dtype))
     limit = jnp.asarray(max_steps, jnp.int32)
-    state = start(t0, *sample(t0), scalars[0], *grid, *scalars[1:], samples)
+    state = jax.tree.map(jnp.asarray, initial(initial_references(m, size), samples))
 
     def body(state):
         f, w = sample(state.points)

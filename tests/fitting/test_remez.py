@@ -175,7 +175,7 @@ def test_a_new_function_compiles_only_its_own_evaluation():
     # capacity), the weight or the tolerances: a first fit of a new function compiles only the
     # small program that evaluates it.
     fitting.remez(fitting.Expr("exp(z)"), 0.0, 1.0, 3)
-    steps = [fitting._remez._start_jit, fitting._remez._step_jit]
+    steps = [fitting._remez._step_jit]
     before = [step.compiled["cpu"]._cache_size() for step in steps]
     with compiles_recorded() as compiled:
         fit = fitting.remez(fitting.Expr("cos(z/3) + z/7"), -0.5, 2.0, 9, weight="relative")
@@ -301,3 +301,31 @@ def test_bad_functions_name_the_problem():
         fitting.remez(lambda z: jnp.where(z > 0.5, jnp.nan, z), 0.0, 1.0, 2)
     with pytest.raises(ValueError, match="Did you mean 'sqrt'"):
         fitting.Expr("sqr(z)")
+
+
+def test_exported_steps_are_kept_and_loaded(tmp_path, monkeypatch):
+    # Where a compilation cache is configured, the traced step is kept (jax.export) so that
+    # a new process loads it instead of tracing it; a damaged file is exported anew.
+    monkeypatch.setattr(fitting._compile, "_exports_folder", lambda: tmp_path)
+    traced = []
+
+    def counted_step(*args):
+        traced.append(True)
+        return fitting._exchange.step(*args)
+
+    def fit_with_a_new_process_wrapper():
+        monkeypatch.setattr(
+            fitting._remez, "_step_jit", fitting._compile.state_jit(counted_step)
+        )
+        return fitting.remez(fitting.Expr("exp(z)"), 0.0, 1.0, 4)
+
+    first = fit_with_a_new_process_wrapper()
+    (kept,) = tmp_path.glob("*.jaxexport")
+    assert len(traced) == 1
+    loaded = fit_with_a_new_process_wrapper()
+    assert len(traced) == 1  # loaded, not traced
+    np.testing.assert_array_equal(loaded.coefficients, first.coefficients)
+    kept.write_bytes(b"not an exported program")
+    again = fit_with_a_new_process_wrapper()
+    assert len(traced) == 2
+    np.testing.assert_array_equal(again.coefficients, first.coefficients)
