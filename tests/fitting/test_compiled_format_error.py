@@ -21,7 +21,9 @@ def test_compiled_horner_is_measured_in_the_format_dtype(fmt):
     both = fitting.format_error(EXPR, EQ9, a, b, fmt, compiled=True)
     assert strict.compiled_max_abs_error is None and strict.compiled_max_rel_error is None
     assert (both.max_abs_error, both.argmax_abs, both.count) == (
-        strict.max_abs_error, strict.argmax_abs, strict.count
+        strict.max_abs_error,
+        strict.argmax_abs,
+        strict.count,
     )
     # Reference: fitting.horner compiled in the format's JAX dtype, at every value of the format.
     x = fmt.values(a, b)

@@ -9,10 +9,10 @@ import lineax as lx
 import numpy as np
 import optimistix as optx
 import pytest
+from compiled_checks import compiles_recorded
 from scipy.optimize import brentq, linprog
 
 import fitting
-from compiled_checks import compiles_recorded
 
 SUCCESS = fitting.RESULTS.successful
 
@@ -314,9 +314,7 @@ def test_exported_steps_are_kept_and_loaded(tmp_path, monkeypatch):
         return fitting._exchange.step(*args)
 
     def fit_with_a_new_process_wrapper():
-        monkeypatch.setattr(
-            fitting._remez, "_step_jit", fitting._compile.state_jit(counted_step)
-        )
+        monkeypatch.setattr(fitting._remez, "_step_jit", fitting._compile.state_jit(counted_step))
         return fitting.remez(fitting.Expr("exp(z)"), 0.0, 1.0, 4)
 
     first = fit_with_a_new_process_wrapper()
