@@ -208,9 +208,9 @@ class WeightedError(eqx.Module):
         self, coefficients: np.ndarray, num_samples: int = 4097, peaks: int | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Local maxima of `|e|` on `[a, b]` for each row of `coefficients` (shape `(N, k)`),
-        refined by golden section on the brackets of a dense Chebyshev-spaced sample (end
-        points included). `peaks`: refine only that many largest sampled peaks per row
-        (default: all).
+        refined on the brackets of a dense Chebyshev-spaced sample (end points included) by
+        sampling each bracket densely, round by round. `peaks`: refine only that many
+        largest sampled peaks per row (default: all).
 
         **Returns:** `(row, points, signed errors)`, flat arrays, one entry per peak.
         """
@@ -231,17 +231,21 @@ class WeightedError(eqx.Module):
         rows = c[row]
         lo = x[np.maximum(k - 1, 0)]
         hi = x[np.minimum(k + 1, x.shape[0] - 1)]
-        ratio = (math.sqrt(5) - 1) / 2
-        # 30 steps shrink each bracket by 0.618^30 ~ 5e-7: the error is flat to ~1e-13
-        # (relative) that close to a smooth maximum.
-        for _ in range(30):
-            m1 = hi - ratio * (hi - lo)
-            m2 = lo + ratio * (hi - lo)
-            both = self.paired(np.vstack([rows, rows]), np.concatenate([m1, m2]))
-            left = np.abs(both[: m1.shape[0]]) >= np.abs(both[m1.shape[0] :])
-            hi = np.where(left, m2, hi)
-            lo = np.where(left, lo, m1)
-        refined = 0.5 * (lo + hi)
+        # Each round samples 17 points across every bracket (ends included) in one
+        # evaluation of f and keeps the best one's neighbours: the bracket shrinks 8 times,
+        # so 7 rounds shrink it by 8^-7 ~ 5e-7, where the error is flat to ~1e-13 (relative)
+        # next to a smooth maximum, with 7 evaluations of f where golden section needs 30.
+        s = np.linspace(0.0, 1.0, 17)
+        span = np.arange(k.shape[0])
+        best = 0.5 * (lo + hi)
+        for _ in range(7):
+            points = lo[:, None] + (hi - lo)[:, None] * s[None, :]
+            sampled = self.paired(np.repeat(rows, s.shape[0], axis=0), points.ravel())
+            j = np.argmax(np.abs(sampled).reshape(points.shape), axis=1)
+            best = points[span, j]
+            lo = points[span, np.maximum(j - 1, 0)]
+            hi = points[span, np.minimum(j + 1, s.shape[0] - 1)]
+        refined = best
         values = self.paired(np.vstack([rows, rows]), np.concatenate([refined, x[k]]))
         n = k.shape[0]
         # Per peak keep whichever of the refined point and the sample is larger.
