@@ -48,6 +48,18 @@ from sollya_remez import CASES, _sollya  # noqa: E402
 FLOAT_FORMATS = {24: "Float32", 11: "Float16"}
 
 
+def sollya_medians(lines: list[str]) -> dict:
+    """Run a Sollya script whose lines write `T name;seconds` and return the median seconds
+    per name."""
+    _, output = run_sollya("\n".join([*lines, "quit;"]) + "\n")
+    times: dict[str, list[float]] = {}
+    for line in output.splitlines():
+        if line.startswith("T "):
+            name, seconds = line[2:].split(";")
+            times.setdefault(name, []).append(float(seconds))
+    return {name: statistics.median(values) for name, values in times.items()}
+
+
 def sollya_times(cases, repeats: int) -> dict | None:
     """Median seconds of Sollya's `remez` per case name (`None` without Sollya)."""
     if shutil.which("sollya") is None:
@@ -58,14 +70,7 @@ def sollya_times(cases, repeats: int) -> dict | None:
         call = f"remez(1, {degree}, I, 1/f)" if weight == "relative" else f"remez(f, {degree}, I)"
         for _ in range(repeats):
             lines.append(f'write("T {name};", time(p = {call}), "\\n");')
-    lines.append("quit;")
-    _, output = run_sollya("\n".join(lines) + "\n")
-    times: dict[str, list[float]] = {}
-    for line in output.splitlines():
-        if line.startswith("T "):
-            name, seconds = line[2:].split(";")
-            times.setdefault(name, []).append(float(seconds))
-    return {name: statistics.median(values) for name, values in times.items()}
+    return sollya_medians(lines)
 
 
 class CompileClock:
@@ -122,14 +127,7 @@ def sollya_format_times(cases, repeats: int) -> dict | None:
         call = f"fpminimax(f, {mono}, {fmts}, I, {kind}, {mode})"
         for _ in range(repeats):
             lines.append(f'write("T {name};", time(p = {call}), "\\n");')
-    lines.append("quit;")
-    _, output = run_sollya("\n".join(lines) + "\n")
-    times: dict[str, list[float]] = {}
-    for line in output.splitlines():
-        if line.startswith("T "):
-            name, seconds = line[2:].split(";")
-            times.setdefault(name, []).append(float(seconds))
-    return {name: statistics.median(values) for name, values in times.items()}
+    return sollya_medians(lines)
 
 
 def format_rows(fitting, cases, sollya, repeats: int) -> list[dict]:

@@ -187,18 +187,25 @@ def _compact(keep, *arrays):
     return out, jnp.sum(keep)
 
 
+class SampledGrid(eqx.Module):
+    """The exchange's grid `t` (`unit_grid`, shape `(K,)`) with `f` and `w` there."""
+
+    t: Float[Array, " K"]
+    f: Float[Array, " K"]
+    w: Float[Array, " K"]
+
+
 def select(
     t_ref: Float[Array, " M"],
     f_ref: Float[Array, " M"],
     w_ref: Float[Array, " M"],
     m: Int[Array, ""],
-    t_grid: Float[Array, " K"],
-    f_grid: Float[Array, " K"],
-    w_grid: Float[Array, " K"],
+    grid: SampledGrid,
     f_noise: Float[Array, ""],
     rtol: Float[Array, ""],
 ) -> Selection:
     """Step 1 of an exchange iteration (module docs)."""
+    t_grid, f_grid, w_grid = grid.t, grid.f, grid.w
     capacity = t_ref.shape[0]
     size = t_grid.shape[0]
     dtype = t_grid.dtype
@@ -420,9 +427,7 @@ def step(
     f: Float[Array, "M2 L1"],
     w: Float[Array, "M2 L1"],
     m: Int[Array, ""],
-    t_grid: Float[Array, " K"],
-    f_grid: Float[Array, " K"],
-    w_grid: Float[Array, " K"],
+    grid: SampledGrid,
     f_noise: Float[Array, ""],
     rtol: Float[Array, ""],
     max_steps: Int[Array, ""],
@@ -451,7 +456,7 @@ def step(
     )
 
     def next_iteration():
-        following = select(*references, m, t_grid, f_grid, w_grid, f_noise, rtol)
+        following = select(*references, m, grid, f_noise, rtol)
         return following, following.brackets, jnp.zeros((), jnp.int32)
 
     def same_iteration():

@@ -53,6 +53,7 @@ from ._compile import (
 )
 from ._exchange import (
     ROUNDING_ULPS,
+    SampledGrid,
     capacity,
     grid_size,
     initial,
@@ -242,7 +243,7 @@ def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_n
     sample = _HostSampler(fn, weight_fn, a, b)
     t_grid = unit_grid(grid_size(size))
     f_grid = _grid_values(fn, a, b, t_grid.shape[0])
-    grid = jax.device_put((t_grid, f_grid, sample.weight(t_grid, f_grid)))
+    grid = jax.device_put(SampledGrid(t_grid, f_grid, sample.weight(t_grid, f_grid)))
     dtype = jnp.float64
     scalars = jax.device_put(
         (np.asarray(m, np.int32), np.asarray(f_noise, dtype), np.asarray(rtol, dtype))
@@ -253,7 +254,7 @@ def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_n
         t = np.asarray(state.points)
         f, w = sample(t.ravel())
         f, w = f.reshape(t.shape), w.reshape(t.shape)
-        state = _step_jit(state, f, w, scalars[0], *grid, *scalars[1:], limit)
+        state = _step_jit(state, f, w, scalars[0], grid, *scalars[1:], limit)
         if bool(state.stop):
             break
     host = jax.device_get(state)
@@ -277,14 +278,14 @@ def _exchange_traced(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_no
         return fn(x), weight_fn(x)
 
     t_grid = jnp.asarray(unit_grid(grid_size(size)), dtype)
-    grid = (t_grid, *sample(t_grid))
+    grid = SampledGrid(t_grid, *sample(t_grid))
     scalars = (jnp.asarray(m, jnp.int32), jnp.asarray(f_noise, dtype), jnp.asarray(rtol, dtype))
     limit = jnp.asarray(max_steps, jnp.int32)
     state = jax.tree.map(jnp.asarray, initial(initial_references(m, size), samples))
 
     def body(state):
         f, w = sample(state.points)
-        return step(state, f, w, scalars[0], *grid, *scalars[1:], limit)
+        return step(state, f, w, scalars[0], grid, *scalars[1:], limit)
 
     state = jax.lax.while_loop(lambda state: ~state.stop, body, state)
     return _result(
