@@ -383,6 +383,12 @@ def remez(
     rounding (`exp` on `[-1, 1]` beyond degree 14), the polynomial is returned all the same,
     with `result.at_rounding_level` true and `result.rounding_message` giving the level.
 
+    **Cost.** The exchange's steps are compiled once per process for every function (per
+    reference capacity: degrees up to 14, 62, 254, 1022); a new `fn` costs the compilation of
+    its own evaluation program and the run. The checks of `fn` on `[a, b]` and its samples are
+    memoised per `(fn, a, b)` while `fn` is hashable, the way `jax.jit` caches a function's
+    traces: a function that reads mutable state must be a new object when that state changes.
+
     **Raises:**
 
     `ValueError` before tracing when float64 is off (`fitting` computes in float64), `a >= b`,
