@@ -21,9 +21,9 @@ forward and gradient, peak RSS; the machine, its load and every version; and how
 images agree (OpenGL pixel for pixel against jaxnorm without antialiasing; Mitsuba in
 coverage). A peer that cannot load is skipped with the reason in the output.
 
-Targets (issue 8; benchmark figures, not tests): forward and forward + gradient each at least
-1.5x faster than Mitsuba at every size; forward within 2x of OpenGL at 20480 faces, 512^2 and
-1024^2; antialiasing adds at most 25 % to the forward time.
+Targets (issue 20; benchmark figures, not tests), at every scene: forward at least 1.0x
+Mitsuba's speed, forward + gradient at least 1.5x Mitsuba's speed, forward within 3x of
+OpenGL's time; and (issue 8) antialiasing adds at most 25 % to the forward time.
 
 Usage:
 
@@ -58,9 +58,9 @@ FULL_LEVELS = (3, 4, 5, 6)  # 1280, 5120, 20480, 81920 faces
 FULL_SIZES = (256, 512, 1024)
 SMOKE_LEVELS = (2,)
 SMOKE_SIZES = (32,)
-TARGET_MITSUBA_SPEEDUP = 1.5
-TARGET_OPENGL_RATIO = 2.0
-TARGET_OPENGL_SCENES = ((20480, 512), (20480, 1024))
+TARGET_MITSUBA_FORWARD = 1.0
+TARGET_MITSUBA_GRADIENT = 1.5
+TARGET_OPENGL_RATIO = 3.0
 TARGET_ANTIALIAS_OVERHEAD = 0.25
 
 
@@ -286,17 +286,17 @@ def targets(rows: list[dict]) -> list[dict]:
         scene = f"{row['faces']} faces, {row['size']}^2"
         checks.append(
             _check(
-                f"forward >= 1.5x faster than Mitsuba ({scene})",
+                f"forward >= {TARGET_MITSUBA_FORWARD}x Mitsuba's speed ({scene})",
                 row.get("speedup_vs_mitsuba_forward"),
-                TARGET_MITSUBA_SPEEDUP,
+                TARGET_MITSUBA_FORWARD,
                 True,
             )
         )
         checks.append(
             _check(
-                f"forward+gradient >= 1.5x faster than Mitsuba ({scene})",
+                f"forward+gradient >= {TARGET_MITSUBA_GRADIENT}x Mitsuba's speed ({scene})",
                 row.get("speedup_vs_mitsuba_gradient"),
-                TARGET_MITSUBA_SPEEDUP,
+                TARGET_MITSUBA_GRADIENT,
                 True,
             )
         )
@@ -308,15 +308,14 @@ def targets(rows: list[dict]) -> list[dict]:
                 False,
             )
         )
-        if (row["faces"], row["size"]) in TARGET_OPENGL_SCENES:
-            checks.append(
-                _check(
-                    f"forward within 2x of OpenGL ({scene})",
-                    row.get("jaxnorm_over_opengl_forward"),
-                    TARGET_OPENGL_RATIO,
-                    False,
-                )
+        checks.append(
+            _check(
+                f"forward within {TARGET_OPENGL_RATIO}x of OpenGL ({scene})",
+                row.get("jaxnorm_over_opengl_forward"),
+                TARGET_OPENGL_RATIO,
+                False,
             )
+        )
     return checks
 
 

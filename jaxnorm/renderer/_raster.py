@@ -308,7 +308,7 @@ class Spans(eqx.Module):
         return self.ends[self.ends.shape[0] // 2 :]
 
 
-def _edge_point(a: list[Array], b: list[Array], y: Array) -> list[Array]:
+def edge_point(a: list[Array], b: list[Array], y: Array) -> list[Array]:
     """The point of edge `a -> b` (lists of per-channel `(S,)` columns) at row height `y`.
 
     `x` is computed as `xa + (y - ya) (xb - xa) / (yb - ya)` so that an exactly representable
@@ -334,8 +334,8 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     channels = len(rows) // 4
     corner = [rows[k * channels : (k + 1) * channels] for k in range(4)]
     y = row.astype(rows[0].dtype) + 0.5
-    left = _edge_point(corner[0], corner[1], y)
-    right = _edge_point(corner[2], corner[3], y)
+    left = edge_point(corner[0], corner[1], y)
+    right = edge_point(corner[2], corner[3], y)
     x_left, x_right = left[X], right[X]
     # Columns whose centre x = j + 0.5 satisfies x_left <= x < x_right.
     limit = width + 1.0

@@ -327,20 +327,14 @@ def rasterize(
     return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)
 
 
-@eqx.filter_jit
-def rasterize_unchecked(
-    mesh: Mesh, camera: Camera, caps: Capacities, cull: str
-) -> GBuffer:
-    """`rasterize` for checked arguments (`caps` a `Capacities` of Python ints)."""
-    dtype = float_dtype(mesh, camera)
-    width, height = camera.width, camera.height
-    num_pixels = width * height
-    if mesh.num_faces == 0:
-        return _empty_gbuffer(width, height, dtype, caps.span_length)
-    prims, face, num_crossing = setup(mesh, camera, cull, dtype, caps.near_clipping)
-    spans, num_spans = _raster.make_spans(prims, caps.spans, width)
-    longest = jnp.max(spans.num_columns)
+def span_table(prims: _raster.Primitives, face: Int[Array, " P"], capacity: int, width: int):
+    """The spans of `prims` (primitive `p` of mesh face `face[p]`) in `capacity` slots.
 
+    Returns `(spans, num_spans, table, depth_rows, position_rows)`: the `_raster.Spans`, the
+    spans the scene needs, the `SpanTable`, and what a pixel of a span reads for its depth
+    (`(4, S)`: `x_left`, width, `z_left`, `z_right`) and position (`(6, S)`: left then right
+    end), each materialized."""
+    spans, num_spans = _raster.make_spans(prims, capacity, width)
     ends = _raster.unstack(spans.ends)
     left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
     x_left = left[_raster.X]
@@ -365,6 +359,24 @@ def rasterize_unchecked(
     depth_rows, position_rows, spans, table = _raster.materialize(
         (depth_rows, position_rows, spans, table)
     )
+    return spans, num_spans, table, depth_rows, position_rows
+
+
+@eqx.filter_jit
+def rasterize_unchecked(
+    mesh: Mesh, camera: Camera, caps: Capacities, cull: str
+) -> GBuffer:
+    """`rasterize` for checked arguments (`caps` a `Capacities` of Python ints)."""
+    dtype = float_dtype(mesh, camera)
+    width, height = camera.width, camera.height
+    num_pixels = width * height
+    if mesh.num_faces == 0:
+        return _empty_gbuffer(width, height, dtype, caps.span_length)
+    prims, face, num_crossing = setup(mesh, camera, cull, dtype, caps.near_clipping)
+    spans, num_spans, table, depth_rows, position_rows = span_table(
+        prims, face, caps.spans, width
+    )
+    longest = jnp.max(spans.num_columns)
     fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
     owner = fragments.span
     x0, span_width, z_left, z_right = _raster.unstack(_raster.gather(depth_rows, owner))
