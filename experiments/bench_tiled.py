@@ -5,10 +5,10 @@ culling). For each scene and tile shape: the candidate's G-buffer is compared wi
 field by field (`triangle`, `depth`, `span`, `t`, `local`, `position`; bit for bit), and
 today's rasterizer, the candidate and the candidate stopped after each of its stages
 (cumulative: span table + binning, then the edge crossings of every level, then the dense
-test; the rest is the per-pixel gathers) are timed interleaved round by round, medians in ms, each call compiled beforehand
-and blocked until done. Also timed, for the first tile shape: the gradient of
-`sum(depth) + sum(t) + sum(position)` with respect to the vertices through each rasterizer
-(the two gradients are compared).
+test; the rest is the per-pixel gathers) are timed interleaved round by round, medians in
+ms, each call compiled beforehand and blocked until done. Also timed, for the first tile
+shape: the gradient of `sum(depth) + sum(t) + sum(position)` with respect to the vertices
+through each rasterizer (the two gradients are compared).
 
 Usage:
 
