@@ -151,6 +151,31 @@ def viewport(
     return x, y, z
 
 
+def clip_to_window(
+    clip: Float[Array, "4 ..."], width: int, height: int, projectable: Array
+) -> tuple[Float[Array, "..."], Float[Array, "..."], Float[Array, "..."]]:
+    """Clip coordinates to window coordinates: the perspective divide, then `viewport`.
+
+    The one home of this transform: the rasterizer applies it to its (clipped) triangle
+    corners, antialiasing to the same clip-space vertices the rasterizer used.
+
+    **Arguments:**
+
+    - `clip`: component-first `(4, *batch)` clip coordinates `x, y, z, w`.
+    - `width`, `height`: image size in pixels.
+    - `projectable`: `(*batch)` bool, the points to divide; they must have `w > 0`. Elsewhere
+      the divide is skipped (the point maps to the window centre, depth 1/2), which keeps
+      values and derivatives finite there: callers drop those points.
+
+    **Returns:**
+
+    `(x, y, z)` as `viewport` gives them.
+    """
+    w = clip[3]
+    inverse_w = jnp.where(projectable, 1 / jnp.where(projectable, w, 1), 0)
+    return viewport(clip[:3] * inverse_w[None], width, height)
+
+
 class Camera(eqx.Module):
     """A pinhole (gluPerspective) or orthographic (glOrtho) camera placed by gluLookAt.
 

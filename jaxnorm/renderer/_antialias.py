@@ -57,11 +57,13 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .._camera import Camera, viewport
+from .._camera import Camera, clip_to_window
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._rasterize import GBuffer, float_dtype, is_traced, round_up
+from ._buckets import padded_mesh
+from ._flags import raise_flags
+from ._rasterize import GBuffer, check_scene, clip_vertices, float_dtype, is_traced, round_up
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
@@ -146,16 +148,13 @@ class _WindowVertices(eqx.Module):
     inside: Bool[Array, " V"]
 
 
-def _window_vertices(mesh: Mesh, camera: Camera, dtype) -> _WindowVertices:
-    """The vertices through the camera matrix, the perspective divide and the viewport;
-    `inside`: in front of the near plane with `w > 0` and finite (else x = y = 0)."""
-    matrix = camera.matrix().astype(dtype)
-    vertices = mesh.vertices.astype(dtype).T  # (3, V)
-    clip = matrix[:, :3] @ vertices + matrix[:, 3:]  # (4, V)
+def _window_vertices(clip: Float[Array, "4 V"], width: int, height: int) -> _WindowVertices:
+    """The vertices' clip coordinates (the rasterizer's, `GBuffer.clip`) in window
+    coordinates; `inside`: in front of the near plane with `w > 0` and finite (the others
+    are never part of a silhouette edge)."""
     inside = clip[2] + clip[3] >= 0
     inside = inside & (clip[3] > 0) & jnp.all(jnp.isfinite(clip), axis=0)
-    inverse_w = jnp.where(inside, 1 / jnp.where(inside, clip[3], 1), 0)
-    x, y, depth = viewport(clip[:3] * inverse_w[None], camera.width, camera.height)
+    x, y, depth = clip_to_window(clip, width, height, inside)
     return _WindowVertices(x, y, jax.lax.stop_gradient(depth), inside)
 
 
@@ -266,7 +265,8 @@ def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
     check_topology(mesh)
     if mesh.num_faces == 0:
         return jnp.zeros((), jnp.int32)
-    window = _window_vertices(mesh, camera, float_dtype(mesh, camera))
+    clip = clip_vertices(mesh, camera, float_dtype(mesh, camera))
+    window = _window_vertices(clip, camera.width, camera.height)
     crossings = _edge_crossings(mesh, window, camera.height, camera.width)
     return jnp.sum(crossings.count).astype(jnp.int32)
 
@@ -444,17 +444,17 @@ def antialias_colour(
     colour: Float[Array, "C H W"],
     gbuffer: GBuffer,
     mesh: Mesh,
-    camera: Camera,
     capacity: int | None,
     rule: AbstractSilhouetteRule = SilhouetteWalk(),
 ) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
-    """`antialias` without argument checks; also returns the size of the rule's work list
+    """`antialias` without argument checks (`mesh` as the rasterizer saw it, padded: its
+    vertices are those of `gbuffer.clip`); also returns the size of the rule's work list
     (`SilhouetteWalk`: the crossings; a capacity below it leaves crossings out: the caller
     reports the overflow)."""
     _, height, width = colour.shape
     if height * width < 2 or mesh.num_faces == 0:  # no pair of pixels, or no edge
         return colour, jnp.zeros((), jnp.int32)
-    window = _window_vertices(mesh, camera, colour.dtype)
+    window = _window_vertices(gbuffer.clip.astype(colour.dtype), width, height)
     if isinstance(rule, CentreTriangle):
         blends, count = _centre_triangle_blends(gbuffer, mesh, window)
     else:
@@ -475,17 +475,20 @@ def antialias(
     sec. 3.4), the blend of each pixel pair taken from the silhouette edge that crosses it.
 
     Pixel pairs straddling a silhouette edge are blended by the edge's approximate coverage;
-    the blend is differentiable with respect to the edge's clip-space vertex positions, so
-    gradients of the result reach `mesh.vertices` and `camera` through silhouettes (see the
-    module notes of `jaxnorm.renderer._antialias` for the algorithm).
+    the blend is differentiable with respect to the edge's clip-space vertex positions, which
+    are those the rasterizer used (`gbuffer.clip`, as nvdiffrast's `antialias` takes the
+    clip-space positions given to `rasterize`): gradients of the result reach `mesh.vertices`
+    and `camera` through silhouettes, by way of the G-buffer (see the module notes of
+    `jaxnorm.renderer._antialias` for the algorithm).
 
     **Arguments:**
 
     - `colour`: `(C, H, W)` any channels (channels first), for example `shade`'s output with
       the background filled in.
     - `gbuffer`: the `rasterize` output the colour was computed from.
-    - `mesh`, `camera`: those given to `rasterize`; the mesh needs its edge topology
-      (`Mesh.opposite`, built when the Mesh is made from concrete faces).
+    - `mesh`, `camera`: those given to `rasterize`; the mesh gives the edge topology
+      (`Mesh.opposite`, built when the Mesh is made from concrete faces), the camera the image
+      size; the vertex positions come from `gbuffer.clip`.
     - `capacity`: static number of silhouette crossings to examine (`Capacities
       .antialias_pairs`, sized by `jaxnorm.capacities`); `None`: counted now when `mesh`
       and `camera` are concrete, else four per pixel. Ignored by `CentreTriangle`.
@@ -495,7 +498,9 @@ def antialias(
     **Returns:**
 
     The antialiased `(C, H, W)` image. A capacity below the crossings the image needs raises
-    an error (an equinox runtime error under `jit`).
+    a `ValueError` with the count (under `jit`, an equinox runtime error, checked in a small
+    program of its own: the antialiasing program has no host callback and can enter JAX's
+    persistent compilation cache).
 
     **Example:**
 
@@ -509,8 +514,7 @@ def antialias(
     """
     if not isinstance(gbuffer, GBuffer):
         raise ValueError(f"`gbuffer` must be a jaxnorm.GBuffer; got {type(gbuffer).__name__}.")
-    if not isinstance(mesh, Mesh) or not isinstance(camera, Camera):
-        raise ValueError("antialias needs the jaxnorm.Mesh and jaxnorm.Camera of the G-buffer.")
+    check_scene(mesh, camera)
     rule = check_rule(True if rule is None else rule)
     colour = jnp.asarray(colour)
     expected = gbuffer.triangle.shape
@@ -524,28 +528,47 @@ def antialias(
     if not jnp.issubdtype(colour.dtype, jnp.floating):
         raise ValueError(f"`colour` must be floating point; got {colour.dtype}.")
     check_topology(mesh)
+    # The program sees the mesh as `rasterize` did, padded to its size bucket (so meshes of
+    # similar sizes share it): its vertices are the G-buffer's.
+    padded = padded_mesh(mesh)
+    if gbuffer.clip.shape[-1] != padded.vertices.shape[0]:
+        raise ValueError(
+            f"The G-buffer holds the clip positions of {gbuffer.clip.shape[-1]} vertices, not "
+            f"those of this mesh ({mesh.vertices.shape[0]} vertices, "
+            f"{padded.vertices.shape[0]} as rasterized): pass the mesh given to rasterize."
+        )
     if capacity is not None and int(capacity) < 1:
         raise ValueError(f"`capacity` must be positive or None; got {capacity}.")
     if not rule.needs_capacity():
         capacity = None
     elif capacity is None and not is_traced((mesh, camera)):
         with jax.ensure_compile_time_eval():
-            capacity = round_up(int(_count_crossings(mesh, camera)), 256)
-    return _antialias(colour, gbuffer, mesh, camera, capacity, rule)
+            capacity = round_up(int(_count_crossings(padded, camera)), 256)
+    out, count = _antialias(colour, gbuffer, padded, capacity, rule)
+    if not rule.needs_capacity():
+        return out
+    available = walk_capacity(capacity, *expected)
+    if isinstance(count, jax.core.Tracer):  # inside jit: the check is staged
+        return raise_flags(out, (count > available)[None], (_TOO_MANY_CROSSINGS,))
+    if int(count) > available:
+        raise ValueError(
+            f"antialias: the image has {int(count)} silhouette crossings, more than "
+            f"`capacity` = {available}; pass a larger capacity (jaxnorm.capacities sizes it) "
+            "or None."
+        )
+    return out
 
+
+_TOO_MANY_CROSSINGS = (
+    "antialias: the image has more silhouette crossings than `capacity`; pass a larger "
+    "capacity (jaxnorm.capacities sizes it) or None."
+)
 
 _count_crossings = eqx.filter_jit(count_crossings)
 
 
 @eqx.filter_jit
-def _antialias(colour, gbuffer, mesh, camera, capacity, rule):
-    out, count = antialias_colour(colour, gbuffer, mesh, camera, capacity, rule)
-    if not rule.needs_capacity():
-        return out
-    _, height, width = colour.shape
-    return eqx.error_if(
-        out,
-        count > walk_capacity(capacity, height, width),
-        "antialias: the image has more silhouette crossings than `capacity`; pass a larger "
-        "capacity (jaxnorm.capacities sizes it) or None.",
-    )
+def _antialias(colour, gbuffer, mesh, capacity, rule):
+    """The antialiased image and the rule's work-list size (the caller checks it: no host
+    callback here, so the program can enter JAX's persistent compilation cache)."""
+    return antialias_colour(colour, gbuffer, mesh, capacity, rule)

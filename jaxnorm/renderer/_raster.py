@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float, Int
 
-from .._camera import viewport
+from .._camera import clip_to_window
 from .._numerics import safe_divide
 
 # Channels of the per-corner data after projection: window x, y, z, then attributes.
@@ -219,10 +219,8 @@ def setup_triangles(
     - `cull`: `"none"`, `"back"` or `"front"` (front = counter-clockwise in OpenGL window
       coordinates, `glFrontFace(GL_CCW)`).
     """
-    w = clip[3]
-    positive = valid[None] & (w > 0)
-    inverse_w = jnp.where(positive, 1 / jnp.where(positive, w, 1), 0)
-    window = viewport(clip[:3] * inverse_w[None], width, height)
+    positive = valid[None] & (clip[3] > 0)
+    window = clip_to_window(clip, width, height, positive)
     data = jnp.concatenate([jnp.stack(window), attributes], axis=0)  # (C, 3, P)
     finite = jnp.all(jnp.isfinite(data), axis=(0, 1))
     valid = valid & jnp.all(positive, axis=0) & finite

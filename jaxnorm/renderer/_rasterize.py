@@ -108,13 +108,17 @@ class GBuffer(eqx.Module):
       step count of a recurrent method (eq. 13); 0 where uncovered.
     - `position`: `(3, H, W)` world position (screen-space linear, as the span's ends and
       `t` give it), 0 where uncovered.
+    - `clip`: `(4, V)` clip coordinates `x, y, z, w` of the mesh's vertices, the positions
+      the rasterizer projected (as nvdiffrast passes `antialias` the clip-space positions
+      `rasterize` used). `V` is the vertex count the rasterizer saw: the mesh's own vertices
+      first, then the padding of its size bucket.
     - `spans`: the `SpanTable`.
     - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: what the scene needed
       (int32 scalars): spans, fragments before the depth test, the longest span in pixels,
       and triangles crossing the near plane.
     - `span_length`: static, `capacities.span_length` (the steps of a recurrent method's loop).
 
-    Gradients flow to `depth`, `t` and `position` (and to the span table) from vertex
+    Gradients flow to `depth`, `t`, `position` and `clip` (and to the span table) from vertex
     positions and the camera; the discrete choices (coverage, the winning fragment) have none.
     """
 
@@ -124,6 +128,7 @@ class GBuffer(eqx.Module):
     t: Float[Array, "H W"]
     local: Int[Array, "H W"]
     position: Float[Array, "3 H W"]
+    clip: Float[Array, "4 V"]
     spans: SpanTable
     num_spans: Int[Array, ""]
     num_fragments: Int[Array, ""]
@@ -175,15 +180,23 @@ def check_cull(cull: str) -> None:
         raise ValueError(f"Unknown cull mode {cull!r}; use 'none', 'back' or 'front'.")
 
 
-def _project(mesh: Mesh, camera: Camera, dtype, near_clipping: bool):
+def clip_vertices(mesh: Mesh, camera: Camera, dtype) -> Float[Array, "4 V"]:
+    """The mesh's vertices in clip coordinates, `(4, V)` component-first: the positions the
+    rasterizer projects (one vertex shader run per vertex, as OpenGL does), kept in the
+    G-buffer for `antialias`."""
+    matrix = camera.matrix().astype(dtype)
+    return matrix[:, :3] @ mesh.vertices.astype(dtype).T + matrix[:, 3:]
+
+
+def _project(vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, near_clipping: bool):
     """Corners to clip space and near clipping.
 
     Returns `(clip, attributes, valid, face, num_crossing)`. Without clipping, triangles with
     a corner in front of the near plane are dropped and counted in `num_crossing`."""
-    matrix = camera.matrix().astype(dtype)
-    positions = jnp.transpose(mesh.vertices.astype(dtype)[mesh.faces], (2, 1, 0))  # (3, 3, F)
+    corners = mesh.faces.T  # (3, F)
+    positions = _raster.gather(mesh.vertices.astype(dtype).T, corners)  # (3, 3, F)
     normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
-    clip = jnp.einsum("ij,jcf->icf", matrix[:, :3], positions) + matrix[:, 3, None, None]
+    clip = _raster.gather(vertex_clip, corners)  # (4, 3, F)
     attributes = jnp.concatenate([positions, normals], axis=0)
     behind = clip[2] + clip[3] < 0  # (3, F): corner in front of the near plane
     num_crossing = jnp.sum(jnp.any(behind, axis=0) & ~jnp.all(behind, axis=0)).astype(jnp.int32)
@@ -197,10 +210,12 @@ def _project(mesh: Mesh, camera: Camera, dtype, near_clipping: bool):
 
 
 def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = True):
-    """Triangle setup: `(primitives, face of each primitive, triangles crossing near)`."""
-    clip, attributes, valid, face, crossing = _project(mesh, camera, dtype, near_clipping)
+    """Triangle setup: `(primitives, face of each primitive, triangles crossing near, the
+    vertices' clip coordinates)`."""
+    vertex_clip = clip_vertices(mesh, camera, dtype)
+    clip, attributes, valid, face, crossing = _project(vertex_clip, mesh, dtype, near_clipping)
     prims = _raster.setup_triangles(clip, attributes, valid, camera.width, camera.height, cull)
-    return prims, face, crossing
+    return prims, face, crossing, vertex_clip
 
 
 # The counting pass runs first at a guessed span capacity, which depends only on the mesh's
@@ -222,7 +237,7 @@ def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int, also):
     """`(spans, crossing, fragments, longest, also)`: `spans` (the total the scene needs) and
     `crossing` are exact at any capacity; the fragment counts only when `spans` fits; `also`
     is `also(mesh, camera)` (0 for `None`), counted in the same program."""
-    prims, _, crossing = setup(mesh, camera, cull, float_dtype(mesh, camera))
+    prims, _, crossing, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
     spans, total = _raster.make_spans(prims, span_capacity, camera.width)
     extra = jnp.zeros((), jnp.int32) if also is None else also(mesh, camera)
     return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns), extra
@@ -336,8 +351,8 @@ def rasterize_unchecked(
     width, height = camera.width, camera.height
     num_pixels = width * height
     if mesh.num_faces == 0:
-        return _empty_gbuffer(width, height, dtype, caps.span_length)
-    prims, face, num_crossing = setup(mesh, camera, cull, dtype, caps.near_clipping)
+        return _empty_gbuffer(clip_vertices(mesh, camera, dtype), width, height, caps.span_length)
+    prims, face, num_crossing, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
     spans, num_spans = _raster.make_spans(prims, caps.spans, width)
     longest = jnp.max(spans.num_columns)
 
@@ -407,6 +422,7 @@ def rasterize_unchecked(
         t=pixel_t.reshape(height, width),
         local=local.reshape(height, width),
         position=position.reshape(3, height, width),
+        clip=vertex_clip,
         spans=table,
         num_spans=num_spans,
         num_fragments=num_fragments,
@@ -416,7 +432,8 @@ def rasterize_unchecked(
     )
 
 
-def _empty_gbuffer(width: int, height: int, dtype, span_length: int) -> GBuffer:
+def _empty_gbuffer(clip, width: int, height: int, span_length: int) -> GBuffer:
+    dtype = clip.dtype
     zero = jnp.zeros((), jnp.int32)
     empty_int = jnp.zeros(1, jnp.int32)
     empty = jnp.zeros(1, dtype)
@@ -431,6 +448,7 @@ def _empty_gbuffer(width: int, height: int, dtype, span_length: int) -> GBuffer:
         t=jnp.zeros((height, width), dtype),
         local=jnp.zeros((height, width), jnp.int32),
         position=jnp.zeros((3, height, width), dtype),
+        clip=clip,
         spans=table,
         num_spans=zero,
         num_fragments=zero,

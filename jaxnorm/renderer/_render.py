@@ -34,6 +34,7 @@ from ._antialias import (
 )
 from ._buckets import padded_mesh, padded_triangle_method
 from ._capacities import capacities as automatic_capacities
+from ._flags import with_flag_errors
 from ._pixel_colours import pixel_colours
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
@@ -125,7 +126,7 @@ def _render(
         # the shading for each of its readers).
         colour = _raster.materialize(colour)
         colour, num_pairs = antialias_colour(
-            colour, gbuffer, mesh, camera, caps.antialias_pairs, antialias
+            colour, gbuffer, mesh, caps.antialias_pairs, antialias
         )
     else:
         num_pairs = jnp.zeros((), jnp.int32)
@@ -181,12 +182,7 @@ def _checked(
     host callback; under an outer `jit` both are inlined there. (The faces are checked
     against the mesh's own vertices, not the padded ones.)"""
     out_of_range = jnp.any((faces < 0) | (faces >= num_vertices))
-    problems = jnp.concatenate([out_of_range[None], problems])
-    flag = eqx.branched_error_if(
-        jnp.zeros((), image.dtype), jnp.any(problems), jnp.argmax(problems), list(_PROBLEMS)
-    )
-    # Tied to the image by a cheap scalar dependency, so that the check is not dropped.
-    return image + 0 * flag
+    return with_flag_errors(image, jnp.concatenate([out_of_range[None], problems]), _PROBLEMS)
 
 
 def render(

@@ -62,7 +62,7 @@ class SpanStatistics:
 
 @eqx.filter_jit
 def _spans(mesh: Mesh, camera: Camera, cull: str, span_capacity: int):
-    prims, face, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
+    prims, face, _, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
     spans, total = _raster.make_spans(prims, span_capacity, camera.width)
     na = normalize_exact(spans.left[NORMAL])
     nb = normalize_exact(spans.right[NORMAL])

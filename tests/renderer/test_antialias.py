@@ -114,6 +114,47 @@ def test_public_primitives_compose_to_render():
         jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=1)
 
 
+def test_antialias_program_has_no_host_callback_and_a_traced_overflow_still_raises():
+    # A host callback keeps a program out of JAX's persistent compilation cache: the
+    # antialiasing program returns its crossing count, and a traced call checks it in a small
+    # program of its own (`raise_flags`), which holds the callback.
+    mesh = jaxnorm.load_mesh("icosphere:1")
+    camera = jaxnorm.Camera([0.3, 0.2, 3.0], [0.0, 0.0, 0.0], width=16, height=16)
+    gbuffer = jaxnorm.rasterize(mesh, camera, CAPS)
+    colour = jnp.ones((1, 16, 16))
+
+    def image(capacity):
+        return lambda colour: jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=capacity)
+
+    def callbacks(jaxpr) -> int:
+        return sum(
+            ("callback" in eqn.primitive.name)
+            + sum(callbacks(sub) for sub in jax.extend.core.jaxprs_in_params(eqn.params))
+            for eqn in jaxpr.eqns
+        )
+
+    found = {}
+
+    def walk(jaxpr):
+        for eqn in jaxpr.eqns:
+            name = str(eqn.params.get("name", ""))
+            for key in ("_antialias", "raise_flags"):
+                if key in name:
+                    subs = jax.extend.core.jaxprs_in_params(eqn.params)
+                    found[key] = found.get(key, 0) + sum(callbacks(sub) for sub in subs)
+            for sub in jax.extend.core.jaxprs_in_params(eqn.params):
+                walk(sub)
+
+    walk(jax.make_jaxpr(image(256))(colour).jaxpr)
+    assert found["_antialias"] == 0 and found["raise_flags"] > 0, found
+    with pytest.raises(ValueError, match=r"silhouette crossings, more than `capacity` = 1"):
+        image(1)(colour)
+    with pytest.raises(Exception, match="more silhouette crossings than `capacity`"):
+        jax.block_until_ready(jax.jit(image(1))(colour))
+    with pytest.raises(ValueError, match="clip positions of"):
+        jaxnorm.antialias(colour, gbuffer, jaxnorm.load_mesh("icosphere:5"), camera)
+
+
 @functools.cache
 def sphere():
     source = trimesh.creation.icosphere(subdivisions=2)
