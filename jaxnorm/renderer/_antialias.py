@@ -61,9 +61,9 @@ from .._camera import Camera, clip_to_window
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._buckets import padded_mesh
+from ._buckets import crossing_bucket, padded_mesh
 from ._flags import raise_flags
-from ._rasterize import GBuffer, check_scene, clip_vertices, float_dtype, is_traced, round_up
+from ._rasterize import GBuffer, check_scene, clip_vertices, float_dtype, is_traced
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
@@ -543,7 +543,7 @@ def antialias(
         capacity = None
     elif capacity is None and not is_traced((mesh, camera)):
         with jax.ensure_compile_time_eval():
-            capacity = round_up(int(_count_crossings(padded, camera)), 256)
+            capacity = crossing_bucket(int(_count_crossings(padded, camera)))
     out, count = _antialias(colour, gbuffer, padded, capacity, rule)
     if not rule.needs_capacity():
         return out

@@ -3,10 +3,25 @@
 XLA compiles one program per combination of static sizes: the mesh's face and vertex counts
 (array shapes) and the work-list capacities. Rounding each up to a coarse bucket makes the
 programs of one bucket shared by every scene that falls in it, at the price of the padding's
-work: capacities, face and vertex counts are rounded up on a ladder of four steps per octave
-(`4, 5, 6, 7 x 2^k`: at most 25 % more work in each list, which powers of two would raise to
-100 %, noticeable where the per-face work dominates, at high face counts); meshes are padded
-with degenerate faces that cover nothing.
+work. The buckets are powers of four (`coarse_up`): 1k-100k faces fall in four face buckets,
+so rendering meshes of that range compiles at most four forward programs, if every other
+static size is a function of the face bucket and the image size for such scenes:
+
+- faces: `2048 x 4^k`;
+- vertices: the face bucket, or `4^j` times it for meshes with more vertices than that (a
+  closed mesh has about half as many vertices as faces, a triangle soup three times);
+- spans: `4096 x 4^j`, which is `2 x 4^j` times the face bucket: a mesh of `F` faces seen
+  whole needs between about `F` and `16 F` spans, and those of one face bucket mostly fall
+  in one span bucket;
+- fragments: `(3/2) 4^j` times the pixel count, at least 1024: a closed mesh framed in the
+  image, seen without culling, covers a third to three quarters of it twice, between about
+  0.4 and 1.5 fragments per pixel: one bucket;
+- silhouette crossings: `256 x 4^j` (cheap each);
+- the longest span (recurrent methods only) keeps a finer ladder, `round_up`.
+
+Measured cost of the padding (`experiments/bench_first_frame.py --padding`; results and
+README): see the README's first-frame section. Meshes are padded with degenerate faces that
+cover nothing.
 """
 
 import functools
@@ -19,9 +34,11 @@ from jaxtyping import Array, Int
 
 from .._io import Mesh
 
-# Smallest padded face and vertex counts (meshes below them share one program).
-_MIN_FACES = 1024
-_MIN_VERTICES = 1024
+# The smallest buckets (and the units of the ladders): smaller scenes share them.
+_MIN_FACES = 2048
+_MIN_SPANS = 4096
+_MIN_FRAGMENTS = 1024
+_MIN_CROSSINGS = 256
 
 
 def round_up(n: int, minimum: int) -> int:
@@ -32,14 +49,43 @@ def round_up(n: int, minimum: int) -> int:
     return -(-n // step) * step
 
 
+def coarse_up(n: int, unit: int) -> int:
+    """The smallest `unit x 4^k` (`k >= 0`) at least `n`: a coarse bucket (padding by up to
+    4x, so that many sizes share it)."""
+    bucket = max(int(unit), 1)
+    while bucket < n:
+        bucket *= 4
+    return bucket
+
+
 def face_bucket(num_faces: int) -> int:
     """The padded face count of a mesh of `num_faces` faces (0 stays 0)."""
-    return round_up(num_faces, _MIN_FACES) if num_faces else 0
+    return coarse_up(num_faces, _MIN_FACES) if num_faces else 0
 
 
-def vertex_bucket(num_vertices: int) -> int:
-    """The padded vertex count of a mesh of `num_vertices` vertices."""
-    return round_up(num_vertices, _MIN_VERTICES)
+def vertex_bucket(num_vertices: int, num_faces: int) -> int:
+    """The padded vertex count of a mesh of `num_vertices` vertices and `num_faces` faces: the
+    face bucket or `4^j` times it (so that meshes of one face bucket share it)."""
+    return coarse_up(num_vertices, max(face_bucket(num_faces), _MIN_FACES))
+
+
+def span_bucket(num_spans: int) -> int:
+    """The span capacity for a scene needing `num_spans` spans."""
+    return coarse_up(num_spans, _MIN_SPANS)
+
+
+def fragment_bucket(num_fragments: int, num_pixels: int) -> int:
+    """The fragment capacity for a scene needing `num_fragments` fragments in an image of
+    `num_pixels` pixels: `(3/2) 4^j num_pixels` (`j` of either sign), at least 1024."""
+    unit = 3 * num_pixels // 2
+    while unit // 4 >= max(num_fragments, _MIN_FRAGMENTS):
+        unit //= 4
+    return coarse_up(num_fragments, max(unit, _MIN_FRAGMENTS))
+
+
+def crossing_bucket(num_crossings: int) -> int:
+    """The capacity for `num_crossings` silhouette crossings (`SilhouetteWalk`'s work list)."""
+    return coarse_up(num_crossings, _MIN_CROSSINGS)
 
 
 def padded_mesh(mesh: Mesh) -> Mesh:
@@ -53,7 +99,7 @@ def padded_mesh(mesh: Mesh) -> Mesh:
     normals only); a mesh already at its buckets is returned as it is."""
     faces, vertices = mesh.num_faces, mesh.vertices.shape[0]
     extra_faces = face_bucket(faces) - faces
-    extra_vertices = vertex_bucket(vertices) - vertices if faces else 0
+    extra_vertices = vertex_bucket(vertices, faces) - vertices if faces else 0
     if extra_faces == 0 and extra_vertices == 0:
         return mesh
 

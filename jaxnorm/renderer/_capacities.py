@@ -6,13 +6,8 @@ from .._camera import Camera
 from .._io import Mesh
 from .._memory import check_memory, render_memory
 from ._antialias import count_crossings
-from ._buckets import padded_mesh
-from ._rasterize import (
-    Capacities,
-    check_scene,
-    exact_counts,
-    round_up,
-)
+from ._buckets import crossing_bucket, fragment_bucket, padded_mesh, round_up, span_bucket
+from ._rasterize import Capacities, check_scene, exact_counts
 
 # Silhouette crossings get twice the count (they are cheap each): silhouettes that move
 # during an optimisation change their crossing count more than their fragment count.
@@ -30,8 +25,8 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     **Returns:**
 
-    `Capacities`, rounded up (by at most 25 %, on a ladder of four steps per octave) so that
-    similar scenes reuse the compilation,
+    `Capacities`, rounded up to coarse buckets (powers of four; see `render`) so that
+    scenes of similar sizes reuse the compilation,
     with `near_clipping` on only if some triangle crosses the near plane.
     `antialias_pairs` is twice the crossings of silhouette edges with pixel centre lines
     that antialiasing examines in this view (an optimisation that moves the silhouettes
@@ -61,7 +56,10 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
         walk = count_crossings if mesh.opposite is not None else None
         spans, fragments, longest, crossing, crossings = exact_counts(mesh, camera, cull, walk)
         caps = Capacities(
-            round_up(spans, 256), round_up(fragments, 1024), round_up(longest, 8), crossing > 0
+            span_bucket(spans),
+            fragment_bucket(fragments, camera.width * camera.height),
+            round_up(longest, 8),
+            crossing > 0,
         )
         check_memory(
             f"A {camera.width}x{camera.height} render of {num_faces} faces "
@@ -70,5 +68,5 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "lower the image size or use a coarser mesh",
         )
         if walk is not None and mesh.num_faces > 0:
-            caps = caps._replace(antialias_pairs=round_up(_PAIR_HEADROOM * crossings, 256))
+            caps = caps._replace(antialias_pairs=crossing_bucket(_PAIR_HEADROOM * crossings))
     return caps

@@ -20,7 +20,7 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._buckets import padded_mesh, round_up
+from ._buckets import padded_mesh, round_up, span_bucket
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -267,7 +267,7 @@ def exact_counts(
         counted = count_views(guess)
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
-            counted = count_views(round_up(spans, 256))
+            counted = count_views(span_bucket(spans))
     spans, crossing, fragments, longest, extra = (int(v) for v in counted.max(axis=0))
     return spans, fragments, longest, crossing, extra
 
@@ -325,8 +325,8 @@ def rasterize(
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
     non-finite triangles cover nothing. The compiled program sees the mesh padded to
-    coarse face and vertex counts (by at most 25 %; zero-area faces after the real ones,
-    which change nothing in the result), so that meshes of similar sizes share it.
+    coarse face and vertex counts (powers of four from 2048; zero-area faces after the real
+    ones, which change nothing in the result), so that meshes of similar sizes share it.
 
     **Example:**
 

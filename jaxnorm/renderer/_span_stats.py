@@ -18,7 +18,8 @@ from .._io import Mesh
 from .._memory import check_memory, render_memory
 from .._numerics import cross, dot, norm, normalize_exact
 from . import _raster
-from ._rasterize import NORMAL, check_scene, exact_span_count, float_dtype, round_up, setup
+from ._buckets import span_bucket
+from ._rasterize import NORMAL, check_scene, exact_span_count, float_dtype, setup
 
 
 @dataclasses.dataclass(frozen=True)
@@ -100,7 +101,7 @@ def span_statistics(mesh: Mesh, camera: Camera, *, cull: str = "none") -> SpanSt
     # Only the span count is needed (the capacity `jaxnorm.capacities` would give the spans):
     # no fragment or antialiasing pre-pass.
     num_spans = exact_span_count(mesh, camera, cull)
-    span_capacity = round_up(num_spans, 256)
+    span_capacity = span_bucket(num_spans)
     check_memory(
         f"The span statistics of a {camera.width}x{camera.height} view of {mesh.num_faces} "
         f"faces ({num_spans} spans)",

@@ -309,6 +309,21 @@ def test_meshes_of_one_size_bucket_share_the_programs():
     np.testing.assert_allclose(np.asarray(result.image), expected["image"], rtol=0, atol=1e-10)
 
 
+def test_meshes_of_one_to_two_thousand_faces_compile_one_forward_program():
+    # Coarse buckets (powers of four): meshes of 896, 1344 and 1904 faces (face, vertex, span
+    # and fragment counts all different) share one forward program and one counting program.
+    # On a ladder of four steps per octave they compiled one each: 10 meshes of 1k-100k faces
+    # took 10 forward programs, where the issue allows 4.
+    cam = camera(width=36, height=36)  # an image size no other test renders
+    meshes = [sphere_of(count) for count in ([10, 28], [14, 28], [16, 34])]
+    assert [mesh.num_faces for mesh in meshes] == [896, 1344, 1904]
+    with compiles_recorded() as compiled:
+        for mesh in meshes:
+            jaxnorm.render(mesh, cam, lights(), antialias=False)
+    for name in ("_render", "_count"):
+        assert sum(name in message for message in compiled) == 1, (name, compiled)
+
+
 def sphere_of(count):
     source = trimesh.creation.uv_sphere(count=count)
     return jaxnorm.Mesh(source.vertices, source.faces, source.vertex_normals[source.faces])
