@@ -264,10 +264,13 @@ def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
     cam = camera()
     result = jaxnorm.render(smooth_sphere, cam, lights())
     caps = jaxnorm.capacities(smooth_sphere, cam)
-    # Four steps per octave (shared by similar scenes): at most 25 % above the need.
-    assert int(result.num_fragments) <= caps.fragments <= max(1.25 * int(result.num_fragments),
-                                                             1024)
-    assert int(result.num_spans) <= caps.spans
+    # Coarse buckets (powers of four, shared by similar scenes): below 4x the need, or the
+    # smallest bucket (1.5x the pixel count over a power of four, at least 1024 fragments;
+    # 4096 spans).
+    fragments, spans = int(result.num_fragments), int(result.num_spans)
+    assert fragments <= caps.fragments < 4 * max(fragments, 1024)
+    assert caps.fragments in [3 * WIDTH * HEIGHT // 2 * 4**k for k in range(-2, 3)] + [1024]
+    assert spans <= caps.spans < 4 * max(spans, 4096)
 
 
 def test_capacities_of_other_views_reuse_the_counting_programs():
@@ -427,9 +430,10 @@ def test_vmap_over_lights_materials_and_cameras(smooth_sphere):
     kd = jnp.array([0.2, 0.9, 0.5])
     cams = [camera(), camera(eye=(-2.0, 1.0, 2.5)), camera(eye=(1.0, -0.5, 3.0))]
     stacked = jax.tree.map(lambda *v: jnp.stack(v), *cams)
+    # The capacities of the batch cover every view (a traced render with CAPS would raise).
     caps = jaxnorm.capacities(smooth_sphere, stacked)
-    assert caps.spans <= CAPS.spans and caps.fragments <= CAPS.fragments
-    assert caps.span_length <= CAPS.span_length
+    for one in (jaxnorm.capacities(smooth_sphere, cam) for cam in cams):
+        assert all(a >= b for a, b in zip(caps[:3], one[:3])), (caps, one)
     (_, colour, _), (direction, sky, _) = LIGHTS
 
     def view(p, kd, cam):
