@@ -1,6 +1,7 @@
 """`jaxnorm render`: render a mesh with one method, benchmark it, or compare every method."""
 
 import argparse
+import contextlib
 import math
 import os
 import sys
@@ -352,6 +353,23 @@ def _save_image(path: str, image) -> None:
     Image.fromarray(np.round(pixels * 255).astype(np.uint8)).save(path)
 
 
+@contextlib.contextmanager
+def _quick_compiling():
+    """XLA's quick compilation (`jax_disable_most_optimizations`: no LLVM optimisation) within
+    the block: for programs run once, as a single image's, compiling is most of the time
+    (the render's program compiles in about 40 % of the time and runs some ten times
+    slower, still in milliseconds; measured in `experiments/bench_first_frame.py`). The
+    setting is put back afterwards (a caller's later programs compile as before)."""
+    import jax
+
+    previous = jax.config.read("jax_disable_most_optimizations")
+    jax.config.update("jax_disable_most_optimizations", True)
+    try:
+        yield
+    finally:
+        jax.config.update("jax_disable_most_optimizations", previous)
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
@@ -363,14 +381,16 @@ def run(args: argparse.Namespace) -> int:
     if args.compare:
         methods = _compare_methods(args)
         mesh, camera, light, material = _scene(args)
-        return _compare(args, mesh, camera, light, material, methods)
+        with _quick_compiling():  # each method's image once
+            return _compare(args, mesh, camera, light, material, methods)
     method = method_from_spec(args.method)
     mesh, camera, light, material = _scene(args)
     options = _render_options(args)
     if args.views:
         return _views(args, mesh, camera, light, material, method, options)
-    caps = _capacities(mesh, camera, args.cull)
-    result = jaxnorm.render(mesh, camera, light, material, method, capacities=caps, **options)
+    with _quick_compiling():  # one image: its programs run once
+        caps = _capacities(mesh, camera, args.cull)
+        result = jaxnorm.render(mesh, camera, light, material, method, capacities=caps, **options)
     _save_image(args.output, result.image)
     if args.npy:
         np.save(args.npy, np.asarray(result.image))

@@ -188,16 +188,22 @@ def clip_vertices(mesh: Mesh, camera: Camera, dtype) -> Float[Array, "4 V"]:
     return matrix[:, :3] @ mesh.vertices.astype(dtype).T + matrix[:, 3:]
 
 
-def _project(vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, near_clipping: bool):
+def _project(
+    vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, near_clipping: bool, with_attributes: bool
+):
     """Corners to clip space and near clipping.
 
-    Returns `(clip, attributes, valid, face, num_crossing)`. Without clipping, triangles with
-    a corner in front of the near plane are dropped and counted in `num_crossing`."""
+    Returns `(clip, attributes, valid, face, num_crossing)` (`attributes`: world position and
+    normal, or no channel without `with_attributes`). Without clipping, triangles with a
+    corner in front of the near plane are dropped and counted in `num_crossing`."""
     corners = mesh.faces.T  # (3, F)
-    positions = _raster.gather(mesh.vertices.astype(dtype).T, corners)  # (3, 3, F)
-    normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
     clip = _raster.gather(vertex_clip, corners)  # (4, 3, F)
-    attributes = jnp.concatenate([positions, normals], axis=0)
+    if with_attributes:
+        positions = _raster.gather(mesh.vertices.astype(dtype).T, corners)  # (3, 3, F)
+        normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
+        attributes = jnp.concatenate([positions, normals], axis=0)
+    else:
+        attributes = jnp.zeros((0,) + clip.shape[1:], dtype)
     behind = clip[2] + clip[3] < 0  # (3, F): corner in front of the near plane
     num_crossing = jnp.sum(jnp.any(behind, axis=0) & ~jnp.all(behind, axis=0)).astype(jnp.int32)
     if near_clipping:
@@ -209,12 +215,23 @@ def _project(vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, near_clipping:
     return clip, attributes, valid, face, num_crossing
 
 
-def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = True):
+def setup(
+    mesh: Mesh,
+    camera: Camera,
+    cull: str,
+    dtype,
+    near_clipping: bool = True,
+    *,
+    attributes: bool = True,
+):
     """Triangle setup: `(primitives, face of each primitive, triangles crossing near, the
-    vertices' clip coordinates)`."""
+    vertices' clip coordinates)`. With `attributes=False` the primitives carry window
+    coordinates only (what counting the work needs: a program a third the size)."""
     vertex_clip = clip_vertices(mesh, camera, dtype)
-    clip, attributes, valid, face, crossing = _project(vertex_clip, mesh, dtype, near_clipping)
-    prims = _raster.setup_triangles(clip, attributes, valid, camera.width, camera.height, cull)
+    clip, corner_data, valid, face, crossing = _project(
+        vertex_clip, mesh, dtype, near_clipping, attributes
+    )
+    prims = _raster.setup_triangles(clip, corner_data, valid, camera.width, camera.height, cull)
     return prims, face, crossing, vertex_clip
 
 
@@ -237,7 +254,7 @@ def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int, also):
     """`(spans, crossing, fragments, longest, also)`: `spans` (the total the scene needs) and
     `crossing` are exact at any capacity; the fragment counts only when `spans` fits; `also`
     is `also(mesh, camera)` (0 for `None`), counted in the same program."""
-    prims, _, crossing, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
+    prims, _, crossing, _ = setup(mesh, camera, cull, float_dtype(mesh, camera), attributes=False)
     spans, total = _raster.make_spans(prims, span_capacity, camera.width)
     extra = jnp.zeros((), jnp.int32) if also is None else also(mesh, camera)
     return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns), extra
