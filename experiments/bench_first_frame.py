@@ -11,6 +11,8 @@ user sees. Three kinds of process, each repeated `--repeats` times, medians repo
   5120-face sphere's OBJ file at the command's default 256^2, timed from after `import jax`
   to the written file, plus the time of `import jax` itself; then once more, as a second run
   finds the command's persistent compilation cache (`JAXNORM_CACHE_DIR`, fresh per pair);
+- `cli` once more with the command's cache turned off (`JAXNORM_CACHE_DIR=`): what writing
+  the cache costs a first run;
 - `api` again in two processes sharing a fresh persistent compilation cache
   (`jax_compilation_cache_dir`): the second process should compile nothing, every program a
   cache hit.
@@ -19,7 +21,11 @@ With `--baseline DIR`, every process is run for that source tree too, round by r
 between the two, and the table shows them side by side.
 
 Also: `--meshes` renders 10 meshes of 576-81920 faces in one process and counts the forward
-programs compiled (the capacities' buckets decide how many).
+programs compiled (the capacities' buckets decide how many), then times each warm (the
+throughput cost of the buckets' padding, against a baseline with finer buckets).
+
+The seconds of each first frame are also split into JAX's monitoring events: tracing to a
+jaxpr, lowering to MLIR and XLA's compilation, summed over the programs.
 
 Usage:
 
@@ -30,7 +36,6 @@ Usage:
 Writes bench_first_frame.json and .md (`--smoke`: bench_first_frame_smoke.*) to `--out`.
 """
 
-import importlib.util
 import json
 import os
 import re
@@ -40,9 +45,13 @@ import sys
 import tempfile
 import time
 
-from _common import markdown_table, parser, prepare_out, write_json, write_markdown
-
-_BACKEND_COMPILE = "/jax/core/compile/backend_compile_duration"
+# JAX's monitoring events of a program's way to an executable: tracing to a jaxpr, lowering
+# to MLIR, XLA's compilation.
+_STAGES = {
+    "/jax/core/compile/jaxpr_trace_duration": "trace",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+    "/jax/core/compile/backend_compile_duration": "compile",
+}
 
 
 def _mesh_file(folder: str) -> str:
@@ -75,19 +84,34 @@ class _CompileLog:
                     log.hits.append(message.split("'")[1])
 
         logging.getLogger("jax").addHandler(Recorder(logging.DEBUG))
+        import jax.monitoring
 
-    def since(self, mark: tuple[int, int], prefix: str) -> dict:
+        self.stages: list[tuple[str, float]] = []  # (stage, seconds), every program
+
+        def listen(event, seconds, **_):
+            if event in _STAGES:
+                log.stages.append((_STAGES[event], seconds))
+
+        jax.monitoring.register_event_duration_secs_listener(listen)
+
+    def since(self, mark: tuple[int, int, int], prefix: str) -> dict:
         """Figures of the programs logged after `mark` (a `mark()`), keys prefixed."""
         compiled, hits = self.compiled[mark[0] :], self.hits[mark[1] :]
+        recent = self.stages[mark[2] :]
+        stages = {
+            f"{prefix}_{stage}_event_s": sum(s for name, s in recent if name == stage)
+            for stage in _STAGES.values()
+        }
         return {
+            **stages,
             f"{prefix}_programs": len(compiled) - len(hits),
             f"{prefix}_compile_s": sum(s for _, s in compiled),
             f"{prefix}_cache_hits": len(hits),
             f"{prefix}_slowest": sorted(compiled, key=lambda c: -c[1])[:6],
         }
 
-    def mark(self) -> tuple[int, int]:
-        return len(self.compiled), len(self.hits)
+    def mark(self) -> tuple[int, int, int]:
+        return len(self.compiled), len(self.hits), len(self.stages)
 
 
 def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: str) -> None:
@@ -138,7 +162,11 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
 
 
 def _many_meshes(log: _CompileLog) -> dict:
-    """Render 10 meshes of 1k-100k faces at 512^2; count the forward (`_render`) programs."""
+    """Render 10 meshes of 576-81920 faces at 512^2; count the forward (`_render`) programs;
+    then time each warm (its capacities computed once, as a loop does; median of 7 frames,
+    ms): the throughput cost of the buckets' padding, against a tree with finer buckets."""
+    import statistics
+
     import jax
 
     import jaxnorm
@@ -153,11 +181,24 @@ def _many_meshes(log: _CompileLog) -> dict:
         faces.append(mesh.num_faces)
         jax.block_until_ready(jaxnorm.render(mesh, camera, light).image)
     compiled = [name for name, _ in log.compiled[mark[0] :]]
+    seconds = time.perf_counter() - begin
+    warm_ms = {}
+    for name in names:  # every program is compiled by now
+        mesh = jaxnorm.load_mesh(name)
+        caps = jaxnorm.capacities(mesh, camera)
+        frames = []
+        for _ in range(8):
+            start = time.perf_counter()
+            jax.block_until_ready(jaxnorm.render(mesh, camera, light, capacities=caps).image)
+            frames.append(time.perf_counter() - start)
+        warm_ms[name] = 1e3 * statistics.median(frames[1:])
     return {
         "faces": faces,
         "forward_programs": sum("_render" in name for name in compiled),
         "all_programs": len(compiled),
-        "seconds": time.perf_counter() - begin,
+        "seconds": seconds,
+        "warm_ms": warm_ms,
+        "warm_ms_total": sum(warm_ms.values()),
     }
 
 
@@ -188,7 +229,8 @@ def _medians(rows: list[dict]) -> dict:
 def measure(roots: dict[str, str], size: int, level: int, repeats: int, meshes: bool) -> dict:
     """Every measurement for every source tree, the trees interleaved round by round (so that
     the machine's load hits them alike); medians per tree."""
-    rows = {name: {"api": [], "cli": [], "cli_again": [], "cached": []} for name in roots}
+    kinds = ("api", "cli", "cli_again", "cli_uncached", "cached")
+    rows = {name: {kind: [] for kind in kinds} for name in roots}
     with tempfile.TemporaryDirectory() as folder:
         mesh_file = _mesh_file(folder)
         for _ in range(repeats):
@@ -201,6 +243,10 @@ def measure(roots: dict[str, str], size: int, level: int, repeats: int, meshes: 
                         rows[name][kind].append(
                             run_child("cli", cli_size, level, root, None, mesh_file, cache)
                         )
+                # With the command's cache turned off: what writing the cache costs a first run.
+                rows[name]["cli_uncached"].append(
+                    run_child("cli", cli_size, level, root, None, mesh_file, "")
+                )
                 with tempfile.TemporaryDirectory() as cache:
                     run_child("api", size, level, root, cache)
                     rows[name]["cached"].append(run_child("api", size, level, root, cache))
@@ -217,11 +263,19 @@ def report_rows(result: dict) -> list[dict]:
         ("first render: seconds", "api", "render_s"),
         ("first render: programs compiled", "api", "render_programs"),
         ("first render: compile seconds", "api", "render_compile_s"),
+        ("first render: trace / lower / XLA compile seconds (monitoring events)", "api",
+         ("render_trace_event_s", "render_lower_event_s", "render_compile_event_s")),
         ("first gradient: seconds", "api", "grad_s"),
         ("first gradient: programs compiled", "api", "grad_programs"),
         ("first gradient: compile seconds", "api", "grad_compile_s"),
+        ("first gradient: trace / lower / XLA compile seconds", "api",
+         ("grad_trace_event_s", "grad_lower_event_s", "grad_compile_event_s")),
         ("`jaxnorm render` after import jax: seconds", "cli", "cli_s"),
         ("`jaxnorm render`: programs compiled", "cli", "cli_programs"),
+        ("`jaxnorm render`: trace / lower / XLA compile seconds", "cli",
+         ("cli_trace_event_s", "cli_lower_event_s", "cli_compile_event_s")),
+        ("`jaxnorm render`, its cache turned off: seconds after import jax", "cli_uncached",
+         "cli_s"),
         ("`import jax`: seconds", "cli", "import_jax_s"),
         ("`jaxnorm render` run again (its cache): seconds after import jax", "cli_again",
          "cli_s"),
@@ -235,17 +289,57 @@ def report_rows(result: dict) -> list[dict]:
          "forward_programs"),
         ("10 meshes: all programs compiled", "ten_meshes", "all_programs"),
         ("10 meshes: seconds", "ten_meshes", "seconds"),
+        ("10 meshes warm, each its median frame: sum of ms", "ten_meshes", "warm_ms_total"),
     ]
     rows = []
     for label, kind, key in figures:
         row = {"": label}
         for name, kinds in result.items():
-            row[name] = kinds.get(kind, {}).get(key, "")
+            figures = kinds.get(kind, {})
+            if isinstance(key, tuple):
+                row[name] = " / ".join(f"{figures.get(k, float('nan')):.3g}" for k in key)
+            else:
+                row[name] = figures.get(key, "")
         rows.append(row)
     return rows
 
 
+def mesh_rows(result: dict) -> list[dict]:
+    """Each of the 10 meshes warm: its median frame (ms) per source tree."""
+    trees = [name for name in result if "ten_meshes" in result[name]]
+    if not trees:
+        return []
+    first = result[trees[0]]["ten_meshes"]
+    rows = []
+    for k, mesh in enumerate(first["warm_ms"]):
+        row = {"mesh": mesh, "faces": first["faces"][k]}
+        for tree in trees:
+            row[f"{tree}: ms"] = result[tree]["ten_meshes"]["warm_ms"][mesh]
+        rows.append(row)
+    return rows
+
+
+def _child_main(argv: list[str]) -> None:
+    """A measured process: its arguments parsed without the experiments' common module, which
+    imports jax (the process times `import jax` itself)."""
+    import argparse
+
+    p = argparse.ArgumentParser()
+    for name, kind, default in (("--child", str, None), ("--child-size", int, 512),
+                                ("--child-level", int, 4), ("--child-cache", str, None),
+                                ("--child-mesh", str, ""), ("--child-root", str, "")):
+        p.add_argument(name, type=kind, default=default)
+    args, _ = p.parse_known_args(argv)
+    sys.path.insert(0, args.child_root)
+    _child(args.child, args.child_size, args.child_level, args.child_cache, args.child_mesh)
+
+
 def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if "--child" in argv:
+        return _child_main(argv)
+    from _common import markdown_table, parser, prepare_out, write_json, write_markdown
+
     p = parser(__doc__.split("\n\n")[0])
     p.add_argument("--repeats", type=int, default=3, help="fresh processes per measurement")
     p.add_argument("--meshes", action="store_true", help="also the 10-mesh compile count")
@@ -256,23 +350,14 @@ def main(argv=None):
         help="a source tree holding another jaxnorm (e.g. a git worktree of an older commit), "
         "measured side by side with this one",
     )
-    p.add_argument("--child", default=None, help=argparse_hidden())
-    p.add_argument("--child-size", type=int, default=512, help=argparse_hidden())
-    p.add_argument("--child-level", type=int, default=4, help=argparse_hidden())
-    p.add_argument("--child-cache", default=None, help=argparse_hidden())
-    p.add_argument("--child-mesh", default="", help=argparse_hidden())
-    p.add_argument("--child-root", default="", help=argparse_hidden())
     args = p.parse_args(argv)
-    if args.child:
-        sys.path.insert(0, args.child_root)
-        return _child(args.child, args.child_size, args.child_level, args.child_cache,
-                      args.child_mesh)
     from _timing import machine_info  # imports jax: not in the measured processes
 
     size, level = (64, 2) if args.smoke else (512, 4)
     repeats = 1 if args.smoke else args.repeats
-    # The jaxnorm this process would import (found without importing it), and the baseline.
-    here = os.path.dirname(os.path.dirname(importlib.util.find_spec("jaxnorm").origin))
+    # The source tree this script belongs to (not whichever jaxnorm is installed), and the
+    # baseline.
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     roots = {"this tree": here}
     if args.baseline:
         roots = {"baseline": os.path.abspath(args.baseline), **roots}
@@ -283,18 +368,15 @@ def main(argv=None):
     name = "bench_first_frame_smoke" if args.smoke else "bench_first_frame"
     write_json(os.path.join(out, f"{name}.json"), payload)
     table = markdown_table(report_rows(result), ["", *roots], digits=3)
-    write_markdown(
-        os.path.join(out, f"{name}.md"),
-        "Renderer first-frame latency",
-        [(f"medians of {repeats} fresh processes each, {size}^2, icosphere:{level}", table)],
-    )
-    print(table)
-
-
-def argparse_hidden():
-    import argparse
-
-    return argparse.SUPPRESS
+    sections = [(f"medians of {repeats} fresh processes each, {size}^2, icosphere:{level}", table)]
+    meshes_table = mesh_rows(result)
+    if meshes_table:
+        columns = ["mesh", "faces", *(f"{tree}: ms" for tree in roots)]
+        sections.append(("10 meshes at 512^2, warm: median frame, ms",
+                         markdown_table(meshes_table, columns, digits=3)))
+    write_markdown(os.path.join(out, f"{name}.md"), "Renderer first-frame latency", sections)
+    for _, text in sections:
+        print(text)
 
 
 if __name__ == "__main__":
