@@ -3,25 +3,26 @@
 XLA compiles one program per combination of static sizes: the mesh's face and vertex counts
 (array shapes) and the work-list capacities. Rounding each up to a coarse bucket makes the
 programs of one bucket shared by every scene that falls in it, at the price of the padding's
-work. The buckets are powers of four (`coarse_up`): 1k-100k faces fall in four face buckets,
+work. The buckets are coarse (`coarse_up`): 1k-100k faces fall in four face buckets,
 so rendering meshes of that range compiles at most four forward programs, if every other
 static size is a function of the face bucket and the image size for such scenes:
 
 - faces: `2048 x 4^k`;
 - vertices: the face bucket, or `4^j` times it for meshes with more vertices than that (a
   closed mesh has about half as many vertices as faces, a triangle soup three times);
-- spans: `4096 x 4^j`, which is `2 x 4^j` times the face bucket: a mesh of `F` faces seen
-  whole needs between about `F` and `16 F` spans, and those of one face bucket mostly fall
-  in one span bucket;
+- spans: `4096 x 2^j`: the spans a mesh needs grow more slowly than its faces (about
+  `F + H sqrt(F)` for `F` faces seen whole in `H` rows), so the meshes of one face bucket
+  mostly fall in one span bucket of a finer ladder (powers of four doubled the warm frame
+  of 8832- and 20480-face meshes at 512²: 262144 spans where they need 77k-107k);
 - fragments: `(3/2) 4^j` times the pixel count, at least 1024: a closed mesh framed in the
   image, seen without culling, covers a third to three quarters of it twice, between about
   0.4 and 1.5 fragments per pixel: one bucket;
 - silhouette crossings: `256 x 4^j` (cheap each);
 - the longest span (recurrent methods only) keeps a finer ladder, `round_up`.
 
-Measured cost of the padding (`experiments/bench_first_frame.py --padding`; results and
-README): see the README's first-frame section. Meshes are padded with degenerate faces that
-cover nothing.
+Meshes are padded with degenerate faces that cover nothing. What the padding costs a warm
+frame is measured by `experiments/bench_first_frame.py --meshes` (the README's first-frame
+section).
 """
 
 import functools
@@ -49,12 +50,12 @@ def round_up(n: int, minimum: int) -> int:
     return -(-n // step) * step
 
 
-def coarse_up(n: int, unit: int) -> int:
-    """The smallest `unit x 4^k` (`k >= 0`) at least `n`: a coarse bucket (padding by up to
-    4x, so that many sizes share it)."""
+def coarse_up(n: int, unit: int, factor: int = 4) -> int:
+    """The smallest `unit x factor^k` (`k >= 0`) at least `n`: a coarse bucket (padding by up
+    to `factor` times, so that many sizes share it)."""
     bucket = max(int(unit), 1)
     while bucket < n:
-        bucket *= 4
+        bucket *= factor
     return bucket
 
 
@@ -70,8 +71,8 @@ def vertex_bucket(num_vertices: int, num_faces: int) -> int:
 
 
 def span_bucket(num_spans: int) -> int:
-    """The span capacity for a scene needing `num_spans` spans."""
-    return coarse_up(num_spans, _MIN_SPANS)
+    """The span capacity for a scene needing `num_spans` spans: `4096 x 2^j`."""
+    return coarse_up(num_spans, _MIN_SPANS, 2)
 
 
 def fragment_bucket(num_fragments: int, num_pixels: int) -> int:

@@ -25,9 +25,9 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
 
     **Returns:**
 
-    `Capacities`, rounded up to coarse buckets (powers of four; see `render`) so that
-    scenes of similar sizes reuse the compilation,
-    with `near_clipping` on only if some triangle crosses the near plane.
+    `Capacities`, rounded up to coarse buckets (powers of two for spans, of four for the
+    others) so that scenes of similar sizes reuse the compilation, with `near_clipping` on
+    only if some triangle crosses the near plane.
     `antialias_pairs` is twice the crossings of silhouette edges with pixel centre lines
     that antialiasing examines in this view (an optimisation that moves the silhouettes
     keeps working), or `None` when the mesh has no edge topology.
