@@ -108,7 +108,7 @@ def _pairs(
 def count_tiles(mesh, camera, cull: str, tile_h: int, tile_w: int, capacity: int):
     """`(pairs needed, (T,) candidates of every tile)`; the counts are exact when the pairs
     fit `capacity`."""
-    prims, _, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
+    prims, _, _, _ = setup(mesh, camera, cull, float_dtype(mesh, camera))
     tiles_x, tiles_y = _grid(camera.width, camera.height, tile_h, tile_w)
     tile, _, total = _pairs(prims, camera.width, camera.height, tile_h, tile_w, capacity)
     per_tile = jnp.zeros(tiles_x * tiles_y + 1, jnp.int32).at[tile].add(1)
@@ -125,7 +125,7 @@ def rasterize_tiled(mesh, camera, caps: TileCaps, cull: str = "none"):
     th, tw = caps.tile_h, caps.tile_w
     tiles_x, tiles_y = _grid(width, height, th, tw)
     num_tiles = tiles_x * tiles_y
-    prims, face, num_crossing = setup(mesh, camera, cull, dtype, caps.near_clipping)
+    prims, face, num_crossing, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
     num_halves = prims.num_rows.shape[0]
     spans, num_spans, table, depth_rows, position_rows = span_table(prims, face, caps.spans, width)
 
@@ -235,6 +235,7 @@ def rasterize_tiled(mesh, camera, caps: TileCaps, cull: str = "none"):
         t=t.reshape(height, width),
         local=local.reshape(height, width),
         position=position.reshape(3, height, width),
+        clip=vertex_clip,
         spans=table,
         num_spans=num_spans,
         num_fragments=jnp.sum(spans.num_columns),

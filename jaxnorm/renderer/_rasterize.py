@@ -20,7 +20,7 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._buckets import padded_mesh, round_up
+from ._buckets import padded_mesh, round_up, span_bucket
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -108,13 +108,17 @@ class GBuffer(eqx.Module):
       step count of a recurrent method (eq. 13); 0 where uncovered.
     - `position`: `(3, H, W)` world position (screen-space linear, as the span's ends and
       `t` give it), 0 where uncovered.
+    - `clip`: `(4, V)` clip coordinates `x, y, z, w` of the mesh's vertices, the positions
+      the rasterizer projected (as nvdiffrast passes `antialias` the clip-space positions
+      `rasterize` used). `V` is the vertex count the rasterizer saw: the mesh's own vertices
+      first, then the padding of its size bucket.
     - `spans`: the `SpanTable`.
     - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: what the scene needed
       (int32 scalars): spans, fragments before the depth test, the longest span in pixels,
       and triangles crossing the near plane.
     - `span_length`: static, `capacities.span_length` (the steps of a recurrent method's loop).
 
-    Gradients flow to `depth`, `t` and `position` (and to the span table) from vertex
+    Gradients flow to `depth`, `t`, `position` and `clip` (and to the span table) from vertex
     positions and the camera; the discrete choices (coverage, the winning fragment) have none.
     """
 
@@ -124,6 +128,7 @@ class GBuffer(eqx.Module):
     t: Float[Array, "H W"]
     local: Int[Array, "H W"]
     position: Float[Array, "3 H W"]
+    clip: Float[Array, "4 V"]
     spans: SpanTable
     num_spans: Int[Array, ""]
     num_fragments: Int[Array, ""]
@@ -175,16 +180,30 @@ def check_cull(cull: str) -> None:
         raise ValueError(f"Unknown cull mode {cull!r}; use 'none', 'back' or 'front'.")
 
 
-def _project(mesh: Mesh, camera: Camera, dtype, near_clipping: bool):
+def clip_vertices(mesh: Mesh, camera: Camera, dtype) -> Float[Array, "4 V"]:
+    """The mesh's vertices in clip coordinates, `(4, V)` component-first: the positions the
+    rasterizer projects (one vertex shader run per vertex, as OpenGL does), kept in the
+    G-buffer for `antialias`."""
+    matrix = camera.matrix().astype(dtype)
+    return matrix[:, :3] @ mesh.vertices.astype(dtype).T + matrix[:, 3:]
+
+
+def _project(
+    vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, near_clipping: bool, with_attributes: bool
+):
     """Corners to clip space and near clipping.
 
-    Returns `(clip, attributes, valid, face, num_crossing)`. Without clipping, triangles with
-    a corner in front of the near plane are dropped and counted in `num_crossing`."""
-    matrix = camera.matrix().astype(dtype)
-    positions = jnp.transpose(mesh.vertices.astype(dtype)[mesh.faces], (2, 1, 0))  # (3, 3, F)
-    normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
-    clip = jnp.einsum("ij,jcf->icf", matrix[:, :3], positions) + matrix[:, 3, None, None]
-    attributes = jnp.concatenate([positions, normals], axis=0)
+    Returns `(clip, attributes, valid, face, num_crossing)` (`attributes`: world position and
+    normal, or no channel without `with_attributes`). Without clipping, triangles with a
+    corner in front of the near plane are dropped and counted in `num_crossing`."""
+    corners = mesh.faces.T  # (3, F)
+    clip = _raster.gather(vertex_clip, corners)  # (4, 3, F)
+    if with_attributes:
+        positions = _raster.gather(mesh.vertices.astype(dtype).T, corners)  # (3, 3, F)
+        normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
+        attributes = jnp.concatenate([positions, normals], axis=0)
+    else:
+        attributes = jnp.zeros((0,) + clip.shape[1:], dtype)
     behind = clip[2] + clip[3] < 0  # (3, F): corner in front of the near plane
     num_crossing = jnp.sum(jnp.any(behind, axis=0) & ~jnp.all(behind, axis=0)).astype(jnp.int32)
     if near_clipping:
@@ -196,11 +215,24 @@ def _project(mesh: Mesh, camera: Camera, dtype, near_clipping: bool):
     return clip, attributes, valid, face, num_crossing
 
 
-def setup(mesh: Mesh, camera: Camera, cull: str, dtype, near_clipping: bool = True):
-    """Triangle setup: `(primitives, face of each primitive, triangles crossing near)`."""
-    clip, attributes, valid, face, crossing = _project(mesh, camera, dtype, near_clipping)
-    prims = _raster.setup_triangles(clip, attributes, valid, camera.width, camera.height, cull)
-    return prims, face, crossing
+def setup(
+    mesh: Mesh,
+    camera: Camera,
+    cull: str,
+    dtype,
+    near_clipping: bool = True,
+    *,
+    attributes: bool = True,
+):
+    """Triangle setup: `(primitives, face of each primitive, triangles crossing near, the
+    vertices' clip coordinates)`. With `attributes=False` the primitives carry window
+    coordinates only (what counting the work needs: a program a third the size)."""
+    vertex_clip = clip_vertices(mesh, camera, dtype)
+    clip, corner_data, valid, face, crossing = _project(
+        vertex_clip, mesh, dtype, near_clipping, attributes
+    )
+    prims = _raster.setup_triangles(clip, corner_data, valid, camera.width, camera.height, cull)
+    return prims, face, crossing, vertex_clip
 
 
 # The counting pass runs first at a guessed span capacity, which depends only on the mesh's
@@ -222,7 +254,7 @@ def _count(mesh: Mesh, camera: Camera, cull: str, span_capacity: int, also):
     """`(spans, crossing, fragments, longest, also)`: `spans` (the total the scene needs) and
     `crossing` are exact at any capacity; the fragment counts only when `spans` fits; `also`
     is `also(mesh, camera)` (0 for `None`), counted in the same program."""
-    prims, _, crossing = setup(mesh, camera, cull, float_dtype(mesh, camera))
+    prims, _, crossing, _ = setup(mesh, camera, cull, float_dtype(mesh, camera), attributes=False)
     spans, total = _raster.make_spans(prims, span_capacity, camera.width)
     extra = jnp.zeros((), jnp.int32) if also is None else also(mesh, camera)
     return total, crossing, jnp.sum(spans.num_columns), jnp.max(spans.num_columns), extra
@@ -252,7 +284,7 @@ def exact_counts(
         counted = count_views(guess)
         spans = int(counted[:, 0].max())
         if spans > guess:  # the fragments of some view were not all counted
-            counted = count_views(round_up(spans, 256))
+            counted = count_views(span_bucket(spans))
     spans, crossing, fragments, longest, extra = (int(v) for v in counted.max(axis=0))
     return spans, fragments, longest, crossing, extra
 
@@ -310,8 +342,8 @@ def rasterize(
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
     non-finite triangles cover nothing. The compiled program sees the mesh padded to
-    coarse face and vertex counts (by at most 25 %; zero-area faces after the real ones,
-    which change nothing in the result), so that meshes of similar sizes share it.
+    coarse face and vertex counts (powers of four from 2048; zero-area faces after the real
+    ones, which change nothing in the result), so that meshes of similar sizes share it.
 
     **Example:**
 
@@ -371,8 +403,8 @@ def rasterize_unchecked(
     width, height = camera.width, camera.height
     num_pixels = width * height
     if mesh.num_faces == 0:
-        return _empty_gbuffer(width, height, dtype, caps.span_length)
-    prims, face, num_crossing = setup(mesh, camera, cull, dtype, caps.near_clipping)
+        return _empty_gbuffer(clip_vertices(mesh, camera, dtype), width, height, caps.span_length)
+    prims, face, num_crossing, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
     spans, num_spans, table, depth_rows, position_rows = span_table(
         prims, face, caps.spans, width
     )
@@ -419,6 +451,7 @@ def rasterize_unchecked(
         t=pixel_t.reshape(height, width),
         local=local.reshape(height, width),
         position=position.reshape(3, height, width),
+        clip=vertex_clip,
         spans=table,
         num_spans=num_spans,
         num_fragments=num_fragments,
@@ -428,7 +461,8 @@ def rasterize_unchecked(
     )
 
 
-def _empty_gbuffer(width: int, height: int, dtype, span_length: int) -> GBuffer:
+def _empty_gbuffer(clip, width: int, height: int, span_length: int) -> GBuffer:
+    dtype = clip.dtype
     zero = jnp.zeros((), jnp.int32)
     empty_int = jnp.zeros(1, jnp.int32)
     empty = jnp.zeros(1, dtype)
@@ -443,6 +477,7 @@ def _empty_gbuffer(width: int, height: int, dtype, span_length: int) -> GBuffer:
         t=jnp.zeros((height, width), dtype),
         local=jnp.zeros((height, width), jnp.int32),
         position=jnp.zeros((3, height, width), dtype),
+        clip=clip,
         spans=table,
         num_spans=zero,
         num_fragments=zero,
