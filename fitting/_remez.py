@@ -58,6 +58,7 @@ from ._exchange import (
     grid_size,
     initial,
     initial_references,
+    rounding_level,
     step,
     unit_grid,
 )
@@ -224,7 +225,7 @@ def _result(selection, brackets, level, result, iterations, degree, a, b) -> Min
         domain=xp.stack([xp.asarray(a, q.dtype), xp.asarray(b, q.dtype)]),
         levelled_error=selection.levelled,
         max_error=level.max_error,
-        rounding_level=ROUNDING_ULPS * selection.noise,
+        rounding_level=rounding_level(selection),
         extrema=from_unit(brackets.x[:m], a, b),
         extrema_errors=(brackets.sign * brackets.v)[:m],
         iterations=xp.asarray(iterations),
