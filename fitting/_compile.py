@@ -126,16 +126,21 @@ def _source_key() -> str:
 def _exports_folder():
     """Where exported step programs are kept: beside JAX's persistent compilation cache when
     one is configured (the `jaxnorm` commands configure one), else nowhere."""
+    return _exports_folder_of(jax.config.jax_compilation_cache_dir)
+
+
+@functools.cache
+def _exports_folder_of(cache_dir):
+    # Once per configured folder, not on every step call: the import and the path.
     import pathlib
 
-    folder = jax.config.jax_compilation_cache_dir
-    if not folder:
+    if not cache_dir:
         return None
     try:
         import flatbuffers  # noqa: F401 - JAX's serialization of exported programs needs it
     except ImportError:
         return None
-    return pathlib.Path(folder) / "fitting-steps"
+    return pathlib.Path(cache_dir) / "fitting-steps"
 
 
 def state_jit(fn: Callable) -> Callable:
@@ -226,12 +231,10 @@ def _quiet_callback(record: logging.LogRecord) -> bool:
     return record.getMessage() != "jax.pure_callback failed"
 
 
-def fast_compiling(body: Callable, *, quick: bool = True) -> Callable:
+def fast_compiling(body: Callable) -> Callable:
     """`eqx.filter_jit(body)` with `_COMPILER_OPTIONS` on the CPU: array leaves of every
     argument are traced (a new domain, tolerance or random function of the same structure
-    does not recompile), everything else is static. `quick=False` keeps XLA's optimising
-    defaults, for programs compiled once and run many times (the exchange's steps, which do
-    not depend on the function)."""
+    does not recompile), everything else is static."""
 
     def split(args):
         return eqx.partition(args, eqx.is_array)
@@ -243,8 +246,7 @@ def fast_compiling(body: Callable, *, quick: bool = True) -> Callable:
 
     def program(backend: str):
         if backend not in compiled:
-            options = _options(backend) if quick else {}
-            compiled[backend] = jax.jit(run, static_argnums=1, **options)
+            compiled[backend] = jax.jit(run, static_argnums=1, **_options(backend))
         return compiled[backend]
 
     def call(*args):

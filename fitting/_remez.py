@@ -200,17 +200,18 @@ class _HostSampler:
         self.fn, self.weight_fn, self.a, self.b = fn, weight_fn, a, b
 
     def __call__(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        f = evaluate(self.fn, from_unit(np.asarray(t, np.float64), self.a, self.b))
-        return f, self.weight(t, f)
+        x = from_unit(np.asarray(t, np.float64), self.a, self.b)
+        f = evaluate(self.fn, x)
+        return f, self.weight(x, f)
 
-    def weight(self, t: np.ndarray, f: np.ndarray) -> np.ndarray:
-        """`w` at the unit points `t`, given `f` there."""
+    def weight(self, x: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """`w` at the points `x` of `[a, b]`, given `f` there."""
         if isinstance(self.weight_fn, _AbsoluteWeight):
             return np.ones_like(f)
         if isinstance(self.weight_fn, _RelativeWeight):
             with np.errstate(divide="ignore"):
                 return 1 / np.abs(f)
-        return evaluate(self.weight_fn, from_unit(np.asarray(t, np.float64), self.a, self.b))
+        return evaluate(self.weight_fn, x)
 
 
 def _result(selection, brackets, level, result, iterations, degree, a, b) -> MinimaxResult:
@@ -244,7 +245,8 @@ def _exchange_on_host(fn, weight_fn, a, b, degree, rtol, max_steps, samples, f_n
     sample = _HostSampler(fn, weight_fn, a, b)
     t_grid = unit_grid(grid_size(size))
     f_grid = _grid_values(fn, a, b, t_grid.shape[0])
-    grid = jax.device_put(SampledGrid(t_grid, f_grid, sample.weight(t_grid, f_grid)))
+    w_grid = sample.weight(from_unit(t_grid, a, b), f_grid)
+    grid = jax.device_put(SampledGrid(t_grid, f_grid, w_grid))
     dtype = jnp.float64
     scalars = jax.device_put(
         (np.asarray(m, np.int32), np.asarray(f_noise, dtype), np.asarray(rtol, dtype))
