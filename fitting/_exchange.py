@@ -309,8 +309,9 @@ def select(
 class Level(eqx.Module):
     """Step 3: how level the refined extrema are.
 
-    - `values`: `|e|` at the refined extrema (first `m`); `max_error`: the larger of their
-      maximum and the grid's; `converged`: `max - min <= rtol max_error + floor`;
+    - `max_error`: the largest `|e|` of the refined brackets (the references' and the other
+      runs') and of the grid;
+    - `converged`: `max_error - min_i |e_i| <= rtol max_error + floor` over the references;
     - `finite`: every number involved is finite.
     """
 
