@@ -63,7 +63,14 @@ from .._numerics import safe_divide
 from . import _raster
 from ._buckets import crossing_bucket, padded_mesh
 from ._flags import raise_flags
-from ._rasterize import GBuffer, check_scene, clip_vertices, float_dtype, is_traced
+from ._rasterize import (
+    GBuffer,
+    check_scene,
+    clip_vertices,
+    float_dtype,
+    is_traced,
+    without_gradient,
+)
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
@@ -271,12 +278,72 @@ def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
     return jnp.sum(crossings.count).astype(jnp.int32)
 
 
-def _walk_blends(
-    gbuffer: GBuffer, mesh: Mesh, window: _WindowVertices, capacity: int
-) -> tuple[_Blends, Int[Array, ""]]:
+class SilhouettePairs(eqx.Module):
+    """The discrete half of antialiasing (`silhouette_pairs`): which pixel pairs blend, and
+    from which edge, one slot per crossing `(N,)`. No gradient flows through any of it; the
+    blend weight is evaluated from it and the differentiable vertices (`blend_weights`).
+
+    - `inner`, `outer`: flat pixel indices of the pair (see the module notes); `usable`:
+      the slot blends.
+    - `start`, `end`: the edge's vertices; `line`: the row (`rows`) or column centre line it
+      crosses there; `inner_index`: the inner pixel's column (row) along the pair's axis;
+      `inner_high`: the inner pixel is the pair's higher one.
+    - `count`: the crossings the scene has (above the capacity, some were left out).
+    """
+
+    inner: Int[Array, " N"]
+    outer: Int[Array, " N"]
+    usable: Bool[Array, " N"]
+    start: Int[Array, " N"]
+    end: Int[Array, " N"]
+    line: Int[Array, " N"]
+    rows: Bool[Array, " N"]
+    inner_index: Int[Array, " N"]
+    inner_high: Bool[Array, " N"]
+    count: Int[Array, ""]
+
+
+def _edge_frame(a: Int[Array, " N"], b: Int[Array, " N"], rows: Bool[Array, " N"],
+                window: _WindowVertices) -> tuple[Array, Array, Array, Array]:
+    """`(along0, along1, across0, across1)` of edges `a -> b`: along is the axis a centre
+    line fixes (y for a row, `rows`), across the pair's axis (window coordinates)."""
+    return (
+        jnp.where(rows, window.y[a], window.x[a]),
+        jnp.where(rows, window.y[b], window.x[b]),
+        jnp.where(rows, window.x[a], window.y[a]),
+        jnp.where(rows, window.x[b], window.y[b]),
+    )
+
+
+def _crossing(frame, line: Int[Array, " N"]) -> tuple[Array, Array]:
+    """`(crossing, u)`: where the edges of `frame` (`_edge_frame`) cross the centre lines
+    `line`, across the line (pixels), and the crossings' parameters along the edges."""
+    along0, along1, across0, across1 = frame
+    centre = line.astype(along0.dtype) + 0.5
+    u = safe_divide(centre - along0, along1 - along0)
+    return across0 + u * (across1 - across0), u
+
+
+def blend_weights(pairs: SilhouettePairs, window: _WindowVertices) -> Float[Array, " N"]:
+    """The blend weight `alpha = 1/2 - dc` of each slot (differentiable with respect to the
+    window vertices; see the module notes)."""
+    crossing, _ = _crossing(_edge_frame(pairs.start, pairs.end, pairs.rows, window), pairs.line)
+    inner_centre = pairs.inner_index.astype(crossing.dtype) + 0.5
+    # Distance from the inner centre towards the outer one.
+    dc = jnp.where(pairs.inner_high, inner_centre - crossing, crossing - inner_centre)
+    return 0.5 - jnp.clip(dc, 0, 1)
+
+
+def _walk_pairs(
+    triangle: Int[Array, "H W"],
+    depth: Float[Array, "H W"],
+    mesh: Mesh,
+    window: _WindowVertices,
+    capacity: int,
+) -> SilhouettePairs:
     """`SilhouetteWalk`: the pairs crossed by silhouette edges where the edge forms the
-    outline, and the number of crossings (above `capacity`, some were left out)."""
-    height, width = gbuffer.triangle.shape
+    outline (no gradient: the caller stops the inputs')."""
+    height, width = triangle.shape
     dtype = window.x.dtype
     crossings = _edge_crossings(mesh, window, height, width)
     edge, local, valid, total = _raster.enumerate_sparse_segments(crossings.count, capacity)
@@ -286,43 +353,33 @@ def _walk_blends(
     rows = edge < num_edges  # a row centre line: a horizontal pair
     edge = edge % num_edges
     a, b, k = crossings.start[edge], crossings.end[edge], crossings.own[edge]
-    # Along: the axis the centre line fixes (y for a row); across: the pair's axis.
-    along0 = jnp.where(rows, window.y[a], window.x[a])
-    along1 = jnp.where(rows, window.y[b], window.x[b])
-    across0 = jnp.where(rows, window.x[a], window.y[a])
-    across1 = jnp.where(rows, window.x[b], window.y[b])
-    centre = line.astype(dtype) + 0.5
-    u = safe_divide(centre - along0, along1 - along0)
-    crossing = across0 + u * (across1 - across0)
+    frame = _edge_frame(a, b, rows, window)
+    crossing, u = _crossing(frame, line)
+    along0, along1, across0, across1 = frame
     # The inner side: where the face's own corner lies, across the edge from the line.
     own_along = jnp.where(rows, window.y[k], window.x[k])
     own_across = jnp.where(rows, window.x[k], window.y[k])
     u_own = safe_divide(own_along - along0, along1 - along0)
-    inner_high = jax.lax.stop_gradient(own_across > across0 + u_own * (across1 - across0))
+    inner_high = own_across > across0 + u_own * (across1 - across0)
 
-    stopped = jax.lax.stop_gradient(crossing)
-    low_column = jnp.floor(stopped - 0.5).astype(jnp.int32)  # the pair's lower pixel
+    low_column = jnp.floor(crossing - 0.5).astype(jnp.int32)  # the pair's lower pixel
     extent = jnp.where(rows, width, height)
-    in_image = valid & (low_column >= 0) & (low_column + 1 < extent) & jnp.isfinite(stopped)
+    in_image = valid & (low_column >= 0) & (low_column + 1 < extent) & jnp.isfinite(crossing)
     low_column = jnp.clip(low_column, 0, jnp.maximum(extent - 2, 0))
-    line = jnp.clip(line, 0, jnp.where(rows, height, width) - 1)
+    clipped_line = jnp.clip(line, 0, jnp.where(rows, height, width) - 1)
     inner_index = low_column + inner_high.astype(jnp.int32)
     outer_index = low_column + 1 - inner_high.astype(jnp.int32)
 
     def flat(index):
-        return jnp.where(rows, line * width + index, index * width + line)
+        return jnp.where(rows, clipped_line * width + index, index * width + clipped_line)
 
     inner, outer = flat(inner_index), flat(outer_index)
-    # Distance from the inner centre towards the outer one.
-    dc = jnp.where(inner_high, inner_index.astype(dtype) + 0.5 - crossing,
-                   crossing - (inner_index.astype(dtype) + 0.5))
     # Visibility: the outer pixel shows the background or something no nearer than the
     # edge (window depth is affine along the projected edge).
-    edge_depth = window.depth[a] + jax.lax.stop_gradient(u) * (window.depth[b] - window.depth[a])
-    depth = jax.lax.stop_gradient(gbuffer.depth).reshape(-1)
-    uncovered = gbuffer.triangle.reshape(-1)[outer] < 0
+    edge_depth = window.depth[a] + u * (window.depth[b] - window.depth[a])
+    uncovered = triangle.reshape(-1)[outer] < 0
     tolerance = 8 * jnp.finfo(dtype).eps
-    outline = in_image & (uncovered | (depth[outer] >= edge_depth - tolerance))
+    outline = in_image & (uncovered | (depth.reshape(-1)[outer] >= edge_depth - tolerance))
     # One blend per pair: the nearest edge, if the pair is its own (ties, as from the two
     # faces of one edge, are the same crossing to the bit: the first is kept). An edge
     # whose pairs are the other axis's still hides the farther edges crossing this pair (at
@@ -335,8 +392,29 @@ def _walk_blends(
     )
     first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
     keep = jnp.zeros(capacity, bool).at[order].set(first)
-    blended = _Blends(inner, outer, 0.5 - jnp.clip(dc, 0, 1), outline & keep & blends)
-    return blended, total.astype(jnp.int32)
+    return SilhouettePairs(
+        inner, outer, outline & keep & blends, a, b, line, rows, inner_index, inner_high,
+        total.astype(jnp.int32),
+    )
+
+
+def silhouette_pairs(
+    triangle: Int[Array, "H W"],
+    depth: Float[Array, "H W"],
+    mesh: Mesh,
+    clip: Float[Array, "4 V"],
+    capacity: int | None,
+    rule: AbstractSilhouetteRule,
+) -> SilhouettePairs | None:
+    """The discrete half of `antialias` for `rule`, from the G-buffer's visible triangle and
+    depth and the clip positions the rasterizer used (`mesh` as it saw it, padded); to be
+    traced into a discrete program (its inputs' gradients stopped). `None` for a rule that
+    finds its pairs and weights in one pass (`CentreTriangle`)."""
+    height, width = triangle.shape
+    if isinstance(rule, CentreTriangle) or height * width < 2 or mesh.num_faces == 0:
+        return None
+    window = _window_vertices(clip, width, height)
+    return _walk_pairs(triangle, depth, mesh, window, walk_capacity(capacity, height, width))
 
 
 # ----------------------------------------------------------------------------------------
@@ -444,21 +522,23 @@ def antialias_colour(
     colour: Float[Array, "C H W"],
     gbuffer: GBuffer,
     mesh: Mesh,
-    capacity: int | None,
+    pairs: SilhouettePairs | None,
     rule: AbstractSilhouetteRule = SilhouetteWalk(),
 ) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
-    """`antialias` without argument checks (`mesh` as the rasterizer saw it, padded: its
-    vertices are those of `gbuffer.clip`); also returns the size of the rule's work list
-    (`SilhouetteWalk`: the crossings; a capacity below it leaves crossings out: the caller
-    reports the overflow)."""
+    """`antialias` without argument checks, the continuous half: `colour` blended over the
+    `pairs` that `silhouette_pairs` found for `rule` (`mesh` as the rasterizer saw it,
+    padded: its vertices are those of `gbuffer.clip`). Also returns the size of the rule's
+    work list (`SilhouetteWalk`: the crossings; a capacity below it leaves crossings out:
+    the caller reports the overflow)."""
     _, height, width = colour.shape
     if height * width < 2 or mesh.num_faces == 0:  # no pair of pixels, or no edge
         return colour, jnp.zeros((), jnp.int32)
     window = _window_vertices(gbuffer.clip.astype(colour.dtype), width, height)
-    if isinstance(rule, CentreTriangle):
+    if pairs is None:
         blends, count = _centre_triangle_blends(gbuffer, mesh, window)
     else:
-        blends, count = _walk_blends(gbuffer, mesh, window, walk_capacity(capacity, height, width))
+        alpha = blend_weights(pairs, window)
+        blends, count = _Blends(pairs.inner, pairs.outer, alpha, pairs.usable), pairs.count
     return _apply_blends(colour, blends), count
 
 
@@ -544,7 +624,11 @@ def antialias(
     elif capacity is None and not is_traced((mesh, camera)):
         with jax.ensure_compile_time_eval():
             capacity = crossing_bucket(int(_count_crossings(padded, camera)))
-    out, count = _antialias(colour, gbuffer, padded, capacity, rule)
+    # The discrete half in a program of its own without gradients (a gradient runs it again
+    # as it is), then the blend.
+    stopped = without_gradient((gbuffer.triangle, gbuffer.depth, padded, gbuffer.clip))
+    pairs = _silhouette_pairs(*stopped, capacity, rule)
+    out, count = _antialias(colour, gbuffer, padded, pairs, rule)
     if not rule.needs_capacity():
         return out
     available = walk_capacity(capacity, *expected)
@@ -565,10 +649,11 @@ _TOO_MANY_CROSSINGS = (
 )
 
 _count_crossings = eqx.filter_jit(count_crossings)
+_silhouette_pairs = eqx.filter_jit(silhouette_pairs)
 
 
 @eqx.filter_jit
-def _antialias(colour, gbuffer, mesh, capacity, rule):
+def _antialias(colour, gbuffer, mesh, pairs, rule):
     """The antialiased image and the rule's work-list size (the caller checks it: no host
     callback here, so the program can enter JAX's persistent compilation cache)."""
-    return antialias_colour(colour, gbuffer, mesh, capacity, rule)
+    return antialias_colour(colour, gbuffer, mesh, pairs, rule)

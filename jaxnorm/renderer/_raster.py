@@ -30,6 +30,29 @@ from .._numerics import safe_divide
 X, Y, Z = 0, 1, 2
 
 
+# Block length of `running_sum`'s two levels.
+_SUM_BLOCK = 128
+
+
+def running_sum(values: Int[Array, " n"]) -> Int[Array, " n"]:
+    """The inclusive running sum of integer `values` (`jnp.cumsum`, the same numbers).
+
+    In two levels: running sums within blocks of 128 values, plus each block's offset (the
+    running sum of the block totals). On XLA's CPU backend this is no slower than
+    `jnp.cumsum` on long arrays and, unlike `jax.lax.associative_scan` (a few dozen kernels,
+    one per level of its tree), compiles to about ten kernels: compile time, which a first
+    frame waits for, grows with the kernels of a program."""
+    n = values.shape[0]
+    if n <= _SUM_BLOCK:
+        return jnp.cumsum(values)
+    rows = -(-n // _SUM_BLOCK)
+    blocks = jnp.pad(values, (0, rows * _SUM_BLOCK - n)).reshape(rows, _SUM_BLOCK)
+    within = jnp.cumsum(blocks, axis=1)
+    totals = within[:, -1]
+    offsets = jnp.cumsum(totals) - totals
+    return (within + offsets[:, None]).reshape(-1)[:n]
+
+
 def enumerate_segments(
     counts: Int[Array, " n"], capacity: int
 ) -> tuple[Int[Array, " capacity"], Int[Array, " capacity"], Bool[Array, " capacity"], Array]:
@@ -46,12 +69,12 @@ def enumerate_segments(
     number `local[k]`; `valid = k < total`; `total = sum(counts)` (may exceed `capacity`: the
     caller must report that, slots beyond `capacity` do not exist).
     """
-    ends = jnp.cumsum(counts)
+    ends = running_sum(counts)
     starts = ends - counts
     total = ends[-1]
     # One mark at each owner's first slot; owners whose start is past the end are dropped.
     marks = jnp.zeros(capacity + 1, jnp.int32).at[jnp.minimum(starts, capacity)].add(1)
-    owner = jnp.cumsum(marks[:capacity]) - 1
+    owner = running_sum(marks[:capacity]) - 1
     owner = jnp.clip(owner, 0, counts.shape[0] - 1)
     slot = jnp.arange(capacity, dtype=jnp.int32)
     local = slot - starts[owner]
@@ -67,7 +90,7 @@ def enumerate_sparse_segments(
     total)`, found by a binary search of each slot in the running count, so the work follows
     `capacity` rather than `n` (one mark per owner, as `enumerate_segments` scatters, would
     cost more than the rest of the antialiasing stage)."""
-    ends = jax.lax.associative_scan(jnp.add, counts)  # 3x jnp.cumsum on XLA's CPU backend
+    ends = running_sum(counts)
     slot = jnp.arange(capacity, dtype=jnp.int32)
     owner = jnp.minimum(jnp.searchsorted(ends, slot, side="right"), counts.shape[0] - 1)
     owner = owner.astype(jnp.int32)
@@ -281,7 +304,8 @@ def setup_triangles(
 class Spans(eqx.Module):
     """One entry per (primitive, row) pair, with the span's end data.
 
-    - `primitive`, `row`: owner primitive and pixel row.
+    - `primitive`, `row`: owner primitive and pixel row; `half`: the owner triangle half
+      (`2 primitive + h`, see `Primitives`).
     - `ends`: `(2 C, S)`: the left end's channels (`X, Y, Z`, then attributes; end normals
       are normalized by the caller), then the right end's.
     - `column_start`, `num_columns`: first covered column and the number of covered pixels.
@@ -289,6 +313,7 @@ class Spans(eqx.Module):
     """
 
     primitive: Int[Array, " S"]
+    half: Int[Array, " S"]
     row: Int[Array, " S"]
     ends: Float[Array, "2C S"]
     column_start: Int[Array, " S"]
@@ -319,6 +344,16 @@ def edge_point(a: list[Array], b: list[Array], y: Array) -> list[Array]:
     return [x] + [ac + s * (bc - ac) for ac, bc in zip(a[Y:], b[Y:])]
 
 
+def span_ends(edges: Float[Array, "4C Q"], half: Int[Array, " S"], row: Int[Array, " S"]):
+    """The ends of the spans of triangle halves `half` on pixel rows `row`: `(2 C, S)`, the
+    left end's channels (`X, Y, Z`, then attributes) at the row centre, then the right's."""
+    rows = unstack(gather(edges, half))  # 4 C rows (S,)
+    channels = len(rows) // 4
+    corner = [rows[k * channels : (k + 1) * channels] for k in range(4)]
+    y = row.astype(rows[0].dtype) + 0.5
+    return jnp.stack(edge_point(corner[0], corner[1], y) + edge_point(corner[2], corner[3], y))
+
+
 def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Array]:
     """Enumerate the (primitive, row) spans into `capacity` slots.
 
@@ -328,13 +363,9 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     """
     owner, local, valid, total = enumerate_segments(prims.num_rows, capacity)
     row = prims.row_start[owner] + local
-    rows = unstack(gather(prims.edges, owner))  # 4 C rows (S,)
-    channels = len(rows) // 4
-    corner = [rows[k * channels : (k + 1) * channels] for k in range(4)]
-    y = row.astype(rows[0].dtype) + 0.5
-    left = edge_point(corner[0], corner[1], y)
-    right = edge_point(corner[2], corner[3], y)
-    x_left, x_right = left[X], right[X]
+    ends = span_ends(prims.edges, owner, row)
+    channels = ends.shape[0] // 2
+    x_left, x_right = ends[X], ends[channels + X]
     # Columns whose centre x = j + 0.5 satisfies x_left <= x < x_right.
     limit = width + 1.0
     first = jnp.ceil(jnp.clip(x_left, -1.0, limit) - 0.5).astype(jnp.int32)
@@ -342,8 +373,7 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     column_start = jnp.maximum(first, 0)
     column_end = jnp.minimum(last, width)
     num_columns = jnp.where(valid, jnp.maximum(column_end - column_start, 0), 0)
-    ends = jnp.stack(left + right)
-    spans = Spans(owner // 2, row, ends, column_start, num_columns, valid)
+    spans = Spans(owner // 2, owner, row, ends, column_start, num_columns, valid)
     return spans, total
 
 

@@ -231,6 +231,12 @@ def setup(
     clip, corner_data, valid, face, crossing = _project(
         vertex_clip, mesh, dtype, near_clipping, attributes
     )
+    if not attributes:
+        # With attributes, a primitive whose attributes are not finite is dropped (see
+        # `setup_triangles`); without them the same primitives are: every stage then sees
+        # the same triangles.
+        corners = jnp.concatenate([mesh.vertices[mesh.faces], mesh.normals], axis=-1)
+        valid = valid & jnp.all(jnp.isfinite(corners), axis=(1, 2))[face]
     prims = _raster.setup_triangles(clip, corner_data, valid, camera.width, camera.height, cull)
     return prims, face, crossing, vertex_clip
 
@@ -394,71 +400,193 @@ def span_table(prims: _raster.Primitives, face: Int[Array, " P"], capacity: int,
     return spans, num_spans, table, depth_rows, position_rows
 
 
-@eqx.filter_jit
-def rasterize_unchecked(
-    mesh: Mesh, camera: Camera, caps: Capacities, cull: str
-) -> GBuffer:
-    """`rasterize` for checked arguments (`caps` a `Capacities` of Python ints)."""
+class Visibility(eqx.Module):
+    """The discrete half of rasterization: which span and pixel of it each pixel shows.
+
+    What the z-buffer decided and the work lists' integer bookkeeping, computed from the
+    geometry without gradients (`resolve_visibility`). The continuous half,
+    `visible_surface`, re-evaluates depth, span parameter and position from these indices
+    and the differentiable geometry. A gradient therefore never linearizes the enumeration
+    of spans and fragments or the depth test: its program is the continuous half only, and
+    the discrete half is the forward's own compiled program, run again.
+
+    - `span_half`: `(S,)` the triangle half (`2 p + h` of primitive `p`, see
+      `_raster.Primitives`) of each span slot; `span_row`, `column_start`, `num_columns`,
+      `span_valid`: `(S,)` as in `SpanTable`.
+    - `pixel_span`: `(H W,)` span slot of the visible fragment, -1 where uncovered;
+      `pixel_local`: its pixel number along the span (0 where uncovered).
+    - `triangle`: `(H, W)` mesh face of the visible fragment, -1 where uncovered.
+    - `depth`: `(H, W)` window depth of the visible fragment (1 where uncovered), no
+      gradient: for the discrete work of later stages (the silhouettes' depth tests).
+    - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: as in `GBuffer`.
+    """
+
+    span_half: Int[Array, " S"]
+    span_row: Int[Array, " S"]
+    column_start: Int[Array, " S"]
+    num_columns: Int[Array, " S"]
+    span_valid: Bool[Array, " S"]
+    pixel_span: Int[Array, " HW"]
+    pixel_local: Int[Array, " HW"]
+    triangle: Int[Array, "H W"]
+    depth: Float[Array, "H W"]
+    num_spans: Int[Array, ""]
+    num_fragments: Int[Array, ""]
+    longest_span: Int[Array, ""]
+    num_crossing: Int[Array, ""]
+
+
+def without_gradient(tree):
+    """`tree` with `jax.lax.stop_gradient` on its floating arrays (other leaves unchanged).
+
+    Applied before calling a jitted discrete stage: the stage's inputs then carry symbolic
+    zero tangents, so `jax.grad` runs the stage's compiled forward program as it is instead
+    of compiling a linearized copy of it."""
+
+    def stop(leaf):
+        return jax.lax.stop_gradient(leaf) if eqx.is_inexact_array(leaf) else leaf
+
+    return jax.tree_util.tree_map(stop, tree)
+
+
+def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Visibility:
+    """The body of `resolve_visibility`, to be traced into a discrete program (its inputs'
+    gradients stopped)."""
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
-    num_pixels = width * height
-    if mesh.num_faces == 0:
-        return _empty_gbuffer(clip_vertices(mesh, camera, dtype), width, height, caps.span_length)
-    prims, face, num_crossing, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
-    spans, num_spans, table, depth_rows, position_rows = span_table(
-        prims, face, caps.spans, width
+    prims, face, num_crossing, _ = setup(
+        mesh, camera, cull, dtype, caps.near_clipping, attributes=False
     )
-    longest = jnp.max(spans.num_columns)
+    spans, num_spans = _raster.make_spans(prims, caps.spans, width)
+    ends = _raster.unstack(spans.ends)
+    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
+    # What a fragment reads for its depth, materialized: otherwise XLA fuses the span
+    # computation into the gather and redoes it per fragment.
+    depth_rows = _raster.materialize(
+        jnp.stack([left[_raster.X], right[_raster.X] - left[_raster.X], left[_raster.Z],
+                   right[_raster.Z]])
+    )
+    spans = _raster.materialize(spans)
     fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
     owner = fragments.span
     x0, span_width, z_left, z_right = _raster.unstack(_raster.gather(depth_rows, owner))
     x = fragments.column.astype(dtype) + 0.5
-    # Padding slots (beyond the scene's fragments) extrapolate far past their span; t = 0
-    # keeps every later stage finite there.
+    # Padding slots (beyond the scene's fragments) extrapolate far past their span.
     t = jnp.where(fragments.valid, safe_divide(x - x0, span_width), 0)
     depth = z_left + t * (z_right - z_left)
     visible = fragments.valid & (depth >= 0) & (depth <= 1)
-    winner = _raster.resolve_depth(fragments.pixel, depth, visible, num_pixels)
-    # Materialize the per-fragment results: the per-pixel gathers below would otherwise make
-    # XLA recompute each fragment's chain of gathers at every pixel.
-    owner, t, depth, local, winner = _raster.materialize(
-        (owner, t, depth, fragments.local, winner)
-    )
-
-    # Everything below is per pixel.
+    winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
+    # Materialized: the per-pixel gathers below would otherwise make XLA recompute each
+    # fragment's chain of gathers at every pixel.
+    owner, depth, local, winner = _raster.materialize((owner, depth, fragments.local, winner))
     covered = winner < caps.fragments
     index = jnp.minimum(winner, caps.fragments - 1)
     span = owner[index]
-    pixel_t = jnp.where(covered, t[index], 0)
-    pixel_depth = jnp.where(covered, depth[index], 1)
-    local = jnp.where(covered, local[index], 0)
-    ends = _raster.unstack(_raster.gather(position_rows, span))  # 6 rows (H W,)
+    return Visibility(
+        span_half=spans.half,
+        span_row=spans.row,
+        column_start=spans.column_start,
+        num_columns=spans.num_columns,
+        span_valid=spans.valid,
+        pixel_span=jnp.where(covered, span, -1),
+        pixel_local=jnp.where(covered, local[index], 0),
+        triangle=jnp.where(covered, face[spans.primitive[span]], -1).reshape(height, width),
+        depth=jnp.where(covered, depth[index], 1).reshape(height, width),
+        num_spans=num_spans,
+        num_fragments=num_fragments,
+        longest_span=jnp.max(spans.num_columns),
+        num_crossing=num_crossing,
+    )
+
+
+def resolve_visibility(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Visibility:
+    """The discrete half of `rasterize` (checked arguments, `mesh` padded): triangle setup,
+    spans, fragments (depth only) and the z-buffer, without gradients (see `Visibility`).
+
+    One jitted program; its inputs' gradients are stopped first, so that `jax.grad` reuses
+    the forward's compiled program."""
+    return _resolve_visibility(without_gradient(mesh), without_gradient(camera), caps, cull)
+
+
+_resolve_visibility = eqx.filter_jit(visibility_of)
+
+
+@eqx.filter_jit
+def visible_surface(
+    mesh: Mesh, camera: Camera, visibility: Visibility, caps: Capacities, cull: str
+) -> GBuffer:
+    """The continuous half of `rasterize`: the G-buffer of the pixels `visibility` resolved,
+    depth, span parameter `t`, position and the span table's ends evaluated from the
+    (differentiable) geometry, by the same operations the discrete half used for depth, so
+    the two agree to the bit."""
+    dtype = float_dtype(mesh, camera)
+    width, height = camera.width, camera.height
+    prims, face, _, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
+    ends = _raster.unstack(_raster.span_ends(prims.edges, visibility.span_half,
+                                             visibility.span_row))
+    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
+    x_left = left[_raster.X]
+    span_width = right[_raster.X] - x_left
+    table = SpanTable(
+        face=face[visibility.span_half // 2],
+        row=visibility.span_row,
+        column_start=visibility.column_start,
+        num_columns=visibility.num_columns,
+        x_left=x_left,
+        width=span_width,
+        normal_left=jnp.stack(left[NORMAL]),
+        normal_right=jnp.stack(right[NORMAL]),
+        valid=visibility.span_valid,
+    )
+    # What a visible pixel reads, gathered from one materialized table (else XLA fuses the
+    # span computation into the gathers and redoes it per pixel).
+    rows = jnp.stack(
+        [x_left, span_width, left[_raster.Z], right[_raster.Z]] + left[POSITION] + right[POSITION]
+    )
+    rows, table = _raster.materialize((rows, table))
+
+    # Everything below is per pixel.
+    span = visibility.pixel_span
+    covered = span >= 0
+    x0, pixel_width, z_left, z_right, *ends = _raster.unstack(_raster.gather(rows, span))
+    x = (jnp.arange(width * height, dtype=jnp.int32) % width).astype(dtype) + 0.5
+    pixel_t = jnp.where(covered, safe_divide(x - x0, pixel_width), 0)
+    pixel_depth = jnp.where(covered, z_left + pixel_t * (z_right - z_left), 1)
     # Channel by channel: the backward pass of `pixel_t[None] * (3, H W)` would be a reduction
     # over the channel axis, slow on XLA's CPU backend.
     position = jnp.stack(
         [jnp.where(covered, a + pixel_t * (b - a), 0) for a, b in zip(ends[:3], ends[3:])]
     )
-    triangle = jnp.where(covered, table.face[span], -1)
     # The G-buffer is read many times by later stages (neighbour pairs, gathers); materialize
     # it so that XLA does not recompute the per-pixel gather chains for every reader.
-    triangle, pixel_depth, span, pixel_t, local, position = _raster.materialize(
-        (triangle, pixel_depth, span, pixel_t, local, position)
-    )
+    pixel_depth, pixel_t, position = _raster.materialize((pixel_depth, pixel_t, position))
     return GBuffer(
-        triangle=triangle.reshape(height, width),
+        triangle=visibility.triangle,
         depth=pixel_depth.reshape(height, width),
-        span=jnp.where(covered, span, -1).reshape(height, width),
+        span=span.reshape(height, width),
         t=pixel_t.reshape(height, width),
-        local=local.reshape(height, width),
+        local=visibility.pixel_local.reshape(height, width),
         position=position.reshape(3, height, width),
         clip=vertex_clip,
         spans=table,
-        num_spans=num_spans,
-        num_fragments=num_fragments,
-        longest_span=longest,
-        num_crossing=num_crossing,
+        num_spans=visibility.num_spans,
+        num_fragments=visibility.num_fragments,
+        longest_span=visibility.longest_span,
+        num_crossing=visibility.num_crossing,
         span_length=caps.span_length,
     )
+
+
+def rasterize_unchecked(
+    mesh: Mesh, camera: Camera, caps: Capacities, cull: str
+) -> GBuffer:
+    """`rasterize` for checked arguments (`caps` a `Capacities` of Python ints, `mesh`
+    padded): `resolve_visibility`, then `visible_surface`, two compiled programs."""
+    if mesh.num_faces == 0:
+        clip = clip_vertices(mesh, camera, float_dtype(mesh, camera))
+        return _empty_gbuffer(clip, camera.width, camera.height, caps.span_length)
+    visibility = resolve_visibility(mesh, camera, caps, cull)
+    return visible_surface(mesh, camera, visibility, caps, cull)
 
 
 def _empty_gbuffer(clip, width: int, height: int, span_length: int) -> GBuffer:

@@ -1,14 +1,18 @@
 """`jaxnorm.render`: the deferred pipeline composed of the renderer's primitives.
 
-1. `rasterize`: clipping, triangle setup, spans, fragments (depth only), z-buffer; the
-   G-buffer holds the visible triangle, span, span parameter `t`, depth and position;
+1. `rasterize`: clipping, triangle setup, spans, fragments (depth only), z-buffer, then the
+   G-buffer of the visible triangle, span, span parameter `t`, depth and position;
 2. `pixel_normals`: the paper's span method once per visible pixel;
 3. `shade`: Phong or Blinn-Phong once per pixel;
 4. `antialias`: analytic silhouette antialiasing, which also gives gradients through
    visibility (on by default).
 
-Each stage is a public function; `render` checks the inputs, runs the four in one jit and
-turns the channels-first buffers into `(H, W, 3)` images once at the end.
+Each stage is a public function; `render` checks the inputs and runs them in two programs:
+the discrete work without gradients (the z-buffer's visibility, the silhouette pairs to
+antialias: `_resolve`), then the continuous rest (`_render`: depth, span parameters,
+positions, normals, shading, blend weights), turning the channels-first buffers into
+`(H, W, 3)` images once at the end. A gradient runs the first program as the forward
+compiled it and linearizes only the second.
 """
 
 from collections.abc import Callable, Sequence
@@ -26,10 +30,12 @@ from .._methods.linear import Linear
 from . import _raster
 from ._antialias import (
     AbstractSilhouetteRule,
+    SilhouettePairs,
     antialias_colour,
     check_rule,
     check_topology,
     count_crossings,
+    silhouette_pairs,
     walk_capacity,
 )
 from ._buckets import padded_mesh, padded_triangle_method
@@ -44,8 +50,12 @@ from ._rasterize import (
     checked_capacities,
     exact_counts,
     float_dtype,
+    Visibility,
+    clip_vertices,
     is_traced,
-    rasterize_unchecked,
+    visibility_of,
+    visible_surface,
+    without_gradient,
 )
 from ._shade import AbstractShadingModel, Light, Material, Phong, shade
 
@@ -96,6 +106,24 @@ def _empty_result(camera: Camera, dtype) -> RenderResult:
 
 
 @eqx.filter_jit
+def _resolve(
+    mesh: Mesh, camera: Camera, caps: Capacities, cull: str, rule: AbstractSilhouetteRule | None
+) -> tuple[Visibility, SilhouettePairs | None]:
+    """The render's discrete program, without gradients (the caller stops its inputs'): the
+    z-buffer's visibility and the antialiasing's silhouette pairs. A gradient of `render`
+    runs this forward program again as it is; only `_render`, the continuous rest, is
+    linearized."""
+    visibility = visibility_of(mesh, camera, caps, cull)
+    if rule is None:
+        return visibility, None
+    clip = clip_vertices(mesh, camera, float_dtype(mesh, camera))
+    pairs = silhouette_pairs(
+        visibility.triangle, visibility.depth, mesh, clip, caps.antialias_pairs, rule
+    )
+    return visibility, pairs
+
+
+@eqx.filter_jit
 def _render(
     mesh: Mesh,
     camera: Camera,
@@ -107,9 +135,11 @@ def _render(
     cull: str,
     caps: Capacities,
     antialias: AbstractSilhouetteRule | None,
+    visibility: Visibility,
+    pairs: SilhouettePairs | None,
 ) -> tuple[RenderResult, Bool[Array, " 2"]]:
     dtype = float_dtype(mesh, camera, lights, material)
-    gbuffer = rasterize_unchecked(mesh, camera, caps, cull)
+    gbuffer = visible_surface(mesh, camera, visibility, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
     # otherwise each recompute the normals (and their per-pixel gathers) in their fusions.
     normal = _raster.materialize(span_method_normals(gbuffer, methods, triangle_method))
@@ -125,9 +155,7 @@ def _render(
         # One materialized image for the blend to read and update (else XLA may recompute
         # the shading for each of its readers).
         colour = _raster.materialize(colour)
-        colour, num_pairs = antialias_colour(
-            colour, gbuffer, mesh, caps.antialias_pairs, antialias
-        )
+        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs, antialias)
     else:
         num_pairs = jnp.zeros((), jnp.int32)
 
@@ -305,9 +333,16 @@ def render(
         used = used._replace(span_length=1)
     if rule is None or not rule.needs_capacity():
         used = used._replace(antialias_pairs=None)
+    # The discrete work first, a program of its own without gradients: a gradient of the
+    # render then runs this forward program again rather than compiling a linearized copy
+    # of it (see `Visibility`).
+    visibility, pairs = _resolve(
+        without_gradient(padded), without_gradient(camera), used, cull, rule
+    )
     result, problems = _render(
         padded, camera, lights, material, methods,
         padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, used, rule,
+        visibility, pairs,
     )
     if traced:
         image = _checked(result.image, mesh.faces, mesh.vertices.shape[0], problems)
