@@ -162,7 +162,8 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
 
 
 def _many_meshes(log: _CompileLog) -> dict:
-    """Render 10 meshes of 576-81920 faces at 512^2; count the forward (`_render`) programs;
+    """Render 10 meshes of 576-81920 faces at 512^2; count the forward programs (`_render`,
+    and apart the discrete programs `_resolve` of trees that split the render in two);
     then time each warm (its capacities computed once, as a loop does; median of 7 frames,
     ms): the throughput cost of the buckets' padding, against a tree with finer buckets."""
     import statistics
@@ -195,6 +196,7 @@ def _many_meshes(log: _CompileLog) -> dict:
     return {
         "faces": faces,
         "forward_programs": sum("_render" in name for name in compiled),
+        "discrete_programs": sum("_resolve" in name for name in compiled),
         "all_programs": len(compiled),
         "seconds": seconds,
         "warm_ms": warm_ms,
@@ -287,6 +289,8 @@ def report_rows(result: dict) -> list[dict]:
         ("2nd process: gradient programs compiled (not from cache)", "cached", "grad_programs"),
         ("10 meshes of 576-81920 faces at 512^2: forward programs", "ten_meshes",
          "forward_programs"),
+        ("10 meshes: their discrete programs (`_resolve`, none where the render is one "
+         "program)", "ten_meshes", "discrete_programs"),
         ("10 meshes: all programs compiled", "ten_meshes", "all_programs"),
         ("10 meshes: seconds", "ten_meshes", "seconds"),
         ("10 meshes warm, each its median frame: sum of ms", "ten_meshes", "warm_ms_total"),

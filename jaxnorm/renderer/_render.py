@@ -45,13 +45,13 @@ from ._pixel_colours import pixel_colours
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
     Capacities,
+    Visibility,
     check_cull,
     check_scene,
     checked_capacities,
+    clip_vertices,
     exact_counts,
     float_dtype,
-    Visibility,
-    clip_vertices,
     is_traced,
     visibility_of,
     visible_surface,

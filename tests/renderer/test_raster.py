@@ -230,3 +230,30 @@ def test_enumerate_segments_against_a_loop(counts):
     )
     pairs = list(zip(np.asarray(owner)[: len(expected)], np.asarray(local)[: len(expected)]))
     assert [(int(a), int(k)) for a, k in pairs] == expected
+
+
+def test_the_discrete_and_continuous_halves_agree_to_the_bit():
+    # `resolve_visibility` computes each fragment's depth for the z-buffer without gradients;
+    # `visible_surface` evaluates the visible pixels' depth again from the differentiable
+    # geometry: the same operations, the same numbers (the silhouette pairs read the first).
+    from jaxnorm.renderer._buckets import padded_mesh
+    from jaxnorm.renderer._rasterize import resolve_visibility, visible_surface
+
+    mesh = jaxnorm.load_mesh("torus:24")
+    cam = jaxnorm.Camera([0.5, 2.0, 2.5], [0, 0, 0], width=48, height=40)
+    caps = jaxnorm.capacities(mesh, cam)
+    padded = padded_mesh(mesh)
+    visibility = resolve_visibility(padded, cam, caps, "none")
+    gbuffer = visible_surface(padded, cam, visibility, caps, "none")
+    assert int(jnp.sum(gbuffer.coverage)) > 500
+    np.testing.assert_array_equal(np.asarray(visibility.depth), np.asarray(gbuffer.depth))
+    np.testing.assert_array_equal(
+        np.asarray(visibility.pixel_span).reshape(40, 48), np.asarray(gbuffer.span)
+    )
+
+
+@pytest.mark.parametrize("n", [1, 127, 128, 129, 128 * 128, 128 * 128 + 5, 300_001])
+def test_running_sum_equals_cumsum(n):
+    counts = np.random.default_rng(n).integers(0, 50, n).astype(np.int32)
+    np.testing.assert_array_equal(np.asarray(_raster.running_sum(jnp.asarray(counts))),
+                                  np.cumsum(counts))

@@ -303,7 +303,7 @@ def test_meshes_of_one_size_bucket_share_the_programs():
     with compiles_recorded() as compiled:
         jaxnorm.capacities(meshes[1], cam)
         result = render(meshes[1], cam, capacities=caps[1])
-    names = ("_render", "_count", "count_crossings")
+    names = ("_render", "_resolve", "_count", "count_crossings")
     assert not any(name in message for message in compiled for name in names), compiled
     # The padding changes nothing: the per-pixel reference of the mesh as it is.
     expected = reference(meshes[1], cam)
@@ -323,13 +323,47 @@ def test_meshes_of_one_to_two_thousand_faces_compile_one_forward_program():
     with compiles_recorded() as compiled:
         for mesh in meshes:
             jaxnorm.render(mesh, cam, lights(), antialias=False)
-    for name in ("_render", "_count"):
+    for name in ("_render", "_resolve", "_count"):
         assert sum(name in message for message in compiled) == 1, (name, compiled)
 
 
 def sphere_of(count):
     source = trimesh.creation.uv_sphere(count=count)
     return jaxnorm.Mesh(source.vertices, source.faces, source.vertex_normals[source.faces])
+
+
+def test_a_gradient_reruns_the_forward_discrete_program(smooth_sphere):
+    # The discrete work (the z-buffer's visibility, the silhouette pairs) is a program without
+    # gradients: after a forward render, the first gradient compiles the continuous program
+    # (linearized, transposed) and runs the forward's discrete program as it is. The public
+    # stages keep the same split: rasterize's visibility and antialias's pairs.
+    cam = camera(width=44, height=44)  # an image size no other test renders
+    caps = jaxnorm.capacities(smooth_sphere, cam)
+    light = lights()
+
+    def loss(vertices):
+        mesh = smooth_sphere.with_vertices(vertices)
+        return jaxnorm.render(mesh, cam, light, capacities=caps).image.mean()
+
+    def staged_loss(vertices):
+        mesh = smooth_sphere.with_vertices(vertices)
+        gbuffer = jaxnorm.rasterize(mesh, cam, caps)
+        colour = jnp.broadcast_to(gbuffer.depth, (3, 44, 44))
+        return jaxnorm.antialias(colour, gbuffer, mesh, cam, capacity=caps.antialias_pairs).mean()
+
+    with compiles_recorded() as forward:
+        loss(smooth_sphere.vertices)
+        staged_loss(smooth_sphere.vertices)
+    with compiles_recorded() as gradient:
+        grad = jax.grad(loss)(smooth_sphere.vertices)
+        staged = jax.grad(staged_loss)(smooth_sphere.vertices)
+    for name in ("jit(_resolve)", "jit(visibility_of)", "jit(silhouette_pairs)"):
+        assert sum(name in message for message in forward) == 1, (name, forward)
+        assert not any(name in message for message in gradient), (name, gradient)
+    assert any("jit(_render)" in message for message in gradient), gradient
+    # Silhouettes and shading both reach the vertices.
+    assert np.all(np.isfinite(grad)) and np.abs(np.asarray(grad)).max() > 0
+    assert np.all(np.isfinite(staged)) and np.abs(np.asarray(staged)).max() > 0
 
 
 def test_render_programs_have_no_host_callbacks(smooth_sphere):
