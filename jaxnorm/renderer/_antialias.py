@@ -559,7 +559,9 @@ def antialias(
     are those the rasterizer used (`gbuffer.clip`, as nvdiffrast's `antialias` takes the
     clip-space positions given to `rasterize`): gradients of the result reach `mesh.vertices`
     and `camera` through silhouettes, by way of the G-buffer (see the module notes of
-    `jaxnorm.renderer._antialias` for the algorithm).
+    `jaxnorm.renderer._antialias` for the algorithm). Two compiled programs, as `rasterize`
+    has: the pairs to blend (`silhouette_pairs`, no gradient), then the blend with its
+    weights from `gbuffer.clip`; a gradient reruns the first as it is.
 
     **Arguments:**
 

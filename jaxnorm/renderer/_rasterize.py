@@ -233,10 +233,10 @@ def setup(
     )
     if not attributes:
         # With attributes, a primitive whose attributes are not finite is dropped (see
-        # `setup_triangles`); without them the same primitives are: every stage then sees
-        # the same triangles.
-        corners = jnp.concatenate([mesh.vertices[mesh.faces], mesh.normals], axis=-1)
-        valid = valid & jnp.all(jnp.isfinite(corners), axis=(1, 2))[face]
+        # `setup_triangles`); without them the same primitives are, so that every stage sees
+        # the same triangles. (Non-finite positions give non-finite window coordinates,
+        # which `setup_triangles` drops either way: the normals are what is left.)
+        valid = valid & jnp.all(jnp.isfinite(mesh.normals), axis=(1, 2))[face]
     prims = _raster.setup_triangles(clip, corner_data, valid, camera.width, camera.height, cull)
     return prims, face, crossing, vertex_clip
 
@@ -330,7 +330,10 @@ def rasterize(
     Work follows spans and fragments (covered pixels before the depth test): each fragment
     gets only its depth; after the depth test (`glDepthFunc(GL_LESS)` in submission order:
     the nearest depth wins, ties go to the lower face index), everything else is gathered
-    once per pixel.
+    once per pixel. Two compiled programs: the discrete half (`resolve_visibility`: spans,
+    fragments, the depth test; no gradient) and the continuous half (`visible_surface`:
+    depth, `t` and positions of the visible pixels from the differentiable geometry), so
+    that `jax.grad` runs the first as the forward compiled it and linearizes the second.
 
     **Arguments:**
 

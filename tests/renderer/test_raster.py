@@ -257,3 +257,27 @@ def test_running_sum_equals_cumsum(n):
     counts = np.random.default_rng(n).integers(0, 50, n).astype(np.int32)
     np.testing.assert_array_equal(np.asarray(_raster.running_sum(jnp.asarray(counts))),
                                   np.cumsum(counts))
+
+
+def test_a_traced_face_with_non_finite_normals_covers_nothing():
+    # Under jit the mesh is not checked on the host: a face whose normals are not finite is
+    # dropped by the discrete half (the z-buffer) as by the continuous one, so the image
+    # stays finite and the face is seen nowhere.
+    import equinox as eqx
+
+    mesh = jaxnorm.load_mesh("icosphere:2")
+    cam = jaxnorm.Camera([0, 0, 3], [0, 0, 0], width=40, height=40)
+    caps = jaxnorm.capacities(mesh, cam)
+    shown = np.asarray(jaxnorm.render(mesh, cam, jaxnorm.Light([2, 2, 3]), capacities=caps,
+                                      antialias=False).triangle)
+    face = int(np.bincount(shown[shown >= 0]).argmax())
+
+    @jax.jit
+    def render(normals):
+        broken = eqx.tree_at(lambda m: m.normals, mesh, normals)
+        return jaxnorm.render(broken, cam, jaxnorm.Light([2, 2, 3]), capacities=caps,
+                              antialias=False)
+
+    result = render(mesh.normals.at[face].set(jnp.nan))
+    assert face not in np.asarray(result.triangle)
+    assert np.all(np.isfinite(np.asarray(result.image)))
