@@ -368,6 +368,25 @@ def rasterize(
     return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)
 
 
+def _table(ends, face, row, column_start, num_columns, valid):
+    """`(table, left, right)`: the `SpanTable` of spans with end data `ends` (`(2 C, S)`, as
+    `_raster.Spans.ends`) and the given integer columns, and the ends' channel lists."""
+    ends = _raster.unstack(ends)
+    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
+    table = SpanTable(
+        face=face,
+        row=row,
+        column_start=column_start,
+        num_columns=num_columns,
+        x_left=left[_raster.X],
+        width=right[_raster.X] - left[_raster.X],
+        normal_left=jnp.stack(left[NORMAL]),
+        normal_right=jnp.stack(right[NORMAL]),
+        valid=valid,
+    )
+    return table, left, right
+
+
 def span_table(prims: _raster.Primitives, face: Int[Array, " P"], capacity: int, width: int):
     """The spans of `prims` (primitive `p` of mesh face `face[p]`) in `capacity` slots.
 
@@ -376,24 +395,13 @@ def span_table(prims: _raster.Primitives, face: Int[Array, " P"], capacity: int,
     (`(4, S)`: `x_left`, width, `z_left`, `z_right`) and position (`(6, S)`: left then right
     end), each materialized."""
     spans, num_spans = _raster.make_spans(prims, capacity, width)
-    ends = _raster.unstack(spans.ends)
-    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
-    x_left = left[_raster.X]
-    span_width = right[_raster.X] - x_left
-    table = SpanTable(
-        face=face[spans.primitive],
-        row=spans.row,
-        column_start=spans.column_start,
-        num_columns=spans.num_columns,
-        x_left=x_left,
-        width=span_width,
-        normal_left=jnp.stack(left[NORMAL]),
-        normal_right=jnp.stack(right[NORMAL]),
-        valid=spans.valid,
+    table, left, right = _table(
+        spans.ends, face[spans.primitive], spans.row, spans.column_start, spans.num_columns,
+        spans.valid,
     )
     # What a fragment needs for its depth, and what a visible pixel needs, each gathered
     # row by row from one span table.
-    depth_rows = jnp.stack([x_left, span_width, left[_raster.Z], right[_raster.Z]])
+    depth_rows = jnp.stack([table.x_left, table.width, left[_raster.Z], right[_raster.Z]])
     position_rows = jnp.stack(left[POSITION] + right[POSITION])
     # Materialize the span tables: otherwise XLA fuses the span computation into each
     # gather and redoes it per fragment.
@@ -525,22 +533,12 @@ def visible_surface(
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
     prims, face, _, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
-    ends = _raster.unstack(_raster.span_ends(prims.edges, visibility.span_half,
-                                             visibility.span_row))
-    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
-    x_left = left[_raster.X]
-    span_width = right[_raster.X] - x_left
-    table = SpanTable(
-        face=face[visibility.span_half // 2],
-        row=visibility.span_row,
-        column_start=visibility.column_start,
-        num_columns=visibility.num_columns,
-        x_left=x_left,
-        width=span_width,
-        normal_left=jnp.stack(left[NORMAL]),
-        normal_right=jnp.stack(right[NORMAL]),
-        valid=visibility.span_valid,
+    table, left, right = _table(
+        _raster.span_ends(prims.edges, visibility.span_half, visibility.span_row),
+        face[visibility.span_half // 2], visibility.span_row, visibility.column_start,
+        visibility.num_columns, visibility.span_valid,
     )
+    x_left, span_width = table.x_left, table.width
     # What a visible pixel reads, gathered from one materialized table (else XLA fuses the
     # span computation into the gathers and redoes it per pixel).
     rows = jnp.stack(
