@@ -37,11 +37,11 @@ from _common import markdown_table, parser, prepare_out, write_json, write_markd
 from _timing import machine_info
 
 import jaxnorm
+from jaxnorm.renderer import _rasterize
 from jaxnorm.renderer import _render as render_module
 from jaxnorm.renderer._antialias import check_rule, count_crossings
 from jaxnorm.renderer._buckets import padded_mesh
 from jaxnorm.renderer._pixel_normals import resolve_methods
-from jaxnorm.renderer import _rasterize
 from jaxnorm.renderer._rasterize import exact_counts, span_guess
 
 QUICK = {"xla_backend_optimization_level": 0}
