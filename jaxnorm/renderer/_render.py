@@ -229,9 +229,11 @@ def render(
 ) -> RenderResult:
     """Render a Phong-shaded image, the pixels' normals given by one of the paper's methods.
 
-    The deferred pipeline `rasterize` -> `pixel_normals` -> `shade` -> `antialias` in one
-    jit: visibility is resolved by the z-buffer before any normal or colour is computed, so
-    normals and shading cost one evaluation per pixel, not per fragment.
+    The deferred pipeline `rasterize` -> `pixel_normals` -> `shade` -> `antialias` in two
+    compiled programs, the discrete work without gradients (the z-buffer, the silhouette
+    pairs) and the continuous rest: visibility is resolved by the z-buffer before any normal
+    or colour is computed, so normals and shading cost one evaluation per pixel, not per
+    fragment, and `jax.grad` reruns the first program as the forward compiled it.
 
     **Arguments:**
 
