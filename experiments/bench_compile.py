@@ -65,13 +65,14 @@ def programs(level: int, size: int) -> dict:
     rule = check_rule(True)
     methods, _ = resolve_methods(jaxnorm.Linear(), None, None, mesh.num_faces)
     guess = span_guess(padded, camera)
-    visibility, pairs = render_module._resolve(padded, camera, caps, "none", rule)
+    dtype = jnp.result_type(float)
+    visibility, pairs = render_module._resolve(padded, camera, caps, "none", rule, dtype)
 
     def count(m, c):
         return _rasterize._count.__wrapped__(m, c, "none", guess, count_crossings)
 
     def resolve(m, c):
-        return render_module._resolve.__wrapped__(m, c, caps, "none", rule)
+        return render_module._resolve.__wrapped__(m, c, caps, "none", rule, dtype)
 
     def image(m, visibility, pairs):
         return render_module._render.__wrapped__(

@@ -523,13 +523,13 @@ def antialias_colour(
     gbuffer: GBuffer,
     mesh: Mesh,
     pairs: SilhouettePairs | None,
-    rule: AbstractSilhouetteRule = SilhouetteWalk(),
 ) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
     """`antialias` without argument checks, the continuous half: `colour` blended over the
-    `pairs` that `silhouette_pairs` found for `rule` (`mesh` as the rasterizer saw it,
-    padded: its vertices are those of `gbuffer.clip`). Also returns the size of the rule's
-    work list (`SilhouetteWalk`: the crossings; a capacity below it leaves crossings out:
-    the caller reports the overflow)."""
+    `pairs` that `silhouette_pairs` found (`None`: `CentreTriangle`, which finds its pairs
+    here; `mesh` as the rasterizer saw it, padded: its vertices are those of
+    `gbuffer.clip`). Also returns the size of the rule's work list (`SilhouetteWalk`: the
+    crossings; a capacity below it leaves crossings out: the caller reports the
+    overflow)."""
     _, height, width = colour.shape
     if height * width < 2 or mesh.num_faces == 0:  # no pair of pixels, or no edge
         return colour, jnp.zeros((), jnp.int32)
@@ -628,9 +628,12 @@ def antialias(
             capacity = crossing_bucket(int(_count_crossings(padded, camera)))
     # The discrete half in a program of its own without gradients (a gradient runs it again
     # as it is), then the blend.
-    stopped = without_gradient((gbuffer.triangle, gbuffer.depth, padded, gbuffer.clip))
+    # (In the colour's dtype, in which the blend weights are evaluated.)
+    stopped = without_gradient(
+        (gbuffer.triangle, gbuffer.depth, padded, gbuffer.clip.astype(colour.dtype))
+    )
     pairs = _silhouette_pairs(*stopped, capacity, rule)
-    out, count = _antialias(colour, gbuffer, padded, pairs, rule)
+    out, count = _antialias(colour, gbuffer, padded, pairs)
     if not rule.needs_capacity():
         return out
     available = walk_capacity(capacity, *expected)
@@ -655,7 +658,7 @@ _silhouette_pairs = eqx.filter_jit(silhouette_pairs)
 
 
 @eqx.filter_jit
-def _antialias(colour, gbuffer, mesh, pairs, rule):
+def _antialias(colour, gbuffer, mesh, pairs):
     """The antialiased image and the rule's work-list size (the caller checks it: no host
     callback here, so the program can enter JAX's persistent compilation cache)."""
-    return antialias_colour(colour, gbuffer, mesh, pairs, rule)
+    return antialias_colour(colour, gbuffer, mesh, pairs)

@@ -368,18 +368,38 @@ def rasterize(
     return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)
 
 
+def _depth_rows(left: list[Array], right: list[Array]) -> list[Array]:
+    """`[x_left, width, z_left, z_right]` of spans whose ends have channels `left`, `right`:
+    what a fragment's or a pixel's `t` and depth are computed from (`_span_point`)."""
+    return [left[_raster.X], right[_raster.X] - left[_raster.X], left[_raster.Z],
+            right[_raster.Z]]
+
+
+def _span_point(column: Int[Array, " N"], rows: list[Array], valid: Bool[Array, " N"]):
+    """`(t, depth)` at the centre of pixel column `column` on spans of `_depth_rows` `rows`
+    (gathered per point): `t = (x - x_left) / width`, 0 where not `valid` (padding slots
+    extrapolate far past their span), and the window depth there. Both halves of
+    rasterization compute them here, the discrete one per fragment and the continuous one
+    per visible pixel, so the two agree to the bit."""
+    x_left, width, z_left, z_right = rows
+    x = column.astype(x_left.dtype) + 0.5
+    t = jnp.where(valid, safe_divide(x - x_left, width), 0)
+    return t, z_left + t * (z_right - z_left)
+
+
 def _table(ends, face, row, column_start, num_columns, valid):
     """`(table, left, right)`: the `SpanTable` of spans with end data `ends` (`(2 C, S)`, as
     `_raster.Spans.ends`) and the given integer columns, and the ends' channel lists."""
     ends = _raster.unstack(ends)
     left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
+    x_left, width, _, _ = _depth_rows(left, right)
     table = SpanTable(
         face=face,
         row=row,
         column_start=column_start,
         num_columns=num_columns,
-        x_left=left[_raster.X],
-        width=right[_raster.X] - left[_raster.X],
+        x_left=x_left,
+        width=width,
         normal_left=jnp.stack(left[NORMAL]),
         normal_right=jnp.stack(right[NORMAL]),
         valid=valid,
@@ -401,7 +421,7 @@ def span_table(prims: _raster.Primitives, face: Int[Array, " P"], capacity: int,
     )
     # What a fragment needs for its depth, and what a visible pixel needs, each gathered
     # row by row from one span table.
-    depth_rows = jnp.stack([table.x_left, table.width, left[_raster.Z], right[_raster.Z]])
+    depth_rows = jnp.stack(_depth_rows(left, right))
     position_rows = jnp.stack(left[POSITION] + right[POSITION])
     # Materialize the span tables: otherwise XLA fuses the span computation into each
     # gather and redoes it per fragment.
@@ -429,6 +449,8 @@ class Visibility(eqx.Module):
     - `triangle`: `(H, W)` mesh face of the visible fragment, -1 where uncovered.
     - `depth`: `(H, W)` window depth of the visible fragment (1 where uncovered), no
       gradient: for the discrete work of later stages (the silhouettes' depth tests).
+    - `clip`: `(4, V)` the vertices' clip coordinates it projected (as `GBuffer.clip`), no
+      gradient.
     - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: as in `GBuffer`.
     """
 
@@ -441,6 +463,7 @@ class Visibility(eqx.Module):
     pixel_local: Int[Array, " HW"]
     triangle: Int[Array, "H W"]
     depth: Float[Array, "H W"]
+    clip: Float[Array, "4 V"]
     num_spans: Int[Array, ""]
     num_fragments: Int[Array, ""]
     longest_span: Int[Array, ""]
@@ -465,26 +488,22 @@ def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Vi
     gradients stopped)."""
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
-    prims, face, num_crossing, _ = setup(
+    prims, face, num_crossing, vertex_clip = setup(
         mesh, camera, cull, dtype, caps.near_clipping, attributes=False
     )
     spans, num_spans = _raster.make_spans(prims, caps.spans, width)
     ends = _raster.unstack(spans.ends)
-    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
     # What a fragment reads for its depth, materialized: otherwise XLA fuses the span
     # computation into the gather and redoes it per fragment.
     depth_rows = _raster.materialize(
-        jnp.stack([left[_raster.X], right[_raster.X] - left[_raster.X], left[_raster.Z],
-                   right[_raster.Z]])
+        jnp.stack(_depth_rows(ends[: len(ends) // 2], ends[len(ends) // 2 :]))
     )
     spans = _raster.materialize(spans)
     fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
     owner = fragments.span
-    x0, span_width, z_left, z_right = _raster.unstack(_raster.gather(depth_rows, owner))
-    x = fragments.column.astype(dtype) + 0.5
-    # Padding slots (beyond the scene's fragments) extrapolate far past their span.
-    t = jnp.where(fragments.valid, safe_divide(x - x0, span_width), 0)
-    depth = z_left + t * (z_right - z_left)
+    _, depth = _span_point(
+        fragments.column, _raster.unstack(_raster.gather(depth_rows, owner)), fragments.valid
+    )
     visible = fragments.valid & (depth >= 0) & (depth <= 1)
     winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
     # Materialized: the per-pixel gathers below would otherwise make XLA recompute each
@@ -503,6 +522,7 @@ def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Vi
         pixel_local=jnp.where(covered, local[index], 0),
         triangle=jnp.where(covered, face[spans.primitive[span]], -1).reshape(height, width),
         depth=jnp.where(covered, depth[index], 1).reshape(height, width),
+        clip=vertex_clip,
         num_spans=num_spans,
         num_fragments=num_fragments,
         longest_span=jnp.max(spans.num_columns),
@@ -538,21 +558,19 @@ def visible_surface(
         face[visibility.span_half // 2], visibility.span_row, visibility.column_start,
         visibility.num_columns, visibility.span_valid,
     )
-    x_left, span_width = table.x_left, table.width
     # What a visible pixel reads, gathered from one materialized table (else XLA fuses the
     # span computation into the gathers and redoes it per pixel).
-    rows = jnp.stack(
-        [x_left, span_width, left[_raster.Z], right[_raster.Z]] + left[POSITION] + right[POSITION]
-    )
+    rows = jnp.stack(_depth_rows(left, right) + left[POSITION] + right[POSITION])
     rows, table = _raster.materialize((rows, table))
 
     # Everything below is per pixel.
     span = visibility.pixel_span
     covered = span >= 0
-    x0, pixel_width, z_left, z_right, *ends = _raster.unstack(_raster.gather(rows, span))
-    x = (jnp.arange(width * height, dtype=jnp.int32) % width).astype(dtype) + 0.5
-    pixel_t = jnp.where(covered, safe_divide(x - x0, pixel_width), 0)
-    pixel_depth = jnp.where(covered, z_left + pixel_t * (z_right - z_left), 1)
+    gathered = _raster.unstack(_raster.gather(rows, span))
+    column = jnp.arange(width * height, dtype=jnp.int32) % width
+    pixel_t, pixel_depth = _span_point(column, gathered[:4], covered)
+    pixel_depth = jnp.where(covered, pixel_depth, 1)
+    ends = gathered[4:]
     # Channel by channel: the backward pass of `pixel_t[None] * (3, H W)` would be a reduction
     # over the channel axis, slow on XLA's CPU backend.
     position = jnp.stack(

@@ -49,7 +49,6 @@ from ._rasterize import (
     check_cull,
     check_scene,
     checked_capacities,
-    clip_vertices,
     exact_counts,
     float_dtype,
     is_traced,
@@ -107,18 +106,24 @@ def _empty_result(camera: Camera, dtype) -> RenderResult:
 
 @eqx.filter_jit
 def _resolve(
-    mesh: Mesh, camera: Camera, caps: Capacities, cull: str, rule: AbstractSilhouetteRule | None
+    mesh: Mesh,
+    camera: Camera,
+    caps: Capacities,
+    cull: str,
+    rule: AbstractSilhouetteRule | None,
+    dtype,
 ) -> tuple[Visibility, SilhouettePairs | None]:
     """The render's discrete program, without gradients (the caller stops its inputs'): the
-    z-buffer's visibility and the antialiasing's silhouette pairs. A gradient of `render`
-    runs this forward program again as it is; only `_render`, the continuous rest, is
-    linearized."""
+    z-buffer's visibility and the antialiasing's silhouette pairs, found in the image's
+    floating dtype `dtype`, in which `_render` evaluates their blend weights. A gradient of
+    `render` runs this forward program again as it is; only `_render`, the continuous rest,
+    is linearized."""
     visibility = visibility_of(mesh, camera, caps, cull)
     if rule is None:
         return visibility, None
-    clip = clip_vertices(mesh, camera, float_dtype(mesh, camera))
     pairs = silhouette_pairs(
-        visibility.triangle, visibility.depth, mesh, clip, caps.antialias_pairs, rule
+        visibility.triangle, visibility.depth, mesh, visibility.clip.astype(dtype),
+        caps.antialias_pairs, rule,
     )
     return visibility, pairs
 
@@ -155,7 +160,7 @@ def _render(
         # One materialized image for the blend to read and update (else XLA may recompute
         # the shading for each of its readers).
         colour = _raster.materialize(colour)
-        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs, antialias)
+        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs)
     else:
         num_pairs = jnp.zeros((), jnp.int32)
 
@@ -339,7 +344,8 @@ def render(
     # render then runs this forward program again rather than compiling a linearized copy
     # of it (see `Visibility`).
     visibility, pairs = _resolve(
-        without_gradient(padded), without_gradient(camera), used, cull, rule
+        without_gradient(padded), without_gradient(camera), used, cull, rule,
+        float_dtype(mesh, camera, lights, material),
     )
     result, problems = _render(
         padded, camera, lights, material, methods,
