@@ -46,7 +46,14 @@ class Mesh(eqx.Module):
       face colours (8-bit values divided by 255, no gamma curve: the renderer's colours are
       written to images as they are).
 
-    `vertices`, `normals` and `colours` are array leaves (differentiable); `faces` and
+    - `uvs`: optional texture coordinates per face corner, `(F, 3, 2)` (face, corner, `(u, v)`),
+      or `(V, 2)` per vertex (gathered per corner); OpenGL's convention: `(0, 0)` is the
+      first texel of the texture's first stored row, `v` grows along the rows (an image
+      file's bottom row, as OBJ and glTF-after-flip store them; the loaders handle the
+      flip). Finite when concrete; any range (the texture's wrap mode decides what lies
+      outside `[0, 1]`).
+
+    `vertices`, `normals`, `colours` and `uvs` are array leaves (differentiable); `faces` and
     `opposite` are integer leaves.
 
     **Errors:** concrete (not traced) input is validated before any cast, with a `ValueError`
@@ -70,6 +77,7 @@ class Mesh(eqx.Module):
     normals: Float[Array, "F 3 3"]
     opposite: Int[Array, "F 3"] | None
     colours: Float[Array, "F 3 3"] | None
+    uvs: Float[Array, "F 3 2"] | None
 
     def __init__(
         self,
@@ -79,6 +87,7 @@ class Mesh(eqx.Module):
         opposite: Int[ArrayLike, "F 3"] | None = None,
         *,
         colours: Float[ArrayLike, "F 3 3"] | Float[ArrayLike, "V 3"] | None = None,
+        uvs: Float[ArrayLike, "F 3 2"] | Float[ArrayLike, "V 2"] | None = None,
     ):
         vertices = np.asarray(vertices) if np.isscalar(vertices) else as_host(vertices)
         if not jnp.issubdtype(vertices.dtype, jnp.floating):
@@ -125,11 +134,14 @@ class Mesh(eqx.Module):
             opposite = jnp.asarray(opposite_vertices(host_faces, host_vertices))
         if colours is not None:
             colours = _per_corner("colours", colours, faces, vertices.shape[0], dtype, at_least=0)
+        if uvs is not None:
+            uvs = _per_corner("uvs", uvs, faces, vertices.shape[0], dtype, channels=2)
         self.vertices = vertices
         self.faces = faces
         self.normals = normals
         self.opposite = opposite
         self.colours = colours
+        self.uvs = uvs
 
     def with_vertices(self, vertices: Float[ArrayLike, "V 3"]) -> "Mesh":
         """The same mesh (faces, normals, topology) with new vertex positions `(V, 3)`, for
@@ -196,22 +208,25 @@ class Mesh(eqx.Module):
         return cls(vertices, faces, corner, colours=_trimesh_colours(mesh) if colours else None)
 
 
-def _per_corner(name: str, values, faces, num_vertices: int, dtype, at_least=None):
-    """A `Mesh` attribute given per corner `(F, 3, 3)` or per vertex `(V, 3)` (gathered per
-    corner), checked finite (and `>= at_least`) when concrete and cast to `dtype`."""
+def _per_corner(
+    name: str, values, faces, num_vertices: int, dtype, at_least=None, channels: int = 3
+):
+    """A `Mesh` attribute given per corner `(F, 3, C)` or per vertex `(V, C)` (gathered per
+    corner), `C = channels`, checked finite (and `>= at_least`) when concrete and cast to
+    `dtype`."""
     values = as_host(values)
     if not is_traced(values):
         check_finite(f"Mesh `{name}`", values, dtype)
         if at_least is not None:
             check_at_least(f"Mesh `{name}`", values, at_least)
     values = jnp.asarray(values).astype(dtype)
-    per_corner = (faces.shape[0], 3, 3)
-    if values.shape == (num_vertices, 3) and values.shape != per_corner:
+    per_corner = (faces.shape[0], 3, channels)
+    if values.shape == (num_vertices, channels) and values.shape != per_corner:
         return values[faces]
     if values.shape != per_corner:
         raise ValueError(
-            f"`{name}` must have shape (F, 3, 3) = {per_corner} (per corner) or "
-            f"(V, 3) = {(num_vertices, 3)} (per vertex); got {values.shape}."
+            f"`{name}` must have shape (F, 3, {channels}) = {per_corner} (per corner) or "
+            f"(V, {channels}) = {(num_vertices, channels)} (per vertex); got {values.shape}."
         )
     return values
 
