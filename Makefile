@@ -34,8 +34,15 @@ $(VENV)/.test-installed: pyproject.toml | $(PY)
 demo: $(VENV)/.demo-installed
 	$(VENV)/bin/jaxnorm demo
 
+# The renderer's tests run a second time on its pure-JAX rasterizer (the reference and the
+# fallback where the native kernel cannot be built), the first run having used the native one.
+REFERENCE_PATH_TESTS := tests/renderer/test_raster.py tests/renderer/test_render.py \
+	tests/renderer/test_antialias.py tests/renderer/test_camera.py \
+	tests/renderer/test_render_grad.py tests/renderer/test_render_colours.py
+
 test: $(VENV)/.test-installed
 	$(PY) -m pytest $(PYTEST_PARALLEL)
+	JAXNORM_NATIVE=0 $(PY) -m pytest $(PYTEST_PARALLEL) $(REFERENCE_PATH_TESTS)
 
 $(PY313):
 	$(PYTHON313) -m venv $(VENV313)
@@ -59,6 +66,8 @@ PY313_SUBSET := --ignore=tests/experiments \
 test-py313: $(VENV313)/.test-installed
 	$(PY313) -c "import jax, sys; print('Python', sys.version.split()[0], 'jax', jax.__version__)"
 	JAXNORM_TEST_XLA_DEFAULTS=1 $(PY313) -m pytest $(PYTEST_PARALLEL) $(PY313_SUBSET)
+	JAXNORM_NATIVE=0 JAXNORM_TEST_XLA_DEFAULTS=1 $(PY313) -m pytest $(PYTEST_PARALLEL) \
+		$(REFERENCE_PATH_TESTS) $(PY313_SUBSET)
 
 lint: $(VENV)/.test-installed
 	$(VENV)/bin/ruff check .

@@ -29,8 +29,11 @@ from ._pixel_colours import pixel_colours as pixel_colours
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities
 from ._rasterize import GBuffer as GBuffer
-from ._rasterize import SpanTable as SpanTable
-from ._rasterize import rasterize as rasterize
+from ._rasterizers import AbstractRasterizer as AbstractRasterizer
+from ._rasterizers import NativeRasterizer as NativeRasterizer
+from ._rasterizers import ScanlineRasterizer as ScanlineRasterizer
+from ._rasterizers import native_status as native_status
+from ._rasterizers import rasterize as rasterize
 from ._render import RenderResult as RenderResult
 from ._render import render as render
 from ._render import render_views as render_views
@@ -58,9 +61,12 @@ __all__ = [
     "AbstractSilhouetteRule",
     "CentreTriangle",
     "SilhouetteWalk",
+    "AbstractRasterizer",
+    "NativeRasterizer",
+    "ScanlineRasterizer",
+    "native_status",
     "count_crossings",
     "pixel_colours",
-    "SpanTable",
     "RenderResult",
     "views_mesh",
     "AbstractShadingModel",

@@ -60,7 +60,7 @@ from jaxtyping import Array, Bool, Float, Int
 from .._camera import Camera, clip_to_window
 from .._io import Mesh
 from .._numerics import safe_divide
-from . import _raster
+from . import _native, _raster
 from ._buckets import crossing_bucket, padded_mesh
 from ._flags import raise_flags
 from ._rasterize import (
@@ -69,8 +69,10 @@ from ._rasterize import (
     clip_vertices,
     float_dtype,
     is_traced,
+    known_int,
     without_gradient,
 )
+from ._rasterizers import AbstractRasterizer, check_rasterizer
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
@@ -280,15 +282,19 @@ def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
 
 class SilhouettePairs(eqx.Module):
     """The discrete half of antialiasing (`silhouette_pairs`): which pixel pairs blend, and
-    from which edge, one slot per crossing `(N,)`. No gradient flows through any of it; the
-    blend weight is evaluated from it and the differentiable vertices (`blend_weights`).
+    from which edge, `(N,)` slots: the blending pairs first, in increasing pair order (a
+    pair is `2 p + rows` for its lower-index pixel `p`), then unused slots. Both walks (the
+    pure-JAX one and the native kernel) give this same list, so the blends are added in the
+    same order. No gradient flows through any of it; the blend weight is evaluated from it
+    and the differentiable vertices (`blend_weights`).
 
     - `inner`, `outer`: flat pixel indices of the pair (see the module notes); `usable`:
       the slot blends.
     - `start`, `end`: the edge's vertices; `line`: the row (`rows`) or column centre line it
       crosses there; `inner_index`: the inner pixel's column (row) along the pair's axis;
       `inner_high`: the inner pixel is the pair's higher one.
-    - `count`: the crossings the scene has (above the capacity, some were left out).
+    - `count`: the crossings the scene has (the walk's work list: above a capacity, some
+      were left out); `num_blends`: the slots that blend.
     """
 
     inner: Int[Array, " N"]
@@ -301,6 +307,60 @@ class SilhouettePairs(eqx.Module):
     inner_index: Int[Array, " N"]
     inner_high: Bool[Array, " N"]
     count: Int[Array, ""]
+    num_blends: Int[Array, ""]
+
+
+
+@eqx.filter_jit
+def _resized(pairs: SilhouettePairs, size: int) -> SilhouettePairs:
+    def resized(a):
+        if a.ndim == 0:
+            return a
+        return a[:size] if a.shape[0] >= size else jnp.pad(a, (0, size - a.shape[0]))
+
+    return jax.tree_util.tree_map(resized, pairs)
+
+
+def resized_pairs(pairs: SilhouettePairs, size: int) -> SilhouettePairs:
+    """`pairs` in exactly `size` slots: cut (every blending pair stays when `size >=
+    pairs.num_blends`) or padded with unused ones, so that the blend's program sees the same
+    shapes whichever walk found the pairs. One small program (per pair of sizes)."""
+    if size == pairs.usable.shape[0]:
+        return pairs
+    return _resized(pairs, size)
+
+
+def _pairs_of_slots(
+    pair: Int[Array, " N"],
+    entry: Int[Array, " N"],
+    inner_high: Bool[Array, " N"],
+    num_blends: Int[Array, ""],
+    count: Int[Array, ""],
+    crossings: _EdgeCrossings,
+    height: int,
+    width: int,
+) -> SilhouettePairs:
+    """The `SilhouettePairs` of the blending pairs `pair` (`2 p + rows`, increasing), each
+    blended by edge entry `entry` of `crossings` (see `_EdgeCrossings`), the first
+    `num_blends` slots used: everything else follows from the pair's place in the grid."""
+    usable = jnp.arange(pair.shape[0], dtype=jnp.int32) < num_blends
+    pair = jnp.where(usable, pair, 0)
+    rows = pair % 2 == 1
+    low_pixel = pair // 2
+    row, column = low_pixel // width, low_pixel % width
+    line = jnp.where(rows, row, column)
+    low = jnp.where(rows, column, row)
+    inner_index = low + inner_high.astype(jnp.int32)
+    outer_index = low + 1 - inner_high.astype(jnp.int32)
+
+    def flat(index):
+        return jnp.where(rows, line * width + index, index * width + line)
+
+    edge = jnp.where(usable, entry, 0) % crossings.start.shape[0]
+    return SilhouettePairs(
+        flat(inner_index), flat(outer_index), usable, crossings.start[edge],
+        crossings.end[edge], line, rows, inner_index, inner_high, count, num_blends,
+    )
 
 
 def _edge_frame(a: Int[Array, " N"], b: Int[Array, " N"], rows: Bool[Array, " N"],
@@ -346,7 +406,8 @@ def _walk_pairs(
     height, width = triangle.shape
     dtype = window.x.dtype
     crossings = _edge_crossings(mesh, window, height, width)
-    edge, local, valid, total = _raster.enumerate_sparse_segments(crossings.count, capacity)
+    entry, local, valid, total = _raster.enumerate_sparse_segments(crossings.count, capacity)
+    edge = entry
     line = crossings.first[edge] + local
     blends = crossings.blends[edge]
     num_edges = 3 * mesh.num_faces
@@ -391,10 +452,34 @@ def _walk_pairs(
         num_keys=2,
     )
     first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
-    keep = jnp.zeros(capacity, bool).at[order].set(first)
-    return SilhouettePairs(
-        inner, outer, outline & keep & blends, a, b, line, rows, inner_index, inner_high,
-        total.astype(jnp.int32),
+    # The pairs whose kept (nearest) edge blends, in pair order: compacted to the front.
+    blending = first & (order_pair < 2 * height * width) & blends[order]
+    slot = jnp.where(blending, _raster.running_sum(blending.astype(jnp.int32)) - 1, capacity)
+    chosen = jnp.zeros(capacity, jnp.int32).at[slot].set(order, mode="drop")
+    return _pairs_of_slots(
+        pair[chosen], entry[chosen], inner_high[chosen], jnp.sum(blending).astype(jnp.int32),
+        total.astype(jnp.int32), crossings, height, width,
+    )
+
+
+def _native_walk_pairs(
+    triangle: Int[Array, "H W"], depth: Float[Array, "H W"], mesh: Mesh, window: _WindowVertices
+) -> SilhouettePairs:
+    """`_walk_pairs` by the native kernel: the same pairs, from the same edge entries (the
+    silhouette test and each edge's lines, O(faces), stay here), without a work list: its
+    outputs have one slot per pixel pair, `2 H W`."""
+    height, width = triangle.shape
+    crossings = _edge_crossings(mesh, window, height, width)
+    coordinates = jax.lax.stop_gradient(jnp.stack([window.x, window.y, window.depth]))
+    pair, entry, inner_high, counts = _native.silhouette_pairs(
+        coordinates,
+        jnp.stack([crossings.start, crossings.end, crossings.own]),
+        jnp.stack([crossings.first, crossings.count]),
+        triangle,
+        depth,
+    )
+    return _pairs_of_slots(
+        pair, entry, inner_high > 0, counts[0], counts[1], crossings, height, width
     )
 
 
@@ -405,15 +490,19 @@ def silhouette_pairs(
     clip: Float[Array, "4 V"],
     capacity: int | None,
     rule: AbstractSilhouetteRule,
+    native: bool = False,
 ) -> SilhouettePairs | None:
     """The discrete half of `antialias` for `rule`, from the G-buffer's visible triangle and
     depth and the clip positions the rasterizer used (`mesh` as it saw it, padded); to be
     traced into a discrete program (its inputs' gradients stopped). `None` for a rule that
-    finds its pairs and weights in one pass (`CentreTriangle`)."""
+    finds its pairs and weights in one pass (`CentreTriangle`). `native`: walk with the
+    native kernel (no `capacity`) rather than the pure-JAX work list."""
     height, width = triangle.shape
     if isinstance(rule, CentreTriangle) or height * width < 2 or mesh.num_faces == 0:
         return None
     window = _window_vertices(clip, width, height)
+    if native:
+        return _native_walk_pairs(triangle, depth, mesh, window)
     return _walk_pairs(triangle, depth, mesh, window, walk_capacity(capacity, height, width))
 
 
@@ -550,6 +639,7 @@ def antialias(
     *,
     capacity: int | None = None,
     rule: AbstractSilhouetteRule | None = None,
+    rasterizer: AbstractRasterizer | None = None,
 ) -> Float[Array, "C H W"]:
     """Analytic silhouette antialiasing of a rendered image (after Laine et al. 2020,
     sec. 3.4), the blend of each pixel pair taken from the silhouette edge that crosses it.
@@ -571,11 +661,15 @@ def antialias(
     - `mesh`, `camera`: those given to `rasterize`; the mesh gives the edge topology
       (`Mesh.opposite`, built when the Mesh is made from concrete faces), the camera the image
       size; the vertex positions come from `gbuffer.clip`.
-    - `capacity`: static number of silhouette crossings to examine (`Capacities
-      .antialias_pairs`, sized by `jaxnorm.capacities`); `None`: counted now when `mesh`
-      and `camera` are concrete, else four per pixel. Ignored by `CentreTriangle`.
+    - `capacity`: static number of silhouette crossings the pure-JAX walk examines
+      (`Capacities.antialias_pairs`, sized by `jaxnorm.capacities`); `None`: counted now
+      when `mesh` and `camera` are concrete, else four per pixel. Ignored by
+      `CentreTriangle` and by the native walk, which has no work list.
     - `rule`: `jaxnorm.renderer.SilhouetteWalk()` (default) or
       `jaxnorm.renderer.CentreTriangle()` (nvdiffrast's rule).
+    - `rasterizer`: who walks the silhouette edges: `NativeRasterizer()` (a C++ kernel, no
+      capacity) or `ScanlineRasterizer()` (pure JAX, with `capacity`); default as for
+      `rasterize`. Both find the same pairs.
 
     **Returns:**
 
@@ -621,7 +715,8 @@ def antialias(
         )
     if capacity is not None and int(capacity) < 1:
         raise ValueError(f"`capacity` must be positive or None; got {capacity}.")
-    if not rule.needs_capacity():
+    native = not check_rasterizer(rasterizer).uses_work_lists
+    if native or not rule.needs_capacity():
         capacity = None
     elif capacity is None and not is_traced((mesh, camera)):
         with jax.ensure_compile_time_eval():
@@ -632,9 +727,13 @@ def antialias(
     stopped = without_gradient(
         (gbuffer.triangle, gbuffer.depth, padded, gbuffer.clip.astype(colour.dtype))
     )
-    pairs = _silhouette_pairs(*stopped, capacity, rule)
+    pairs = _silhouette_pairs(*stopped, capacity, rule, native)
+    num_blends = None if pairs is None else known_int(pairs.num_blends)
+    if num_blends is not None:
+        # The blend over the pairs found (a coarse bucket of their number), not every slot.
+        pairs = resized_pairs(pairs, crossing_bucket(num_blends))
     out, count = _antialias(colour, gbuffer, padded, pairs)
-    if not rule.needs_capacity():
+    if native or not rule.needs_capacity():
         return out
     available = walk_capacity(capacity, *expected)
     if isinstance(count, jax.core.Tracer):  # inside jit: the check is staged

@@ -3,17 +3,17 @@
 A scanline Phong renderer fills a span between two end normals `na`, `nb`, found on the
 triangle's edges at the row centre and normalized exactly; the pixel at span parameter `t`
 gets `method(na, nb, t)`. Here visibility is already resolved (`rasterize`), so a method is
-evaluated once per pixel of the G-buffer, from the pixel's span (its slot in the span table)
-and its `t`:
+evaluated once per pixel of the G-buffer, from the pixel's span ends (`GBuffer.normal_left`,
+`normal_right`, recomputed per pixel by the rasterizer) and its `t`:
 
 - pointwise methods (eqs. 6, 7, 10-12, lerp + normalize) evaluate `method(na, nb, t)` at the
   pixel: the value a scanline loop would compute there, without visiting hidden pixels;
 - recurrent methods (eq. 13, `SphericalRecurrence`) are incremental: the normal at pixel `k`
   of a span comes from `k` recurrence steps started at the span's first covered pixel, with
   the rounding drift that accumulates along the way. To stay faithful the stage runs the
-  recurrence (`method.along_span`, `capacities.span_length` steps) on every span, exactly as
-  a scanline renderer steps it, and each visible pixel takes step `local` of its own span.
-  Its cost is spans x longest span, not pixels.
+  recurrence (`method.along_span`, `GBuffer.span_length` steps) from each visible pixel's
+  span start with its span's step (`t_first`, `t_step`), exactly as a scanline renderer
+  steps that span, and takes step `local`. Its cost is pixels x `span_length`.
 
 The method is a per-span choice: a tuple of methods with a per-triangle index, or one method
 with a `fallback` used on the spans whose end normals leave the method's fitted domain.
@@ -28,7 +28,7 @@ from jaxtyping import Array, Float, Int
 from .._methods.api import check_interpolator
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
-from .._numerics import normalize_exact, safe_divide
+from .._numerics import normalize_exact
 from . import _raster
 from ._rasterize import GBuffer, is_traced
 
@@ -122,48 +122,42 @@ def span_method_normals(
     triangle_method: Int[Array, " F"] | None,
 ) -> Float[Array, "3 H W"]:
     """`pixel_normals` for resolved methods (see `resolve_methods`), traceable."""
-    spans = gbuffer.spans
     height, width = gbuffer.triangle.shape
     dtype = gbuffer.t.dtype
-    na_span = normalize_exact(spans.normal_left.astype(dtype))  # (3, S)
-    nb_span = normalize_exact(spans.normal_right.astype(dtype))
+    na = normalize_exact(gbuffer.normal_left.reshape(3, -1).astype(dtype))  # (3, H W)
+    nb = normalize_exact(gbuffer.normal_right.reshape(3, -1).astype(dtype))
+    face = jnp.maximum(gbuffer.triangle.reshape(-1), 0)
     if len(methods) == 1:
         choice = None
     elif triangle_method is not None:
-        choice = triangle_method[spans.face]
+        choice = triangle_method[face]
     else:  # single method plus a fallback outside its domain
-        choice = methods[0].out_of_domain(na_span, nb_span).astype(jnp.int32)
+        choice = methods[0].out_of_domain(na, nb).astype(jnp.int32)
 
     covered = gbuffer.triangle.reshape(-1) >= 0
-    span = jnp.maximum(gbuffer.span.reshape(-1), 0)
     t = gbuffer.t.reshape(-1)
-    pointwise = not all(m.recurrent for m in methods)
-    if pointwise:
-        ends = _raster.gather(jnp.concatenate([na_span, nb_span]), span)  # (6, H W)
-        na, nb = jnp.split(ends, 2)
     normal = None
     for index, method in enumerate(methods):
         if method.recurrent:
-            candidate = _recurrent(method, gbuffer, na_span, nb_span, span)
+            candidate = _recurrent(method, gbuffer, na, nb)
         else:
             candidate = method(na, nb, t)
         if normal is None:
             normal = candidate
         else:
-            normal = jnp.where((choice[span] == index)[None], candidate, normal)
+            normal = jnp.where((choice == index)[None], candidate, normal)
     normal = jnp.where(covered[None], normal.astype(dtype), 0)
     return normal.reshape(3, height, width)
 
 
-def _recurrent(method, gbuffer: GBuffer, na_span, nb_span, span) -> Float[Array, "3 N"]:
-    """A recurrent method's faithful scanline loop on every span, read at each pixel's step."""
-    spans = gbuffer.spans
+def _recurrent(method, gbuffer: GBuffer, na, nb) -> Float[Array, "3 N"]:
+    """A recurrent method's faithful scanline loop, run from each pixel's span start with its
+    span's step, read at the pixel's own step `local` (the value the scanline loop over the
+    pixel's span computes there)."""
     length = gbuffer.span_length
-    dtype = na_span.dtype
-    first_x = spans.column_start.astype(dtype) + 0.5
-    t0 = safe_divide(first_x - spans.x_left, spans.width)
-    dt = safe_divide(jnp.ones_like(spans.width), spans.width)
-    along = method.along_span(na_span, nb_span, t0, dt, length)  # (3, L, S)
+    t0 = gbuffer.t_first.reshape(-1)
+    dt = gbuffer.t_step.reshape(-1)
+    along = method.along_span(na, nb, t0, dt, length)  # (3, L, N)
     local = jnp.clip(gbuffer.local.reshape(-1), 0, length - 1)
     flat = along.reshape(3, -1)
-    return _raster.gather(flat, local * na_span.shape[1] + span)
+    return _raster.gather(flat, local * na.shape[1] + jnp.arange(na.shape[1]))

@@ -354,6 +354,19 @@ def span_ends(edges: Float[Array, "4C Q"], half: Int[Array, " S"], row: Int[Arra
     return jnp.stack(edge_point(corner[0], corner[1], y) + edge_point(corner[2], corner[3], y))
 
 
+def covered_columns(
+    x_left: Float[Array, " S"], x_right: Float[Array, " S"], width: int
+) -> tuple[Int[Array, " S"], Int[Array, " S"]]:
+    """`(first, end)`: the columns `first <= j < end` of a span from window `x_left` to
+    `x_right` whose centres `x = j + 0.5` satisfy `x_left <= x < x_right` (the top-left rule),
+    clipped to the image `[0, width)`. The one home of the rule, for the span enumeration and
+    for a visible pixel's own span."""
+    limit = width + 1.0
+    first = jnp.ceil(jnp.clip(x_left, -1.0, limit) - 0.5).astype(jnp.int32)
+    last = jnp.ceil(jnp.clip(x_right, -1.0, limit) - 0.5).astype(jnp.int32)  # exclusive
+    return jnp.maximum(first, 0), jnp.minimum(last, width)
+
+
 def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Array]:
     """Enumerate the (primitive, row) spans into `capacity` slots.
 
@@ -365,13 +378,7 @@ def make_spans(prims: Primitives, capacity: int, width: int) -> tuple[Spans, Arr
     row = prims.row_start[owner] + local
     ends = span_ends(prims.edges, owner, row)
     channels = ends.shape[0] // 2
-    x_left, x_right = ends[X], ends[channels + X]
-    # Columns whose centre x = j + 0.5 satisfies x_left <= x < x_right.
-    limit = width + 1.0
-    first = jnp.ceil(jnp.clip(x_left, -1.0, limit) - 0.5).astype(jnp.int32)
-    last = jnp.ceil(jnp.clip(x_right, -1.0, limit) - 0.5).astype(jnp.int32)  # exclusive
-    column_start = jnp.maximum(first, 0)
-    column_end = jnp.minimum(last, width)
+    column_start, column_end = covered_columns(ends[X], ends[channels + X], width)
     num_columns = jnp.where(valid, jnp.maximum(column_end - column_start, 0), 0)
     spans = Spans(owner // 2, owner, row, ends, column_start, num_columns, valid)
     return spans, total

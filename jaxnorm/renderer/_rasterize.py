@@ -1,11 +1,13 @@
 """The rasterization stage: a per-pixel G-buffer resolved by the z-buffer before any shading.
 
-`rasterize` walks the scene as a scanline rasterizer does (near-plane clipping, triangle
-setup, one span per (triangle, row), one fragment per covered pixel of a span; see
-`jaxnorm.renderer._raster`), computes each fragment's depth only, resolves visibility with
-the z-buffer, and then gathers per **visible pixel** what the later stages need: the
-triangle, the span and the pixel's span parameter `t`, the depth and the world position.
-Normals and colours are computed afterwards, once per pixel (`pixel_normals`, `shade`).
+The scanline rasterizer's model (near-plane clipping, triangle setup, one span per (triangle,
+row), one fragment per covered pixel of a span; see `jaxnorm.renderer._raster`) in two halves:
+the discrete one decides which triangle half each pixel shows (`Visibility`: the pure-JAX
+program `visibility_of` here, or the native kernel; `jaxnorm.renderer._rasterizers` chooses
+and composes them into `rasterize`), and the continuous one (`visible_surface`) computes per
+**visible pixel**, in closed form from that half and the pixel's row, what the later stages
+need: the span's ends, the pixel's span parameter `t`, depth and world position. Normals and
+colours are computed afterwards, once per pixel (`pixel_normals`, `shade`).
 """
 
 from typing import Literal, NamedTuple
@@ -20,7 +22,7 @@ from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
-from ._buckets import padded_mesh, round_up, span_bucket
+from ._buckets import round_up, span_bucket
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -68,68 +70,54 @@ def checked_capacities(capacities) -> Capacities:
     return caps
 
 
-class SpanTable(eqx.Module):
-    """The spans of a scene, one slot per (primitive, row), component-first.
-
-    - `face`: `(S,)` mesh face of the span.
-    - `row`: `(S,)` pixel row.
-    - `column_start`, `num_columns`: first covered column and covered pixels.
-    - `x_left`, `width`: window `x` of the left end at the row centre and `x_right - x_left`.
-    - `normal_left`, `normal_right`: `(3, S)` the end normals, interpolated along the edges
-      in screen space (not yet normalized; the normal stage normalizes them exactly).
-    - `valid`: `(S,)` the slot holds a real span.
-    """
-
-    face: Int[Array, " S"]
-    row: Int[Array, " S"]
-    column_start: Int[Array, " S"]
-    num_columns: Int[Array, " S"]
-    x_left: Float[Array, " S"]
-    width: Float[Array, " S"]
-    normal_left: Float[Array, "3 S"]
-    normal_right: Float[Array, "3 S"]
-    valid: Bool[Array, " S"]
-
-
 class GBuffer(eqx.Module):
-    """What `rasterize` returns: the visible surface at every pixel, plus the span table.
+    """What `rasterize` returns: the visible surface at every pixel.
 
-    Per-pixel arrays have shape `(H, W)` (vectors `(3, H, W)`, channels first); row 0 is the
-    top of the image.
+    Every array is per pixel, `(H, W)` (vectors `(3, H, W)`, channels first); row 0 is the
+    top of the image. A pixel's *span* is the scanline span of its visible triangle on the
+    pixel's row (the triangle's intersection with the row centre line, from its left edge
+    to its right edge), the unit over which the paper's methods interpolate normals.
 
     - `triangle`: mesh face visible at the pixel, -1 where nothing covers it.
     - `depth`: window depth in `[0, 1]` of the visible fragment; 1 (the cleared depth buffer)
       where uncovered.
-    - `span`: slot in `spans` of the visible fragment's span (its triangle and row), -1 where
-      uncovered.
     - `t`: the span parameter `(x - x_left) / (x_right - x_left)` at the pixel centre, 0 where
       uncovered.
     - `local`: the pixel's number along its span (0 at the span's first covered pixel), the
       step count of a recurrent method (eq. 13); 0 where uncovered.
+    - `t_first`, `t_step`: the span parameter at the span's first covered pixel and its step
+      from one pixel to the next, `1 / (x_right - x_left)` (where a recurrent method starts
+      and how it advances); 0 where uncovered.
     - `position`: `(3, H, W)` world position (screen-space linear, as the span's ends and
       `t` give it), 0 where uncovered.
+    - `normal_left`, `normal_right`: `(3, H, W)` the span's end normals, interpolated along
+      the triangle's edges in screen space and not yet normalized (the normal stage
+      normalizes them exactly); 0 where uncovered.
     - `clip`: `(4, V)` clip coordinates `x, y, z, w` of the mesh's vertices, the positions
       the rasterizer projected (as nvdiffrast passes `antialias` the clip-space positions
       `rasterize` used). `V` is the vertex count the rasterizer saw: the mesh's own vertices
       first, then the padding of its size bucket.
-    - `spans`: the `SpanTable`.
     - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: what the scene needed
       (int32 scalars): spans, fragments before the depth test, the longest span in pixels,
       and triangles crossing the near plane.
-    - `span_length`: static, `capacities.span_length` (the steps of a recurrent method's loop).
+    - `span_length`: static, the steps of a recurrent method's loop (at least the longest
+      span).
 
-    Gradients flow to `depth`, `t`, `position` and `clip` (and to the span table) from vertex
-    positions and the camera; the discrete choices (coverage, the winning fragment) have none.
+    Gradients flow to `depth`, `t`, `t_first`, `t_step`, `position`, the end normals and
+    `clip` from vertex positions, normals and the camera; the discrete choices (coverage, the
+    winning fragment, `local`) have none.
     """
 
     triangle: Int[Array, "H W"]
     depth: Float[Array, "H W"]
-    span: Int[Array, "H W"]
     t: Float[Array, "H W"]
     local: Int[Array, "H W"]
+    t_first: Float[Array, "H W"]
+    t_step: Float[Array, "H W"]
     position: Float[Array, "3 H W"]
+    normal_left: Float[Array, "3 H W"]
+    normal_right: Float[Array, "3 H W"]
     clip: Float[Array, "4 V"]
-    spans: SpanTable
     num_spans: Int[Array, ""]
     num_fragments: Int[Array, ""]
     longest_span: Int[Array, ""]
@@ -155,6 +143,16 @@ def float_dtype(*trees):
 def is_traced(tree) -> bool:
     """Any leaf of `tree` is a JAX tracer (we are inside jit/vmap/grad of it)."""
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
+
+
+def known_int(value) -> int | None:
+    """The Python int of a scalar whose value is known here, or `None`: known outside `jit`
+    and `vmap`, also under an un-jitted `jax.grad` for a value without gradient (the count of
+    a discrete program's output, whose inputs' gradients were stopped)."""
+    try:
+        return int(value)
+    except (jax.errors.ConcretizationTypeError, jax.errors.TracerIntegerConversionError):
+        return None
 
 
 def check_scene(
@@ -322,52 +320,6 @@ def flatten_cameras(camera: Camera) -> Camera:
     return jax.tree_util.tree_map(lambda v: v.reshape((-1,) + v.shape[len(batch) :]), camera)
 
 
-def rasterize(
-    mesh: Mesh, camera: Camera, capacities: Capacities, *, cull: Cull = "none"
-) -> GBuffer:
-    """Rasterize `mesh` seen by `camera` into a G-buffer, visibility resolved by the z-buffer.
-
-    Work follows spans and fragments (covered pixels before the depth test): each fragment
-    gets only its depth; after the depth test (`glDepthFunc(GL_LESS)` in submission order:
-    the nearest depth wins, ties go to the lower face index), everything else is gathered
-    once per pixel. Two compiled programs: the discrete half (`resolve_visibility`: spans,
-    fragments, the depth test; no gradient) and the continuous half (`visible_surface`:
-    depth, `t` and positions of the visible pixels from the differentiable geometry), so
-    that `jax.grad` runs the first as the forward compiled it and linearizes the second.
-
-    **Arguments:**
-
-    - `mesh`: a `jaxnorm.Mesh`.
-    - `camera`: a `jaxnorm.Camera` (image size, OpenGL-style projection).
-    - `capacities`: static work-list sizes, from `jaxnorm.capacities(mesh, camera)`. The
-      counts the scene needed come back in the G-buffer: compare them to the capacities
-      (`render` does, with a clear error) because slots beyond a capacity do not exist.
-    - `cull`: `"none"` (OpenGL's default), `"back"` or `"front"` (counter-clockwise front).
-
-    **Returns:**
-
-    A `GBuffer`. Conventions: pixel `(i, j)` has its centre at window `(j + 0.5, i + 0.5)`;
-    a centre on an edge follows the top-left rule; attributes are linear in screen space
-    (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
-    `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
-    non-finite triangles cover nothing. The compiled program sees the mesh padded to
-    coarse face and vertex counts (powers of four from 2048; zero-area faces after the real
-    ones, which change nothing in the result), so that meshes of similar sizes share it.
-
-    **Example:**
-
-    ```python
-    mesh = jaxnorm.load_mesh("icosphere:3")
-    camera = jaxnorm.Camera([0, 0, 3], [0, 0, 0], width=64, height=64)
-    gbuffer = jaxnorm.rasterize(mesh, camera, jaxnorm.capacities(mesh, camera))
-    ```
-    """
-    check_scene(mesh, camera)
-    check_cull(cull)
-    # Padded to its size bucket: meshes of similar sizes share the compiled program.
-    return rasterize_unchecked(padded_mesh(mesh), camera, checked_capacities(capacities), cull)
-
-
 def _depth_rows(left: list[Array], right: list[Array]) -> list[Array]:
     """`[x_left, width, z_left, z_right]` of spans whose ends have channels `left`, `right`:
     what a fragment's or a pixel's `t` and depth are computed from (`_span_point`)."""
@@ -387,65 +339,18 @@ def _span_point(column: Int[Array, " N"], rows: list[Array], valid: Bool[Array, 
     return t, z_left + t * (z_right - z_left)
 
 
-def _table(ends, face, row, column_start, num_columns, valid):
-    """`(table, left, right)`: the `SpanTable` of spans with end data `ends` (`(2 C, S)`, as
-    `_raster.Spans.ends`) and the given integer columns, and the ends' channel lists."""
-    ends = _raster.unstack(ends)
-    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
-    x_left, width, _, _ = _depth_rows(left, right)
-    table = SpanTable(
-        face=face,
-        row=row,
-        column_start=column_start,
-        num_columns=num_columns,
-        x_left=x_left,
-        width=width,
-        normal_left=jnp.stack(left[NORMAL]),
-        normal_right=jnp.stack(right[NORMAL]),
-        valid=valid,
-    )
-    return table, left, right
-
-
-def span_table(prims: _raster.Primitives, face: Int[Array, " P"], capacity: int, width: int):
-    """The spans of `prims` (primitive `p` of mesh face `face[p]`) in `capacity` slots.
-
-    Returns `(spans, num_spans, table, depth_rows, position_rows)`: the `_raster.Spans`, the
-    spans the scene needs, the `SpanTable`, and what a pixel of a span reads for its depth
-    (`(4, S)`: `x_left`, width, `z_left`, `z_right`) and position (`(6, S)`: left then right
-    end), each materialized."""
-    spans, num_spans = _raster.make_spans(prims, capacity, width)
-    table, left, right = _table(
-        spans.ends, face[spans.primitive], spans.row, spans.column_start, spans.num_columns,
-        spans.valid,
-    )
-    # What a fragment needs for its depth, and what a visible pixel needs, each gathered
-    # row by row from one span table.
-    depth_rows = jnp.stack(_depth_rows(left, right))
-    position_rows = jnp.stack(left[POSITION] + right[POSITION])
-    # Materialize the span tables: otherwise XLA fuses the span computation into each
-    # gather and redoes it per fragment.
-    depth_rows, position_rows, spans, table = _raster.materialize(
-        (depth_rows, position_rows, spans, table)
-    )
-    return spans, num_spans, table, depth_rows, position_rows
-
-
 class Visibility(eqx.Module):
-    """The discrete half of rasterization: which span and pixel of it each pixel shows.
+    """The discrete half of rasterization: which triangle half each pixel shows.
 
-    What the z-buffer decided and the work lists' integer bookkeeping, computed from the
-    geometry without gradients (`resolve_visibility`). The continuous half,
-    `visible_surface`, re-evaluates depth, span parameter and position from these indices
-    and the differentiable geometry. A gradient therefore never linearizes the enumeration
-    of spans and fragments or the depth test: its program is the continuous half only, and
-    the discrete half is the forward's own compiled program, run again.
+    What the z-buffer decided, computed from the geometry without gradients (by the pure-JAX
+    scanline program, `visibility_of`, or the native kernel). The continuous half,
+    `visible_surface`, re-evaluates the pixel's span, depth, span parameter and position from
+    these indices and the differentiable geometry, in closed form per pixel. A gradient
+    therefore never linearizes the discrete work: its program is the continuous half only,
+    and the discrete half is the forward's own compiled program, run again.
 
-    - `span_half`: `(S,)` the triangle half (`2 p + h` of primitive `p`, see
-      `_raster.Primitives`) of each span slot; `span_row`, `column_start`, `num_columns`,
-      `span_valid`: `(S,)` as in `SpanTable`.
-    - `pixel_span`: `(H W,)` span slot of the visible fragment, -1 where uncovered;
-      `pixel_local`: its pixel number along the span (0 where uncovered).
+    - `half`: `(H W,)` the triangle half (`2 p + h` of primitive `p`, see
+      `_raster.Primitives`) of the visible fragment, -1 where uncovered.
     - `triangle`: `(H, W)` mesh face of the visible fragment, -1 where uncovered.
     - `depth`: `(H, W)` window depth of the visible fragment (1 where uncovered), no
       gradient: for the discrete work of later stages (the silhouettes' depth tests).
@@ -454,13 +359,7 @@ class Visibility(eqx.Module):
     - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: as in `GBuffer`.
     """
 
-    span_half: Int[Array, " S"]
-    span_row: Int[Array, " S"]
-    column_start: Int[Array, " S"]
-    num_columns: Int[Array, " S"]
-    span_valid: Bool[Array, " S"]
-    pixel_span: Int[Array, " HW"]
-    pixel_local: Int[Array, " HW"]
+    half: Int[Array, " HW"]
     triangle: Int[Array, "H W"]
     depth: Float[Array, "H W"]
     clip: Float[Array, "4 V"]
@@ -484,8 +383,9 @@ def without_gradient(tree):
 
 
 def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Visibility:
-    """The body of `resolve_visibility`, to be traced into a discrete program (its inputs'
-    gradients stopped)."""
+    """The pure-JAX scanline program's visibility (the reference discrete pass): triangle
+    setup, spans and fragments enumerated into `caps`' work lists, each fragment's depth,
+    and the z-buffer; to be traced into a discrete program (its inputs' gradients stopped)."""
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
     prims, face, num_crossing, vertex_clip = setup(
@@ -508,19 +408,13 @@ def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Vi
     winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
     # Materialized: the per-pixel gathers below would otherwise make XLA recompute each
     # fragment's chain of gathers at every pixel.
-    owner, depth, local, winner = _raster.materialize((owner, depth, fragments.local, winner))
+    owner, depth, winner = _raster.materialize((owner, depth, winner))
     covered = winner < caps.fragments
     index = jnp.minimum(winner, caps.fragments - 1)
-    span = owner[index]
+    half = jnp.where(covered, spans.half[owner[index]], -1)
     return Visibility(
-        span_half=spans.half,
-        span_row=spans.row,
-        column_start=spans.column_start,
-        num_columns=spans.num_columns,
-        span_valid=spans.valid,
-        pixel_span=jnp.where(covered, span, -1),
-        pixel_local=jnp.where(covered, local[index], 0),
-        triangle=jnp.where(covered, face[spans.primitive[span]], -1).reshape(height, width),
+        half=half,
+        triangle=jnp.where(covered, face[half // 2], -1).reshape(height, width),
         depth=jnp.where(covered, depth[index], 1).reshape(height, width),
         clip=vertex_clip,
         num_spans=num_spans,
@@ -530,64 +424,66 @@ def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Vi
     )
 
 
-def resolve_visibility(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Visibility:
-    """The discrete half of `rasterize` (checked arguments, `mesh` padded): triangle setup,
-    spans, fragments (depth only) and the z-buffer, without gradients (see `Visibility`).
-
-    One jitted program; its inputs' gradients are stopped first, so that `jax.grad` reuses
-    the forward's compiled program."""
-    return _resolve_visibility(without_gradient(mesh), without_gradient(camera), caps, cull)
-
-
-_resolve_visibility = eqx.filter_jit(visibility_of)
-
-
 @eqx.filter_jit
 def visible_surface(
     mesh: Mesh, camera: Camera, visibility: Visibility, caps: Capacities, cull: str
 ) -> GBuffer:
-    """The continuous half of `rasterize`: the G-buffer of the pixels `visibility` resolved,
-    depth, span parameter `t`, position and the span table's ends evaluated from the
-    (differentiable) geometry, by the same operations the discrete half used for depth, so
-    the two agree to the bit."""
+    """The continuous half of `rasterize`: the G-buffer of the pixels `visibility` resolved.
+
+    Per pixel, in closed form from its triangle half and row (as nvdiffrast and diffren
+    recompute barycentrics from the triangle id): the span's ends on the pixel's row
+    (`_raster.span_ends`), its first covered column, and the pixel's `t`, depth and position,
+    from the (differentiable) geometry. The depth uses the operations the discrete half used
+    per fragment (`_span_point`), so the two agree to the bit. No work per span slot or per
+    fragment: per face, triangle setup only."""
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
-    prims, face, _, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
-    table, left, right = _table(
-        _raster.span_ends(prims.edges, visibility.span_half, visibility.span_row),
-        face[visibility.span_half // 2], visibility.span_row, visibility.column_start,
-        visibility.num_columns, visibility.span_valid,
-    )
-    # What a visible pixel reads, gathered from one materialized table (else XLA fuses the
-    # span computation into the gathers and redoes it per pixel).
-    rows = jnp.stack(_depth_rows(left, right) + left[POSITION] + right[POSITION])
-    rows, table = _raster.materialize((rows, table))
-
-    # Everything below is per pixel.
-    span = visibility.pixel_span
-    covered = span >= 0
-    gathered = _raster.unstack(_raster.gather(rows, span))
-    column = jnp.arange(width * height, dtype=jnp.int32) % width
-    pixel_t, pixel_depth = _span_point(column, gathered[:4], covered)
+    prims, _, _, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
+    half = visibility.half
+    covered = half >= 0
+    pixel = jnp.arange(width * height, dtype=jnp.int32)
+    row, column = pixel // width, pixel % width
+    ends = _raster.unstack(_raster.span_ends(prims.edges, jnp.maximum(half, 0), row))
+    left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
+    rows = _depth_rows(left, right)
+    pixel_t, pixel_depth = _span_point(column, rows, covered)
     pixel_depth = jnp.where(covered, pixel_depth, 1)
-    ends = gathered[4:]
+    x_left, span_width = rows[0], rows[1]
+    column_start, _ = _raster.covered_columns(x_left, right[_raster.X], width)
+    local = jnp.where(covered, column - column_start, 0)
+    first_x = column_start.astype(dtype) + 0.5
+    t_first = jnp.where(covered, safe_divide(first_x - x_left, span_width), 0)
+    t_step = jnp.where(covered, safe_divide(jnp.ones_like(span_width), span_width), 0)
+
+    def per_pixel(a, b=None):
+        return jnp.where(covered, a if b is None else a + pixel_t * (b - a), 0)
+
     # Channel by channel: the backward pass of `pixel_t[None] * (3, H W)` would be a reduction
     # over the channel axis, slow on XLA's CPU backend.
-    position = jnp.stack(
-        [jnp.where(covered, a + pixel_t * (b - a), 0) for a, b in zip(ends[:3], ends[3:])]
-    )
+    position = jnp.stack([per_pixel(a, b) for a, b in zip(left[POSITION], right[POSITION])])
+    normal_left = jnp.stack([per_pixel(a) for a in left[NORMAL]])
+    normal_right = jnp.stack([per_pixel(b) for b in right[NORMAL]])
     # The G-buffer is read many times by later stages (neighbour pairs, gathers); materialize
     # it so that XLA does not recompute the per-pixel gather chains for every reader.
-    pixel_depth, pixel_t, position = _raster.materialize((pixel_depth, pixel_t, position))
+    buffers = _raster.materialize(
+        (pixel_depth, pixel_t, t_first, t_step, position, normal_left, normal_right)
+    )
+    pixel_depth, pixel_t, t_first, t_step, position, normal_left, normal_right = buffers
+
+    def image(a):
+        return a.reshape(a.shape[:-1] + (height, width))
+
     return GBuffer(
         triangle=visibility.triangle,
-        depth=pixel_depth.reshape(height, width),
-        span=span.reshape(height, width),
-        t=pixel_t.reshape(height, width),
-        local=visibility.pixel_local.reshape(height, width),
-        position=position.reshape(3, height, width),
+        depth=image(pixel_depth),
+        t=image(pixel_t),
+        local=image(local),
+        t_first=image(t_first),
+        t_step=image(t_step),
+        position=image(position),
+        normal_left=image(normal_left),
+        normal_right=image(normal_right),
         clip=vertex_clip,
-        spans=table,
         num_spans=visibility.num_spans,
         num_fragments=visibility.num_fragments,
         longest_span=visibility.longest_span,
@@ -596,36 +492,23 @@ def visible_surface(
     )
 
 
-def rasterize_unchecked(
-    mesh: Mesh, camera: Camera, caps: Capacities, cull: str
-) -> GBuffer:
-    """`rasterize` for checked arguments (`caps` a `Capacities` of Python ints, `mesh`
-    padded): `resolve_visibility`, then `visible_surface`, two compiled programs."""
-    if mesh.num_faces == 0:
-        clip = clip_vertices(mesh, camera, float_dtype(mesh, camera))
-        return _empty_gbuffer(clip, camera.width, camera.height, caps.span_length)
-    visibility = resolve_visibility(mesh, camera, caps, cull)
-    return visible_surface(mesh, camera, visibility, caps, cull)
-
-
-def _empty_gbuffer(clip, width: int, height: int, span_length: int) -> GBuffer:
+def empty_gbuffer(clip, width: int, height: int, span_length: int) -> GBuffer:
+    """The G-buffer of a mesh without faces: nothing covered, every count 0."""
     dtype = clip.dtype
     zero = jnp.zeros((), jnp.int32)
-    empty_int = jnp.zeros(1, jnp.int32)
-    empty = jnp.zeros(1, dtype)
-    table = SpanTable(
-        empty_int, empty_int, empty_int, empty_int, empty, empty,
-        jnp.zeros((3, 1), dtype), jnp.zeros((3, 1), dtype), jnp.zeros(1, bool),
-    )
+    scalar = jnp.zeros((height, width), dtype)
+    vector = jnp.zeros((3, height, width), dtype)
     return GBuffer(
         triangle=jnp.full((height, width), -1, jnp.int32),
         depth=jnp.ones((height, width), dtype),
-        span=jnp.full((height, width), -1, jnp.int32),
-        t=jnp.zeros((height, width), dtype),
+        t=scalar,
         local=jnp.zeros((height, width), jnp.int32),
-        position=jnp.zeros((3, height, width), dtype),
+        t_first=scalar,
+        t_step=scalar,
+        position=vector,
+        normal_left=vector,
+        normal_right=vector,
         clip=clip,
-        spans=table,
         num_spans=zero,
         num_fragments=zero,
         longest_span=zero,

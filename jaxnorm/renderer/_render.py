@@ -1,7 +1,9 @@
 """`jaxnorm.render`: the deferred pipeline composed of the renderer's primitives.
 
-1. `rasterize`: clipping, triangle setup, spans, fragments (depth only), z-buffer, then the
-   G-buffer of the visible triangle, span, span parameter `t`, depth and position;
+1. `rasterize`: the discrete pass (the native kernel or the pure-JAX scanline program:
+   spans, fragments with depth only, the z-buffer) gives each pixel's visible triangle half;
+   the continuous half then computes per pixel, in closed form, its span's ends, `t`, depth
+   and position;
 2. `pixel_normals`: the paper's span method once per visible pixel;
 3. `shade`: Phong or Blinn-Phong once per pixel;
 4. `antialias`: analytic silhouette antialiasing, which also gives gradients through
@@ -35,10 +37,11 @@ from ._antialias import (
     check_rule,
     check_topology,
     count_crossings,
+    resized_pairs,
     silhouette_pairs,
     walk_capacity,
 )
-from ._buckets import padded_mesh, padded_triangle_method
+from ._buckets import crossing_bucket, padded_mesh, padded_triangle_method
 from ._capacities import capacities as automatic_capacities
 from ._flags import with_flag_errors
 from ._pixel_colours import pixel_colours
@@ -52,9 +55,15 @@ from ._rasterize import (
     exact_counts,
     float_dtype,
     is_traced,
-    visibility_of,
+    known_int,
     visible_surface,
     without_gradient,
+)
+from ._rasterizers import (
+    AbstractRasterizer,
+    check_rasterizer,
+    free_capacities,
+    span_length_for,
 )
 from ._shade import AbstractShadingModel, Light, Material, Phong, shade
 
@@ -112,18 +121,19 @@ def _resolve(
     cull: str,
     rule: AbstractSilhouetteRule | None,
     dtype,
+    rasterizer: AbstractRasterizer,
 ) -> tuple[Visibility, SilhouettePairs | None]:
     """The render's discrete program, without gradients (the caller stops its inputs'): the
     z-buffer's visibility and the antialiasing's silhouette pairs, found in the image's
     floating dtype `dtype`, in which `_render` evaluates their blend weights. A gradient of
     `render` runs this forward program again as it is; only `_render`, the continuous rest,
     is linearized."""
-    visibility = visibility_of(mesh, camera, caps, cull)
+    visibility = rasterizer.visibility(mesh, camera, caps, cull)
     if rule is None:
         return visibility, None
     pairs = silhouette_pairs(
         visibility.triangle, visibility.depth, mesh, visibility.clip.astype(dtype),
-        caps.antialias_pairs, rule,
+        caps.antialias_pairs, rule, native=not rasterizer.uses_work_lists,
     )
     return visibility, pairs
 
@@ -142,7 +152,10 @@ def _render(
     antialias: AbstractSilhouetteRule | None,
     visibility: Visibility,
     pairs: SilhouettePairs | None,
-) -> tuple[RenderResult, Bool[Array, " 2"]]:
+) -> RenderResult:
+    """The render's continuous program (see `_resolve`): the same program whichever
+    rasterizer resolved `visibility` and `pairs` (`caps` holds only what it reads:
+    `near_clipping` and `span_length`)."""
     dtype = float_dtype(mesh, camera, lights, material)
     gbuffer = visible_surface(mesh, camera, visibility, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
@@ -163,19 +176,7 @@ def _render(
         colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs)
     else:
         num_pairs = jnp.zeros((), jnp.int32)
-
-    # What went wrong, as flags returned with the result: `render` raises outside the compiled
-    # program (a check inside it would be a host callback, which keeps the program out of
-    # JAX's persistent compilation cache).
-    overflow = (gbuffer.num_spans > caps.spans) | (gbuffer.num_fragments > caps.fragments)
-    if any(m.recurrent for m in methods):
-        overflow = overflow | (gbuffer.longest_span > caps.span_length)
-    if antialias is not None and antialias.needs_capacity():
-        pairs = walk_capacity(caps.antialias_pairs, camera.height, camera.width)
-        overflow = overflow | (num_pairs > pairs)
-    crossing = (gbuffer.num_crossing > 0) & (not caps.near_clipping)
-    problems = jnp.stack([overflow, crossing])
-    result = RenderResult(
+    return RenderResult(
         image=jnp.moveaxis(colour, 0, -1),
         coverage=covered,
         depth=gbuffer.depth,
@@ -187,10 +188,28 @@ def _render(
         num_crossing=gbuffer.num_crossing,
         num_antialias_pairs=num_pairs,
     )
-    return result, problems
 
 
-# The messages of `_checked`'s problems, in their order: face indices, then `_render`'s flags.
+def _problems(
+    result: RenderResult, caps: Capacities, recurrent: bool, walk: int | None, work_lists: bool
+) -> Bool[Array, " 2"]:
+    """`[overflow, crossing]`: the scene needs more than the work lists `caps` give (spans,
+    fragments, the recurrent loop's span length, `walk` silhouette crossings unless `None`),
+    or a triangle crosses the near plane while `caps.near_clipping` is off. From the counts
+    the discrete program returned: flags, not checks, so that no program of the render
+    holds a host callback (which would keep it out of JAX's persistent compilation cache)."""
+    overflow = jnp.zeros((), bool)
+    if work_lists:
+        overflow = (result.num_spans > caps.spans) | (result.num_fragments > caps.fragments)
+    if recurrent:
+        overflow = overflow | (result.longest_span > caps.span_length)
+    if walk is not None:
+        overflow = overflow | (result.num_antialias_pairs > walk)
+    crossing = (result.num_crossing > 0) & (not caps.near_clipping)
+    return jnp.stack([overflow, crossing])
+
+
+# The messages of `_checked`'s problems, in their order: face indices, then `_problems`.
 _PROBLEMS = (
     "Mesh faces index vertices out of range [0, V).",
     "The scene needs more spans, fragments, span length or antialias pairs than "
@@ -204,18 +223,23 @@ _PROBLEMS = (
 
 @eqx.filter_jit
 def _checked(
-    image: Float[Array, "H W 3"],
+    result: RenderResult,
     faces: Int[Array, "F 3"],
     num_vertices: int,
-    problems: Bool[Array, " 2"],
+    caps: Capacities,
+    recurrent: bool,
+    walk: int | None,
+    work_lists: bool,
 ) -> Float[Array, "H W 3"]:
-    """`image`, with an equinox runtime error if `faces` index vertices out of range or a
-    problem flag of `_render` is set: the check of a traced render (the values cannot be
-    looked at outside). A small program of its own, so that the render's program has no
-    host callback; under an outer `jit` both are inlined there. (The faces are checked
-    against the mesh's own vertices, not the padded ones.)"""
+    """`result.image`, with an equinox runtime error if `faces` index vertices out of range
+    or the scene overflowed `caps` (`_problems`): the check of a traced render (the values
+    cannot be looked at outside). A small program of its own, so that the render's programs
+    have no host callback; under an outer `jit` all are inlined there. (The faces are
+    checked against the mesh's own vertices, not the padded ones.)"""
     out_of_range = jnp.any((faces < 0) | (faces >= num_vertices))
-    return with_flag_errors(image, jnp.concatenate([out_of_range[None], problems]), _PROBLEMS)
+    problems = _problems(result, caps, recurrent, walk, work_lists)
+    flags = jnp.concatenate([out_of_range[None], problems])
+    return with_flag_errors(result.image, flags, _PROBLEMS)
 
 
 def render(
@@ -231,6 +255,7 @@ def render(
     triangle_method: Int[Array, " F"] | None = None,
     fallback: MethodLike | None = None,
     antialias: bool | AbstractSilhouetteRule = True,
+    rasterizer: AbstractRasterizer | None = None,
 ) -> RenderResult:
     """Render a Phong-shaded image, the pixels' normals given by one of the paper's methods.
 
@@ -252,15 +277,20 @@ def render(
       example `jaxnorm.Dichotomy(jaxnorm.EQ9)`, or one with trainable coefficients), or a tuple
       of them with `triangle_method` choosing one per triangle (the method is a per-span choice;
       every candidate is evaluated on every pixel and the chosen one kept). Recurrent
-      methods (eq. 13) run their scanline loop `capacities.span_length` steps on every span,
-      so they cost spans x longest span rather than pixels (see `pixel_normals`).
+      methods (eq. 13) run their scanline loop from each pixel's span start, `span_length`
+      steps (`capacities.span_length`, else the longest span of the view, or under a
+      transform of the scene the image width), so they cost pixels x longest span (see
+      `pixel_normals`).
     - `shading`: an `AbstractShadingModel`: `jaxnorm.Phong()` (default, `R.V`) or
       `jaxnorm.BlinnPhong()` (`N.H`).
     - `cull`: `"none"` (OpenGL's default), `"back"` or `"front"` (counter-clockwise front).
-    - `capacities`: static work-list sizes; default: computed by `jaxnorm.capacities` (an
-      eager pre-pass, possible when `mesh` and `camera` are not traced; compute it once and
-      pass it when rendering a scene repeatedly, and always inside `jit`/`vmap`/`grad` of the
-      mesh or camera).
+    - `capacities`: static work-list sizes, needed only by the pure-JAX rasterizer
+      (`ScanlineRasterizer`). The native rasterizer (the default where it is available, see
+      `rasterizer`) has no work lists and needs none, also under `jit`/`vmap`/`grad`; given
+      some, it reads only `near_clipping` and `span_length`. With `ScanlineRasterizer`,
+      default: computed by `jaxnorm.capacities` (an eager pre-pass, possible when `mesh` and
+      `camera` are not traced; compute it once and pass it when rendering a scene
+      repeatedly, and always inside `jit`/`vmap`/`grad` of the mesh or camera).
     - `triangle_method`: `(F,)` integer index into the `method` tuple for each triangle.
     - `fallback`: a method used on the spans whose end normals lie outside the domain of a
       single `method` (`method.out_of_domain`), e.g. `fallback=jaxnorm.Linear()` for a polynomial
@@ -271,6 +301,12 @@ def render(
       next to silhouette edges by their approximate coverage and is what makes gradients
       flow through visibility. With `False` the image is the aliased one, equal to OpenGL's
       and to a per-pixel reference for `"linear"`.
+    - `rasterizer`: the discrete pass (visibility and silhouette pairs, no gradient):
+      `jaxnorm.renderer.NativeRasterizer()` (a C++ kernel behind XLA's FFI, built on first
+      use; CPU) or `jaxnorm.renderer.ScanlineRasterizer()` (pure JAX, any platform: the
+      reference, equal to the native one pixel for pixel). Default: the native one where
+      `jaxnorm.renderer.native_status()` says it is available, else the pure-JAX one, with
+      a one-line note.
 
     **Returns:**
 
@@ -278,8 +314,9 @@ def render(
 
     **Errors and finite results:** wrong shapes, unknown options and bad concrete values
     (NaN/inf vertices, face indices out of range) raise `ValueError`. If the scene needs more
-    than `capacities`, a `ValueError` says how much it needs (under `jit`/`vmap`/`grad` of the
-    mesh or camera, an equinox runtime error says so instead). An empty mesh gives the
+    than `capacities` (`ScanlineRasterizer`), a `ValueError` says how much it needs (under
+    `jit`/`vmap`/`grad` of the mesh or camera, an equinox runtime error says so instead).
+    An empty mesh gives the
     background. Zero-area triangles cover no pixel. Triangles crossing the near plane are
     clipped; fragments beyond the far plane are discarded. Under `jit`/`vmap`/`grad` of the
     mesh, non-finite vertices are not checked: their triangles are dropped.
@@ -321,45 +358,69 @@ def render(
         return _empty_result(camera, float_dtype(mesh, camera, lights, material))
     if rule is not None:
         check_topology(mesh)
-    if capacities is None:
+    rasterizer = check_rasterizer(rasterizer)
+    traced = is_traced((mesh, camera, lights, material, methods, triangle_method))
+    if capacities is not None:
+        capacities = checked_capacities(capacities)
+    elif rasterizer.uses_work_lists:
         if is_traced((mesh, camera)):
             raise ValueError(
                 "The mesh or camera is traced (inside jit/vmap/grad), so the capacities cannot "
                 "be computed here: compute them outside with jaxnorm.capacities(mesh, camera) "
-                "and pass render(..., capacities=...)."
+                "and pass render(..., capacities=...), or use the native rasterizer, which "
+                "needs none."
             )
         capacities = automatic_capacities(mesh, camera, cull=cull)
-    else:
-        capacities = checked_capacities(capacities)
-    traced = is_traced((mesh, camera, lights, material, methods, triangle_method))
     # Padded to its size bucket, and without the capacities this render does not use: scenes
     # of similar sizes share the compiled program.
     padded = padded_mesh(mesh)
-    used = capacities
-    if not any(m.recurrent for m in methods):
+    recurrent = any(m.recurrent for m in methods)
+    used = capacities if capacities is not None else free_capacities(padded, camera)
+    if not rasterizer.uses_work_lists:
+        used = used._replace(spans=1, fragments=1)
+    if not recurrent:
         used = used._replace(span_length=1)
     if rule is None or not rule.needs_capacity():
         used = used._replace(antialias_pairs=None)
+    dtype = float_dtype(mesh, camera, lights, material)
     # The discrete work first, a program of its own without gradients: a gradient of the
     # render then runs this forward program again rather than compiling a linearized copy
     # of it (see `Visibility`).
     visibility, pairs = _resolve(
-        without_gradient(padded), without_gradient(camera), used, cull, rule,
-        float_dtype(mesh, camera, lights, material),
+        without_gradient(padded), without_gradient(camera), used, cull, rule, dtype, rasterizer
     )
-    result, problems = _render(
+    if recurrent and capacities is None:
+        used = used._replace(span_length=span_length_for(visibility, camera))
+    # The blend runs over the pairs the walk found (a coarse bucket of their number, read
+    # from the discrete program where it is concrete), not over every slot of its list; cut
+    # to that size before the continuous program, which is then the same program whichever
+    # walk (and work list) found them.
+    num_blends = None if pairs is None else known_int(pairs.num_blends)
+    if num_blends is not None:
+        pairs = resized_pairs(pairs, crossing_bucket(num_blends))
+    # Only what the continuous program reads: it is then one program for both rasterizers.
+    continuous = Capacities(1, 1, used.span_length, used.near_clipping)
+    result = _render(
         padded, camera, lights, material, methods,
-        padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, used, rule,
-        visibility, pairs,
+        padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, continuous,
+        rule, visibility, pairs,
     )
     if traced:
-        image = _checked(result.image, mesh.faces, mesh.vertices.shape[0], problems)
+        walk = None
+        if rasterizer.uses_work_lists and rule is not None and rule.needs_capacity():
+            walk = walk_capacity(used.antialias_pairs, camera.height, camera.width)
+        image = _checked(result, mesh.faces, mesh.vertices.shape[0], used, recurrent, walk,
+                         rasterizer.uses_work_lists)
         return eqx.tree_at(lambda r: r.image, result, image)
-    _raise_on_overflow(result, capacities, methods, padded, camera, cull, rule)
+    if capacities is not None:
+        _raise_on_overflow(result, capacities, methods, padded, camera, cull, rule,
+                           rasterizer.uses_work_lists)
     return result
 
 
-def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule) -> None:
+def _raise_on_overflow(
+    result, capacities, methods, mesh, camera, cull, rule, work_lists: bool
+) -> None:
     if not capacities.near_clipping and int(result.num_crossing) > 0:
         raise ValueError(
             f"{int(result.num_crossing)} triangles cross the near plane but "
@@ -369,11 +430,10 @@ def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule) ->
     needed = (int(result.num_spans), int(result.num_fragments), int(result.longest_span))
     recurrent = any(m.recurrent for m in methods)
     if (
-        needed[0] > capacities.spans
-        or needed[1] > capacities.fragments
+        (work_lists and (needed[0] > capacities.spans or needed[1] > capacities.fragments))
         or (recurrent and needed[2] > capacities.span_length)
     ):
-        if needed[0] > capacities.spans:  # the fragment count is then incomplete
+        if work_lists and needed[0] > capacities.spans:  # the fragment count is incomplete
             # (With the crossing count, as `capacities` counts: the same program.)
             walk = count_crossings if mesh.opposite is not None else None
             needed = exact_counts(mesh, camera, cull, walk)[:3]
@@ -384,7 +444,7 @@ def _raise_on_overflow(result, capacities, methods, mesh, camera, cull, rule) ->
             "(computed automatically)."
         )
     pairs = int(result.num_antialias_pairs)
-    if rule is not None and rule.needs_capacity():
+    if work_lists and rule is not None and rule.needs_capacity():
         available = walk_capacity(capacities.antialias_pairs, camera.height, camera.width)
         if pairs > available:
             raise ValueError(

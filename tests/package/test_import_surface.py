@@ -26,8 +26,9 @@ JAXNORM = [
 ]
 RENDERER = [
     "look_at", "orthographic", "perspective", "viewport", "opposite_vertices",
-    "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "count_crossings",
-    "pixel_colours", "SpanTable", "RenderResult", "views_mesh", "AbstractShadingModel",
+    "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "AbstractRasterizer",
+    "NativeRasterizer", "ScanlineRasterizer", "native_status", "count_crossings",
+    "pixel_colours", "RenderResult", "views_mesh", "AbstractShadingModel",
 ]
 PAPER = [
     "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",

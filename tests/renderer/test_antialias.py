@@ -110,8 +110,16 @@ def test_public_primitives_compose_to_render():
     assert 0 < changed.sum() < 0.2 * SIZE * SIZE
     with pytest.raises(ValueError, match="channels first"):
         jaxnorm.antialias(jnp.moveaxis(colour, 0, -1), gbuffer, mesh, camera)
+    # The pure-JAX walk's work list: too small a capacity is an error (the native walk has
+    # none: a capacity is ignored there).
+    scanline = jaxnorm.renderer.ScanlineRasterizer()
     with pytest.raises(Exception, match="capacity"):
-        jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=1)
+        jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=1, rasterizer=scanline)
+    if jaxnorm.renderer.native_status()[0]:
+        np.testing.assert_array_equal(
+            np.asarray(jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=1)),
+            np.asarray(jaxnorm.antialias(colour, gbuffer, mesh, camera, rasterizer=scanline)),
+        )
 
 
 def test_antialias_program_has_no_host_callback_and_a_traced_overflow_still_raises():
@@ -123,8 +131,11 @@ def test_antialias_program_has_no_host_callback_and_a_traced_overflow_still_rais
     gbuffer = jaxnorm.rasterize(mesh, camera, CAPS)
     colour = jnp.ones((1, 16, 16))
 
-    def image(capacity):
-        return lambda colour: jaxnorm.antialias(colour, gbuffer, mesh, camera, capacity=capacity)
+    def image(capacity):  # the pure-JAX walk, which has a work list to overflow
+        return lambda colour: jaxnorm.antialias(
+            colour, gbuffer, mesh, camera, capacity=capacity,
+            rasterizer=jaxnorm.renderer.ScanlineRasterizer(),
+        )
 
     def callbacks(jaxpr) -> int:
         return sum(

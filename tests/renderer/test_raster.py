@@ -237,7 +237,8 @@ def test_the_discrete_and_continuous_halves_agree_to_the_bit():
     # `visible_surface` evaluates the visible pixels' depth again from the differentiable
     # geometry: the same operations, the same numbers (the silhouette pairs read the first).
     from jaxnorm.renderer._buckets import padded_mesh
-    from jaxnorm.renderer._rasterize import resolve_visibility, visible_surface
+    from jaxnorm.renderer._rasterize import visible_surface
+    from jaxnorm.renderer._rasterizers import resolve_visibility
 
     mesh = jaxnorm.load_mesh("torus:24")
     cam = jaxnorm.Camera([0.5, 2.0, 2.5], [0, 0, 0], width=48, height=40)
@@ -247,9 +248,45 @@ def test_the_discrete_and_continuous_halves_agree_to_the_bit():
     gbuffer = visible_surface(padded, cam, visibility, caps, "none")
     assert int(jnp.sum(gbuffer.coverage)) > 500
     np.testing.assert_array_equal(np.asarray(visibility.depth), np.asarray(gbuffer.depth))
-    np.testing.assert_array_equal(
-        np.asarray(visibility.pixel_span).reshape(40, 48), np.asarray(gbuffer.span)
-    )
+    np.testing.assert_array_equal(np.asarray(visibility.triangle), np.asarray(gbuffer.triangle))
+
+
+def test_the_pixel_s_span_recomputed_in_closed_form_is_the_enumerated_one():
+    # The continuous half finds each visible pixel's span (its ends, first column and the
+    # pixel's step along it) per pixel from the triangle half and row alone; the span
+    # enumeration of the discrete half is the independent truth.
+    from jaxnorm.renderer._buckets import padded_mesh
+    from jaxnorm.renderer._rasterize import float_dtype, setup, visible_surface
+    from jaxnorm.renderer._rasterizers import resolve_visibility
+
+    mesh = jaxnorm.load_mesh("torus:24")
+    cam = jaxnorm.Camera([0.5, 2.0, 2.5], [0, 0, 0], width=48, height=40)
+    caps = jaxnorm.capacities(mesh, cam)
+    padded = padded_mesh(mesh)
+    visibility = resolve_visibility(padded, cam, caps, "none")
+    gbuffer = visible_surface(padded, cam, visibility, caps, "none")
+    prims, _, _, _ = setup(padded, cam, "none", float_dtype(padded, cam), caps.near_clipping)
+    spans, _ = _raster.make_spans(prims, caps.spans, cam.width)
+    half, row = np.asarray(spans.half), np.asarray(spans.row)
+    start, count = np.asarray(spans.column_start), np.asarray(spans.num_columns)
+    ends = np.asarray(spans.ends)
+    channels = ends.shape[0] // 2
+    lookup = {(int(h), int(r)): k for k, (h, r) in enumerate(zip(half, row)) if count[k] > 0}
+    pixel_half = np.asarray(visibility.half).reshape(40, 48)
+    local = np.asarray(gbuffer.local)
+    checked = 0
+    for i, j in zip(*np.nonzero(pixel_half >= 0)):
+        k = lookup[(int(pixel_half[i, j]), int(i))]
+        assert start[k] <= j < start[k] + count[k]
+        assert local[i, j] == j - start[k]
+        x_left, x_right = ends[0, k], ends[channels, k]
+        t = ((j + 0.5) - x_left) / (x_right - x_left)
+        assert abs(float(gbuffer.t[i, j]) - t) <= 1e-5
+        np.testing.assert_allclose(
+            np.asarray(gbuffer.normal_left[:, i, j]), ends[6:9, k], rtol=1e-6, atol=1e-6
+        )
+        checked += 1
+    assert checked > 500
 
 
 @pytest.mark.parametrize("n", [1, 127, 128, 129, 128 * 128, 128 * 128 + 5, 300_001])

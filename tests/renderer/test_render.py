@@ -23,6 +23,10 @@ import jaxnorm.paper
 
 WIDTH = HEIGHT = 32
 CAPS = jaxnorm.Capacities(spans=1024, fragments=4096, span_length=64)
+needs_native = pytest.mark.skipif(
+    not jaxnorm.renderer.native_status()[0],
+    reason=f"native rasterizer unavailable: {jaxnorm.renderer.native_status()[1]}",
+)
 LIGHTS = [((2.0, 1.5, 4.0), (1.0, 0.9, 0.8), False), ((-1.0, 2.0, 0.5), (0.3, 0.3, 0.5), True)]
 MATERIAL = (0.1, 0.7, 0.5, 12.0, (0.9, 0.6, 0.3))
 
@@ -246,18 +250,39 @@ def test_fallback_outside_the_polynomial_domain():
 
 
 def test_capacity_overflow_raises_with_the_needed_counts(smooth_sphere):
+    # The pure-JAX rasterizer's work lists: too small capacities are an error.
     cam = camera()
     tiny = jaxnorm.Capacities(10, 10, 1)
+    scanline = jaxnorm.renderer.ScanlineRasterizer()
     with pytest.raises(ValueError, match=r"needs \d+ spans, \d+ fragments") as error:
-        render(smooth_sphere, cam, capacities=tiny)
+        render(smooth_sphere, cam, capacities=tiny, rasterizer=scanline)
     # The message gives the exact counts (recounted even though the spans overflowed first).
     spans, fragments = (int(v) for v in re.findall(r"needs (\d+) spans, (\d+)", str(error))[0])
-    full = render(smooth_sphere, cam)
+    full = render(smooth_sphere, cam, rasterizer=scanline)
     assert (spans, fragments) == (int(full.num_spans), int(full.num_fragments))
     # Traced: the same check as a runtime error.
-    traced = eqx.filter_jit(lambda c: render(smooth_sphere, c, capacities=tiny).image)
+    traced = eqx.filter_jit(
+        lambda c: render(smooth_sphere, c, capacities=tiny, rasterizer=scanline).image
+    )
     with pytest.raises(Exception, match="capacities"):
         traced(cam)
+
+
+@needs_native
+def test_the_native_rasterizer_has_no_work_lists_to_overflow(smooth_sphere):
+    # Its outputs are per pixel: capacities' spans and fragments are not used, so the same
+    # tiny capacities give the full image, equal to the pure-JAX one with enough room, and
+    # the counts the scene needed come back just the same.
+    cam = camera()
+    tiny = jaxnorm.Capacities(10, 10, 1)  # near clipping on, as CAPS has it
+    native = render(smooth_sphere, cam, capacities=tiny,
+                    rasterizer=jaxnorm.renderer.NativeRasterizer())
+    full = render(smooth_sphere, cam, rasterizer=jaxnorm.renderer.ScanlineRasterizer())
+    for field in ("image", "triangle", "depth", "normal", "num_spans", "num_fragments",
+                  "longest_span", "num_antialias_pairs"):
+        np.testing.assert_array_equal(np.asarray(getattr(native, field)),
+                                      np.asarray(getattr(full, field)), err_msg=field)
+    assert int(full.num_fragments) > 10
 
 
 def test_automatic_capacities_are_enough_and_not_much_more(smooth_sphere):
@@ -320,11 +345,20 @@ def test_meshes_of_one_to_two_thousand_faces_compile_one_forward_program():
     cam = camera(width=36, height=36)  # an image size no other test renders
     meshes = [sphere_of(count) for count in ([10, 28], [14, 28], [16, 34])]
     assert [mesh.num_faces for mesh in meshes] == [896, 1344, 1904]
+    scanline = jaxnorm.renderer.ScanlineRasterizer()
     with compiles_recorded() as compiled:
         for mesh in meshes:
-            jaxnorm.render(mesh, cam, lights(), antialias=False)
+            jaxnorm.render(mesh, cam, lights(), antialias=False, rasterizer=scanline)
     for name in ("_render", "_resolve", "_count"):
         assert sum(name in message for message in compiled) == 1, (name, compiled)
+    if jaxnorm.renderer.native_status()[0]:
+        # The native rasterizer needs no counting program at all.
+        cam = camera(width=38, height=38)
+        with compiles_recorded() as compiled:
+            for mesh in meshes:
+                jaxnorm.render(mesh, cam, lights(), antialias=False)
+        for name, count in (("_render", 1), ("_resolve", 1), ("_count", 0)):
+            assert sum(name in message for message in compiled) == count, (name, compiled)
 
 
 def sphere_of(count):
@@ -357,7 +391,7 @@ def test_a_gradient_reruns_the_forward_discrete_program(smooth_sphere):
     with compiles_recorded() as gradient:
         grad = jax.grad(loss)(smooth_sphere.vertices)
         staged = jax.grad(staged_loss)(smooth_sphere.vertices)
-    for name in ("jit(_resolve)", "jit(visibility_of)", "jit(silhouette_pairs)"):
+    for name in ("jit(_resolve)", "jit(_resolve_visibility)", "jit(silhouette_pairs)"):
         assert sum(name in message for message in forward) == 1, (name, forward)
         assert not any(name in message for message in gradient), (name, gradient)
     assert any("jit(_render)" in message for message in gradient), gradient
@@ -480,8 +514,17 @@ def test_vmap_over_lights_materials_and_cameras(smooth_sphere):
         one = view(positions[k], kd[k], jax.tree.map(lambda v, k=k: v[k], stacked))
         np.testing.assert_allclose(np.asarray(batched[k]), np.asarray(one), atol=1e-12)
     assert not np.allclose(np.asarray(batched[0]), np.asarray(batched[1]))
+    scanline = jaxnorm.renderer.ScanlineRasterizer()
     with pytest.raises(ValueError, match="traced"):
-        jax.vmap(lambda c: jaxnorm.render(smooth_sphere, c, lights()).image)(stacked)
+        jax.vmap(
+            lambda c: jaxnorm.render(smooth_sphere, c, lights(), rasterizer=scanline).image
+        )(stacked)
+    if jaxnorm.renderer.native_status()[0]:
+        # The native rasterizer needs no capacities under vmap: every view as rendered alone.
+        free = jax.vmap(lambda c: jaxnorm.render(smooth_sphere, c, lights()).image)(stacked)
+        for k, cam in enumerate(cams):
+            one = jaxnorm.render(smooth_sphere, cam, lights()).image
+            np.testing.assert_allclose(np.asarray(free[k]), np.asarray(one), atol=1e-12)
 
 
 def test_views_sharded_over_four_host_devices():

@@ -1,0 +1,242 @@
+// The discrete half of `SilhouetteWalk` antialiasing, as an XLA FFI handler (CPU).
+//
+// Walks every silhouette edge across the pixel grid (one crossing per row or column centre
+// line it spans), keeps the crossings that form the outline (the outer pixel shows the
+// background or something no nearer than the edge there), and for each pixel pair keeps the
+// nearest such edge (ties: the first crossing in walking order). Returns the pairs whose kept
+// edge blends (the pair lies on the edge's own axis), sorted by pair: the same list as the
+// pure-JAX walk of `jaxnorm.renderer._antialias` (`_walk_pairs`), computed with the same
+// floating-point operations in the same order, so that both give the same pairs.
+//
+// The crossing work list is per silhouette edge entry (`first`, `count`: computed in JAX,
+// O(faces)); a pair is `2 p + rows` for the lower-index pixel `p` of the pair, `rows` = 1 for
+// a horizontal pair (crossed along a row centre line) and 0 for a vertical one, so outputs
+// have the static size `2 H W`. `a + s (b - a)` is a fused multiply-add exactly where XLA
+// contracts it (the attribute `fused`, as for the visibility pass). Compile with
+// `-ffp-contract=off`, without fast-math.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "xla/ffi/api/ffi.h"
+
+namespace ffi = xla::ffi;
+
+namespace {
+
+template <typename T>
+inline T SafeDivide(T a, T b) {
+  return b != T(0) ? a / b : T(0);
+}
+
+template <typename T, bool kFused>
+inline T Lerp(T a, T s, T b) {
+  if constexpr (kFused) {
+    return std::fma(s, b - a, a);
+  } else {
+    return a + s * (b - a);
+  }
+}
+
+// `jnp.floor(x).astype(int32)` for a finite `x` (the caller checks finiteness).
+template <typename T>
+inline int64_t FloorToInt(T x) {
+  T value = std::floor(x);
+  if (value < T(INT32_MIN)) return INT32_MIN;
+  if (value > T(INT32_MAX)) return INT32_MAX;
+  return static_cast<int64_t>(value);
+}
+
+struct Slot {
+  int32_t entry = -1;
+  int32_t inner_high = 0;
+};
+
+template <typename T, bool kFused>
+int64_t Walk(int64_t width, int64_t height, int64_t num_edges, const T* x, const T* y,
+             const T* vertex_depth, const int32_t* start, const int32_t* end, const int32_t* own,
+             const int32_t* first, const int32_t* count, const int32_t* triangle,
+             const T* pixel_depth, std::vector<Slot>& slots, std::vector<T>& slot_depth) {
+  const T tolerance = T(8) * std::numeric_limits<T>::epsilon();
+  int64_t crossings = 0;
+  for (int64_t e = 0; e < 2 * num_edges; ++e) {
+    const int64_t n = count[e];
+    if (n <= 0) continue;
+    crossings += n;
+    const bool rows = e < num_edges;
+    const int64_t edge = rows ? e : e - num_edges;
+    const int32_t a = start[edge], b = end[edge], k = own[edge];
+    const T along0 = rows ? y[a] : x[a];
+    const T along1 = rows ? y[b] : x[b];
+    const T across0 = rows ? x[a] : y[a];
+    const T across1 = rows ? x[b] : y[b];
+    const T own_along = rows ? y[k] : x[k];
+    const T own_across = rows ? x[k] : y[k];
+    const T u_own = SafeDivide(own_along - along0, along1 - along0);
+    const bool inner_high = own_across > Lerp<T, kFused>(across0, u_own, across1);
+    const int64_t extent = rows ? width : height;
+    for (int64_t local = 0; local < n; ++local) {
+      const int64_t line = int64_t{first[e]} + local;
+      const T centre = static_cast<T>(static_cast<int32_t>(line)) + T(0.5);
+      const T u = SafeDivide(centre - along0, along1 - along0);
+      const T crossing = Lerp<T, kFused>(across0, u, across1);
+      if (!std::isfinite(crossing)) continue;
+      const int64_t low = FloorToInt(crossing - T(0.5));
+      if (low < 0 || low + 1 >= extent) continue;
+      const int64_t inner_index = low + (inner_high ? 1 : 0);
+      const int64_t outer_index = low + 1 - (inner_high ? 1 : 0);
+      const int64_t inner = rows ? line * width + inner_index : inner_index * width + line;
+      const int64_t outer = rows ? line * width + outer_index : outer_index * width + line;
+      const T edge_depth = Lerp<T, kFused>(vertex_depth[a], u, vertex_depth[b]);
+      const bool outline = triangle[outer] < 0 || pixel_depth[outer] >= edge_depth - tolerance;
+      if (!outline) continue;
+      const int64_t pair = 2 * std::min(inner, outer) + (rows ? 1 : 0);
+      Slot& slot = slots[pair];
+      if (slot.entry < 0 || edge_depth < slot_depth[pair]) {
+        slot.entry = static_cast<int32_t>(e);
+        slot.inner_high = inner_high ? 1 : 0;
+        slot_depth[pair] = edge_depth;
+      }
+    }
+  }
+  return crossings;
+}
+
+ffi::Error Fail(const std::string& message) {
+  return ffi::Error(ffi::ErrorCode::kInvalidArgument, "jaxnorm silhouette_pairs: " + message);
+}
+
+bool IsVector(ffi::Span<const int64_t> dims, int64_t size) {
+  return dims.size() == 1 && dims[0] == size;
+}
+
+template <typename T>
+ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer window,
+               ffi::Buffer<ffi::S32> edges, ffi::Buffer<ffi::S32> lines,
+               ffi::Buffer<ffi::S32> triangle, ffi::AnyBuffer depth, int32_t* out_pair,
+               int32_t* out_entry, int32_t* out_inner_high, int32_t* out_counts) {
+  const int64_t num_vertices = window.dimensions()[1];
+  const int64_t num_edges = edges.dimensions()[1];
+  const T* w = reinterpret_cast<const T*>(window.untyped_data());
+  const T *x = w, *y = w + num_vertices, *vertex_depth = w + 2 * num_vertices;
+  const int32_t* e = edges.typed_data();
+  const int32_t *start = e, *end = e + num_edges, *own = e + 2 * num_edges;
+  for (int64_t k = 0; k < 3 * num_edges; ++k) {
+    if (e[k] < 0 || e[k] >= num_vertices) {
+      return Fail("edge vertex " + std::to_string(e[k]) + " outside [0, " +
+                  std::to_string(num_vertices) + ")");
+    }
+  }
+  const int32_t* l = lines.typed_data();
+  const int32_t *first = l, *count = l + 2 * num_edges;
+  for (int64_t k = 0; k < 2 * num_edges; ++k) {
+    const int64_t extent = k < num_edges ? height : width;
+    if (count[k] > 0 && (first[k] < 0 || int64_t{first[k]} + count[k] > extent)) {
+      return Fail("edge entry " + std::to_string(k) + " crosses lines outside the image");
+    }
+  }
+  const int64_t num_pairs = 2 * width * height;
+  std::vector<Slot> slots(num_pairs);
+  std::vector<T> slot_depth(num_pairs);
+  const T* pixel_depth = reinterpret_cast<const T*>(depth.untyped_data());
+  const int64_t crossings =
+      fused ? Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own, first,
+                            count, triangle.typed_data(), pixel_depth, slots, slot_depth)
+            : Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own,
+                             first, count, triangle.typed_data(), pixel_depth, slots, slot_depth);
+  // The pairs whose kept edge blends (its own axis: rows for an edge more vertical than
+  // horizontal), in pair order; the rest of the outputs is -1.
+  int64_t kept = 0;
+  for (int64_t pair = 0; pair < num_pairs; ++pair) {
+    const Slot& slot = slots[pair];
+    if (slot.entry < 0) continue;
+    const bool rows = slot.entry < num_edges;
+    const int64_t edge = rows ? slot.entry : slot.entry - num_edges;
+    const T dx = x[end[edge]] - x[start[edge]];
+    const T dy = y[end[edge]] - y[start[edge]];
+    const bool steep = std::abs(dy) >= std::abs(dx);
+    if (rows != steep) continue;
+    out_pair[kept] = static_cast<int32_t>(pair);
+    out_entry[kept] = slot.entry;
+    out_inner_high[kept] = slot.inner_high;
+    ++kept;
+  }
+  std::fill(out_pair + kept, out_pair + num_pairs, -1);
+  std::fill(out_entry + kept, out_entry + num_pairs, -1);
+  std::fill(out_inner_high + kept, out_inner_high + num_pairs, 0);
+  out_counts[0] = static_cast<int32_t>(kept);
+  out_counts[1] = static_cast<int32_t>(std::min<int64_t>(crossings, INT32_MAX));
+  return ffi::Error::Success();
+}
+
+ffi::Error SilhouettePairsImpl(ffi::AnyBuffer window, ffi::Buffer<ffi::S32> edges,
+                               ffi::Buffer<ffi::S32> lines, ffi::Buffer<ffi::S32> triangle,
+                               ffi::AnyBuffer depth, ffi::Result<ffi::Buffer<ffi::S32>> pair,
+                               ffi::Result<ffi::Buffer<ffi::S32>> entry,
+                               ffi::Result<ffi::Buffer<ffi::S32>> inner_high,
+                               ffi::Result<ffi::Buffer<ffi::S32>> counts, int64_t width,
+                               int64_t height, int64_t fused) {
+  const auto dtype = window.element_type();
+  if (dtype != ffi::DataType::F32 && dtype != ffi::DataType::F64) {
+    return Fail("window must be float32 or float64");
+  }
+  if (depth.element_type() != dtype) return Fail("depth must have the dtype of window");
+  if (width < 1 || height < 1 || width > INT32_MAX / 2 / height) {
+    return Fail("bad image size " + std::to_string(width) + " x " + std::to_string(height));
+  }
+  if (window.dimensions().size() != 2 || window.dimensions()[0] != 3) {
+    return Fail("window must have shape (3, V)");
+  }
+  if (edges.dimensions().size() != 2 || edges.dimensions()[0] != 3) {
+    return Fail("edges must have shape (3, E)");
+  }
+  const int64_t num_edges = edges.dimensions()[1];
+  if (lines.dimensions().size() != 2 || lines.dimensions()[0] != 2 ||
+      lines.dimensions()[1] != 2 * num_edges) {
+    return Fail("lines must have shape (2, 2 E)");
+  }
+  const auto image = triangle.dimensions();
+  if (image.size() != 2 || image[0] != height || image[1] != width ||
+      depth.dimensions().size() != 2 || depth.dimensions()[0] != height ||
+      depth.dimensions()[1] != width) {
+    return Fail("triangle and depth must have shape (height, width)");
+  }
+  const int64_t num_pairs = 2 * width * height;
+  if (!IsVector(pair->dimensions(), num_pairs) || !IsVector(entry->dimensions(), num_pairs) ||
+      !IsVector(inner_high->dimensions(), num_pairs) || !IsVector(counts->dimensions(), 2)) {
+    return Fail("outputs must have shapes (2 H W,) x 3 and (2,)");
+  }
+  if (fused != 0 && fused != 1) return Fail("fused must be 0 or 1");
+  if (dtype == ffi::DataType::F32) {
+    return Run<float>(width, height, fused, window, edges, lines, triangle, depth,
+                      pair->typed_data(), entry->typed_data(), inner_high->typed_data(),
+                      counts->typed_data());
+  }
+  return Run<double>(width, height, fused, window, edges, lines, triangle, depth,
+                     pair->typed_data(), entry->typed_data(), inner_high->typed_data(),
+                     counts->typed_data());
+}
+
+}  // namespace
+
+extern "C" __attribute__((visibility("default"))) XLA_FFI_Error* JaxnormSilhouettePairs(
+    XLA_FFI_CallFrame* call_frame);
+
+XLA_FFI_DEFINE_HANDLER_SYMBOL(JaxnormSilhouettePairs, SilhouettePairsImpl,
+                              ffi::Ffi::Bind()
+                                  .Arg<ffi::AnyBuffer>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Arg<ffi::Buffer<ffi::S32>>()
+                                  .Arg<ffi::AnyBuffer>()
+                                  .Ret<ffi::Buffer<ffi::S32>>()
+                                  .Ret<ffi::Buffer<ffi::S32>>()
+                                  .Ret<ffi::Buffer<ffi::S32>>()
+                                  .Ret<ffi::Buffer<ffi::S32>>()
+                                  .Attr<int64_t>("width")
+                                  .Attr<int64_t>("height")
+                                  .Attr<int64_t>("fused"));
