@@ -177,7 +177,11 @@ def xla_fuses(dtype) -> bool:
     that both give the same bits.
 
     Found out by running the expression once on values whose fused and unfused results differ:
-    `-1 + (1/3) * 3` is 0 unfused (the product rounds to 1) and not 0 fused."""
+    `-1 + (1/3) * 3` is 0 unfused (the product rounds to 1) and not 0 fused. It follows the
+    process's XLA flags (`XLA_FLAGS`); a program compiled with other per-call compiler
+    options (`jit(...).lower(...).compile(compiler_options)`) may round the pure-JAX depths
+    differently in the last bit, and the two passes then agree on the winners up to ties of
+    that size only."""
     dtype = jnp.dtype(dtype)
     with jax.ensure_compile_time_eval():
         a = jnp.full(64, -1, dtype)
