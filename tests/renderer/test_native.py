@@ -414,7 +414,8 @@ def test_without_a_compiler_the_pass_is_unavailable_with_a_reason(tmp_path, env,
     assert done.returncode == 0, done.stderr
     assert f"STATUS False {reason}" in done.stdout
     assert "CALL jaxnorm's native visibility pass is unavailable: " + reason in done.stdout
-    assert not list((tmp_path / "cache").glob("*")) if (tmp_path / "cache").exists() else True
+    cache = tmp_path / "cache"
+    assert not (cache.exists() and any(cache.iterdir())), "a failed build left files behind"
 
 
 @needs_native
