@@ -452,3 +452,13 @@ def test_the_wheel_ships_the_sources(tmp_path):
     names = zipfile.ZipFile(wheel).namelist()
     assert "jaxnorm/renderer/csrc/visibility.cc" in names
     assert "jaxnorm/renderer/_native.py" in names
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_the_multiply_add_probe_says_what_xla_does(dtype):
+    # On random values, XLA's `a + s (b - a)` differs from numpy's (two roundings, never
+    # fused) exactly when XLA contracts it into a fused multiply-add.
+    rng = np.random.default_rng(5)
+    a, s, b = (rng.standard_normal(4096).astype(dtype) for _ in range(3))
+    xla = np.asarray(jax.jit(lambda a, s, b: a + s * (b - a))(a, s, b))
+    assert _native.xla_fuses(dtype) == bool(np.any(xla != a + s * (b - a)))
