@@ -322,6 +322,8 @@ def visible_halves_reference(
     (through `eqx.error_if`) rather than give a wrong image."""
     edges, row_start, num_rows = _check(edges, row_start, num_rows, width, height)
     edges = jax.lax.stop_gradient(edges)
+    if edges.shape[1] == 0:  # no halves: nothing covered (the work lists need an owner)
+        return jnp.full((height, width), -1, jnp.int32), jnp.ones((height, width), edges.dtype)
     if capacities is None:
         if any(isinstance(a, jax.core.Tracer) for a in (edges, row_start, num_rows)):
             raise ValueError(

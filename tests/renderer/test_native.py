@@ -277,8 +277,11 @@ def test_an_empty_scene_and_no_halves():
     zero = jnp.zeros(4, jnp.int32)
     half, depth = _native.visible_halves(edges, zero, zero, 5, 3)
     assert np.all(np.asarray(half) == -1) and np.all(np.asarray(depth) == 1)
-    half, depth = _native.visible_halves(jnp.zeros((12, 0)), zero[:0], zero[:0], 5, 3)
-    assert half.shape == (3, 5) and np.all(np.asarray(half) == -1)
+    assert_same((half, depth), _native.visible_halves_reference(edges, zero, zero, 5, 3), 0)
+    for visible in (_native.visible_halves, _native.visible_halves_reference):
+        half, depth = visible(jnp.zeros((12, 0)), zero[:0], zero[:0], 5, 3)
+        assert half.shape == depth.shape == (3, 5) and np.all(np.asarray(half) == -1)
+        assert np.all(np.asarray(depth) == 1)
     assert _native.visible_halves(edges, zero, zero, 0, 0)[0].shape == (0, 0)
 
 
