@@ -92,8 +92,9 @@ struct Problem {
 };
 
 template <typename T, bool kFused>
-void ResolveBand(const Problem& problem, const T* edges, int64_t band, int32_t* out_half,
-                 T* out_depth) {
+inline __attribute__((always_inline)) void ResolveBandImpl(const Problem& problem,
+                                                           const T* edges, int64_t band,
+                                                           int32_t* out_half, T* out_depth) {
   const int64_t width = problem.width;
   const int64_t q_stride = problem.num_halves;
   const int64_t band_first = band * problem.band_rows;
@@ -132,6 +133,44 @@ void ResolveBand(const Problem& problem, const T* edges, int64_t band, int32_t* 
   }
 }
 
+// The band loop, in three builds: separate multiply and add; fused through `std::fma`
+// (portable); and, on x86-64 processors with FMA, fused with the FMA instructions inlined (the
+// same numbers: an FMA rounds once either way).
+template <typename T>
+void ResolveBandSeparate(const Problem& problem, const T* edges, int64_t band,
+                         int32_t* out_half, T* out_depth) {
+  ResolveBandImpl<T, false>(problem, edges, band, out_half, out_depth);
+}
+
+template <typename T>
+void ResolveBandFused(const Problem& problem, const T* edges, int64_t band, int32_t* out_half,
+                      T* out_depth) {
+  ResolveBandImpl<T, true>(problem, edges, band, out_half, out_depth);
+}
+
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define JAXNORM_FMA_INSTRUCTIONS 1
+template <typename T>
+__attribute__((target("fma"))) void ResolveBandFmaInstructions(const Problem& problem,
+                                                                const T* edges, int64_t band,
+                                                                int32_t* out_half,
+                                                                T* out_depth) {
+  ResolveBandImpl<T, true>(problem, edges, band, out_half, out_depth);
+}
+#endif
+
+template <typename T>
+using BandFunction = void (*)(const Problem&, const T*, int64_t, int32_t*, T*);
+
+template <typename T>
+BandFunction<T> ChooseBandFunction(bool fused) {
+  if (!fused) return &ResolveBandSeparate<T>;
+#ifdef JAXNORM_FMA_INSTRUCTIONS
+  if (__builtin_cpu_supports("fma")) return &ResolveBandFmaInstructions<T>;
+#endif
+  return &ResolveBandFused<T>;
+}
+
 // Shared by the calling thread and the tasks it schedules: bands are claimed one at a time
 // from `next`; the caller works too and then waits for the bands others are still on, so it
 // never waits for a task that has not started (no deadlock when the pool is busy).
@@ -144,12 +183,12 @@ struct Work {
   std::fenv_t environment;
 };
 
-template <typename T, bool kFused>
-void Drain(const std::shared_ptr<Work>& work, const Problem& problem, const T* edges,
-           int32_t* out_half, T* out_depth) {
+template <typename T>
+void Drain(const std::shared_ptr<Work>& work, BandFunction<T> resolve_band,
+           const Problem& problem, const T* edges, int32_t* out_half, T* out_depth) {
   int64_t finished = 0;
   for (int64_t band; (band = work->next.fetch_add(1)) < work->total;) {
-    ResolveBand<T, kFused>(problem, edges, band, out_half, out_depth);
+    resolve_band(problem, edges, band, out_half, out_depth);
     ++finished;
   }
   if (finished > 0) {
@@ -159,9 +198,10 @@ void Drain(const std::shared_ptr<Work>& work, const Problem& problem, const T* e
   }
 }
 
-template <typename T, bool kFused>
+template <typename T>
 void Resolve(const Problem& problem, const T* edges, int32_t* out_half, T* out_depth,
-             int64_t threads, ffi::ThreadPool& pool) {
+             int64_t threads, bool fused, ffi::ThreadPool& pool) {
+  const BandFunction<T> resolve_band = ChooseBandFunction<T>(fused);
   auto work = std::make_shared<Work>();
   work->total = problem.num_bands;
   // The tasks run in the caller's floating-point environment (rounding, denormal handling),
@@ -171,16 +211,16 @@ void Resolve(const Problem& problem, const T* edges, int32_t* out_half, T* out_d
   // `problem` and the buffers outlive every task that still has a band: the caller waits for
   // all bands below. A task that starts later finds no band and touches only `work`.
   for (int64_t k = 0; k < helpers; ++k) {
-    pool.Schedule([work, &problem, edges, out_half, out_depth] {
+    pool.Schedule([work, resolve_band, &problem, edges, out_half, out_depth] {
       if (work->next.load() >= work->total) return;
       std::fenv_t own;
       std::fegetenv(&own);
       std::fesetenv(&work->environment);
-      Drain<T, kFused>(work, problem, edges, out_half, out_depth);
+      Drain<T>(work, resolve_band, problem, edges, out_half, out_depth);
       std::fesetenv(&own);
     });
   }
-  Drain<T, kFused>(work, problem, edges, out_half, out_depth);
+  Drain<T>(work, resolve_band, problem, edges, out_half, out_depth);
   std::unique_lock<std::mutex> lock(work->mutex);
   work->all_done.wait(lock, [&] { return work->done == work->total; });
 }
@@ -280,21 +320,12 @@ ffi::Error VisibleHalvesImpl(ffi::ThreadPool pool, ffi::AnyBuffer edges,
   if (threads == 0) threads = std::max<int64_t>(pool.num_threads(), 1);
   int32_t* out_half = half->typed_data();
   if (dtype == ffi::DataType::F32) {
-    const float* in = reinterpret_cast<const float*>(edges.untyped_data());
-    float* out = reinterpret_cast<float*>(depth->untyped_data());
-    if (fused) {
-      Resolve<float, true>(problem, in, out_half, out, threads, pool);
-    } else {
-      Resolve<float, false>(problem, in, out_half, out, threads, pool);
-    }
+    Resolve<float>(problem, reinterpret_cast<const float*>(edges.untyped_data()), out_half,
+                   reinterpret_cast<float*>(depth->untyped_data()), threads, fused != 0, pool);
   } else {
-    const double* in = reinterpret_cast<const double*>(edges.untyped_data());
-    double* out = reinterpret_cast<double*>(depth->untyped_data());
-    if (fused) {
-      Resolve<double, true>(problem, in, out_half, out, threads, pool);
-    } else {
-      Resolve<double, false>(problem, in, out_half, out, threads, pool);
-    }
+    Resolve<double>(problem, reinterpret_cast<const double*>(edges.untyped_data()), out_half,
+                    reinterpret_cast<double*>(depth->untyped_data()), threads, fused != 0,
+                    pool);
   }
   return ffi::Error::Success();
 }
