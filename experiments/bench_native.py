@@ -42,7 +42,9 @@ NOTES = (
     "Measured on a shared 2-core CPU (other processes ran at the same time: see the load "
     "average above), so absolute times are noisy; the rounds alternate between the programs, "
     "and the speed-up is the median of the per-round ratios. `equal`: the native pass gave "
-    "the pure-JAX program's triangle ids and depths at every pixel, bit for bit."
+    "the pure-JAX program's triangle ids and depths at every pixel, bit for bit. With both "
+    "cores busy, the kernel's second thread waits for a core: `kernel, 1 thread` can be the "
+    "faster (the thread count never changes the result)."
 )
 
 
