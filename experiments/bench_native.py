@@ -1,17 +1,18 @@
-"""The native visibility pass against the pure-JAX discrete program, side by side in one run.
+"""The native discrete pass against the pure-JAX one, side by side in one run.
 
-For each scene (icosphere, camera (0, 0, 3), fov 45, no culling), three compiled programs,
-timed in alternating rounds (medians, and the median of the per-round ratios):
+For each scene (icosphere, camera (0, 0, 3), fov 45, no culling), through the public API
+(`jaxnorm.rasterize`, `jaxnorm.render` with `rasterizer=`), four compiled programs timed in
+alternating rounds (medians, and the median of the per-round ratios):
 
-- `pure JAX`: `jaxnorm.renderer._rasterize.resolve_visibility`, the renderer's discrete
-  program (triangle setup, spans, fragments, the z-buffer) at the scene's exact capacities;
-- `native`: triangle setup and `_native.visible_halves` in one program (the same inputs, the
-  same winners to the bit);
-- `kernel`: `_native.visible_halves` alone, on precomputed triangle halves (and with
-  `threads=1`, the calling thread only).
+- `visibility, pure JAX` / `visibility, native`: `jax.jit` of `rasterize(...).triangle`,
+  which keeps only the discrete pass (XLA drops the rest, whose results are not used):
+  triangle setup, then spans, fragments and the z-buffer (`ScanlineRasterizer`) or the C++
+  kernel (`NativeRasterizer`);
+- `render, pure JAX` / `render, native`: a whole antialiased `render` (both programs).
 
-The compile time of each program (lower + compile) is recorded too. The native kernel uses
-every thread of XLA's pool (`JAXNORM_NATIVE_THREADS` caps them).
+The compile time of each program (lower + compile) is recorded too, and whether the two
+rasterizers gave the same triangle ids (and images) at every pixel, bit for bit. The native
+kernel uses every thread of XLA's pool (`JAXNORM_NATIVE_THREADS` caps them).
 
 Usage:
 
@@ -25,82 +26,54 @@ import os
 import statistics
 import time
 
-import equinox as eqx
 import jax
-import jax.numpy as jnp
 import numpy as np
 from _common import markdown_table, parser, prepare_out, write_json, write_markdown
 from _timing import machine_info
 
 import jaxnorm
-from jaxnorm.renderer import _native, _rasterize
-from jaxnorm.renderer._buckets import padded_mesh
+from jaxnorm.renderer import NativeRasterizer, ScanlineRasterizer, native_status
 
 SCENES = [("icosphere:5", 512), ("icosphere:5", 1024), ("icosphere:3", 256)]
 SMOKE_SCENES = [("icosphere:2", 64)]
 NOTES = (
     "Measured on a shared 2-core CPU (other processes ran at the same time: see the load "
     "average above), so absolute times are noisy; the rounds alternate between the programs, "
-    "and the speed-up is the median of the per-round ratios. `equal`: the native pass gave "
-    "the pure-JAX program's triangle ids and depths at every pixel, bit for bit. With both "
-    "cores busy, the kernel's second thread waits for a core: `kernel, 1 thread` can be the "
-    "faster (the thread count never changes the result)."
+    "and the speed-up is the median of the per-round ratios. `equal`: the two rasterizers "
+    "gave the same triangle ids and the same antialiased images at every pixel, bit for bit."
 )
-
-
-@eqx.filter_jit
-def native_visibility(mesh, camera, near_clipping: bool):
-    """Triangle setup and the native pass: `(half, depth)`."""
-    prims, _, _, _ = _rasterize.setup(
-        mesh, camera, "none", _rasterize.float_dtype(mesh, camera), near_clipping,
-        attributes=False,
-    )
-    return _native.visible_halves(
-        prims.edges, prims.row_start, prims.num_rows, camera.width, camera.height
-    )
 
 
 def compiled(fn, *args):
     """`(compiled program, seconds to lower and compile it)`."""
     start = time.perf_counter()
-    program = eqx.filter_jit(fn).lower(*args).compile()
+    program = jax.jit(fn).lower(*args).compile()
     return program, time.perf_counter() - start
 
 
 def measure(name: str, size: int, rounds: int) -> dict:
-    mesh = padded_mesh(jaxnorm.load_mesh(name))
+    mesh = jaxnorm.load_mesh(name)
     camera = jaxnorm.Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), width=size, height=size)
-    caps = jaxnorm.capacities(mesh, camera)
-    prims, face, _, _ = _rasterize.setup(
-        mesh, camera, "none", _rasterize.float_dtype(mesh, camera), caps.near_clipping,
-        attributes=False,
-    )
-    halves = (prims.edges, prims.row_start, prims.num_rows)
-    programs = {
-        "pure JAX": compiled(
-            lambda m, c: _rasterize.resolve_visibility(m, c, caps, "none"), mesh, camera
-        ),
-        "native": compiled(lambda m, c: native_visibility(m, c, caps.near_clipping), mesh, camera),
-        "kernel": compiled(
-            lambda e, r, n: _native.visible_halves(e, r, n, size, size), *halves
-        ),
-        "kernel, 1 thread": compiled(
-            lambda e, r, n: _native.visible_halves(e, r, n, size, size, threads=1), *halves
-        ),
-    }
-    arguments = {
-        "pure JAX": (mesh, camera), "native": (mesh, camera), "kernel": halves,
-        "kernel, 1 thread": halves,
-    }
-    run = {key: (lambda key=key: programs[key][0](*arguments[key])) for key in programs}
-    # The same picture: the native triangle ids are the pure-JAX program's.
-    visibility = run["pure JAX"]()
-    half, depth = run["native"]()
-    half = np.asarray(half)
-    triangle = np.where(half >= 0, np.asarray(face)[np.maximum(half, 0) // 2], -1)
-    same = bool(
-        np.array_equal(triangle, np.asarray(visibility.triangle))
-        and np.array_equal(np.asarray(depth), np.asarray(visibility.depth))
+    light = jaxnorm.Light((2.0, 2.0, 3.0))
+    caps = jaxnorm.capacities(mesh, camera)  # what the pure-JAX rasterizer needs
+    rasterizers = {"pure JAX": ScanlineRasterizer(), "native": NativeRasterizer()}
+    programs = {}
+    for label, rasterizer in rasterizers.items():
+        def visibility(vertices, rasterizer=rasterizer):
+            moved = mesh.with_vertices(vertices)
+            return jaxnorm.rasterize(moved, camera, caps, rasterizer=rasterizer).triangle
+
+        def image(vertices, rasterizer=rasterizer):
+            moved = mesh.with_vertices(vertices)
+            return jaxnorm.render(moved, camera, light, capacities=caps,
+                                  rasterizer=rasterizer).image
+
+        programs[f"visibility, {label}"] = compiled(visibility, mesh.vertices)
+        programs[f"render, {label}"] = compiled(image, mesh.vertices)
+    run = {key: (lambda key=key: programs[key][0](mesh.vertices)) for key in programs}
+    same = all(
+        np.array_equal(*(np.asarray(run[f"{stage}, {label}"]()) for label in rasterizers))
+        for stage in ("visibility", "render")
     )
     for key in run:  # warm up
         jax.block_until_ready(run[key]())
@@ -110,17 +83,20 @@ def measure(name: str, size: int, rounds: int) -> dict:
             start = time.perf_counter()
             jax.block_until_ready(run[key]())
             samples[key].append(time.perf_counter() - start)
-    ratios = [a / b for a, b in zip(samples["pure JAX"], samples["native"])]
+
+    def speedup(stage):
+        pairs = zip(samples[f"{stage}, pure JAX"], samples[f"{stage}, native"])
+        return statistics.median(a / b for a, b in pairs)
+
     return {
         "mesh": name,
-        "faces": int(jaxnorm.load_mesh(name).num_faces),
-        "padded_faces": int(mesh.num_faces),
+        "faces": int(mesh.num_faces),
         "pixels": size,
         "fragments": int(caps.fragments),
         "equal": same,
         "median_ms": {key: 1e3 * statistics.median(v) for key, v in samples.items()},
         "compile_s": {key: programs[key][1] for key in programs},
-        "speedup": statistics.median(ratios),
+        "speedup": {stage: speedup(stage) for stage in ("visibility", "render")},
         "rounds": rounds,
     }
 
@@ -128,7 +104,7 @@ def measure(name: str, size: int, rounds: int) -> dict:
 def main() -> None:
     args = parser(__doc__.splitlines()[0]).parse_args()
     out = prepare_out(args.out)
-    available, reason = _native.native_status()
+    available, reason = native_status()
     if not available:
         raise SystemExit(f"bench_native: error: the native pass is unavailable: {reason}")
     scenes, rounds = (SMOKE_SCENES, 3) if args.smoke else (SCENES, 15)
@@ -138,13 +114,12 @@ def main() -> None:
             "mesh": r["mesh"],
             "faces": r["faces"],
             "px": f"{r['pixels']}²",
-            "pure JAX ms": r["median_ms"]["pure JAX"],
-            "native ms": r["median_ms"]["native"],
-            "kernel ms": r["median_ms"]["kernel"],
-            "kernel 1-thread ms": r["median_ms"]["kernel, 1 thread"],
-            "speed-up": r["speedup"],
-            "compile s (JAX / native)": (
-                f"{r['compile_s']['pure JAX']:.2f} / {r['compile_s']['native']:.2f}"
+            **{f"{key} ms": value for key, value in r["median_ms"].items()},
+            "visibility speed-up": r["speedup"]["visibility"],
+            "render speed-up": r["speedup"]["render"],
+            "compile s, render (JAX / native)": (
+                f"{r['compile_s']['render, pure JAX']:.2f} / "
+                f"{r['compile_s']['render, native']:.2f}"
             ),
             "equal": r["equal"],
         }
@@ -153,15 +128,12 @@ def main() -> None:
     machine = machine_info()
     machine["native"] = reason
     machine["native_threads"] = os.environ.get("JAXNORM_NATIVE_THREADS", "0 (all of XLA's)")
-    dtype = jnp.result_type(float)
-    machine["dtype"] = str(jnp.dtype(dtype))
-    machine["xla_fuses_multiply_add"] = bool(_native.xla_fuses(dtype))
     stem = "bench_native_smoke" if args.smoke else "bench_native"
     write_json(os.path.join(out, f"{stem}.json"), {"machine": machine, "results": results})
     table = markdown_table(rows, digits=3)
     write_markdown(
         os.path.join(out, f"{stem}.md"),
-        "Native visibility pass vs the pure-JAX discrete program",
+        "The native discrete pass vs the pure-JAX one",
         [
             ("Results (medians of alternating rounds; speed-up = median per-round ratio "
              "pure JAX / native)", table),

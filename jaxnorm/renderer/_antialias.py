@@ -73,6 +73,7 @@ from ._rasterize import (
     without_gradient,
 )
 from ._rasterizers import AbstractRasterizer, check_rasterizer
+from ._xla_cpu import gather, running_sum
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
@@ -208,7 +209,7 @@ def _apply_blends(colour: Float[Array, "C H W"], blends: _Blends) -> Float[Array
     """Add `alpha (c_O - c_I)` to `I` where `alpha > 0`, else to `O` (see the module notes)."""
     channels, height, width = colour.shape
     flat = colour.reshape(channels, -1)
-    c_inner, c_outer = _raster.gather(flat, blends.inner), _raster.gather(flat, blends.outer)
+    c_inner, c_outer = gather(flat, blends.inner), gather(flat, blends.outer)
     alpha = jnp.where(blends.usable, blends.alpha, 0)
     target = jnp.where(jax.lax.stop_gradient(alpha) > 0, blends.inner, blends.outer)
     target = jnp.where(blends.usable, target, height * width)  # dropped: out of bounds
@@ -454,7 +455,7 @@ def _walk_pairs(
     first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
     # The pairs whose kept (nearest) edge blends, in pair order: compacted to the front.
     blending = first & (order_pair < 2 * height * width) & blends[order]
-    slot = jnp.where(blending, _raster.running_sum(blending.astype(jnp.int32)) - 1, capacity)
+    slot = jnp.where(blending, running_sum(blending.astype(jnp.int32)) - 1, capacity)
     chosen = jnp.zeros(capacity, jnp.int32).at[slot].set(order, mode="drop")
     return _pairs_of_slots(
         pair[chosen], entry[chosen], inner_high[chosen], jnp.sum(blending).astype(jnp.int32),

@@ -40,8 +40,12 @@ import numpy as np
 from jaxtyping import Array, Float, Int
 
 from . import _raster
+from ._rasterize import scanline_halves
 
-SOURCE = Path(__file__).parent / "csrc" / "visibility.cc"
+# The kernels, one translation unit each, built into one library.
+SOURCES = tuple(
+    Path(__file__).parent / "csrc" / name for name in ("visibility.cc", "silhouettes.cc")
+)
 FLAGS = (
     "-O2", "-std=c++17", "-shared", "-fPIC", "-fvisibility=hidden",
     # The kernel repeats XLA's floating-point operations one by one: no contraction of its
@@ -50,7 +54,9 @@ FLAGS = (
     "-ffp-contract=off", "-fno-fast-math",
 )
 TARGET = "jaxnorm_visible_halves"
-_SYMBOL = "JaxnormVisibleHalves"
+SILHOUETTE_TARGET = "jaxnorm_silhouette_pairs"
+# The FFI target of each exported handler symbol.
+_TARGETS = {"JaxnormVisibleHalves": TARGET, "JaxnormSilhouettePairs": SILHOUETTE_TARGET}
 # Rows per band: the unit of work of one thread (any value gives the same result).
 BAND_ROWS = 16
 
@@ -88,7 +94,7 @@ def library_path(command: list[str]) -> Path:
     """The cached library for this source, compiler command, flags and jaxlib version."""
     key = hashlib.sha256()
     for part in (
-        SOURCE.read_bytes(),
+        *(source.read_bytes() for source in SOURCES),
         "\0".join(command).encode(),
         "\0".join(FLAGS).encode(),
         importlib.metadata.version("jaxlib").encode(),
@@ -106,7 +112,8 @@ def _build(command: list[str], path: Path) -> str:
     handle, temporary = tempfile.mkstemp(prefix=path.stem + "-", suffix=".tmp", dir=path.parent)
     os.close(handle)
     try:
-        argv = [*command, *FLAGS, "-isystem", jax.ffi.include_dir(), str(SOURCE), "-o", temporary]
+        argv = [*command, *FLAGS, "-isystem", jax.ffi.include_dir(), *map(str, SOURCES), "-o",
+                temporary]
         try:
             done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
         except (OSError, subprocess.TimeoutExpired) as error:
@@ -114,7 +121,7 @@ def _build(command: list[str], path: Path) -> str:
         if done.returncode != 0:
             lines = [line for line in done.stderr.splitlines() if "error" in line]
             last = (lines or done.stderr.splitlines() or ["no message"])[0]
-            return f"building {SOURCE.name} failed: {last.strip()}"
+            return f"building the native kernels failed: {last.strip()}"
         os.replace(temporary, path)
         return ""
     finally:
@@ -123,8 +130,10 @@ def _build(command: list[str], path: Path) -> str:
 
 
 def _load(path: Path):
-    """The handler's function pointer in the library at `path` (raises OSError/AttributeError)."""
-    return getattr(ctypes.CDLL(str(path)), _SYMBOL)
+    """`{FFI target: handler function pointer}` of the library at `path` (raises OSError or
+    AttributeError)."""
+    library = ctypes.CDLL(str(path))
+    return {target: getattr(library, symbol) for symbol, target in _TARGETS.items()}
 
 
 def _make_available() -> tuple[bool, str]:
@@ -153,7 +162,8 @@ def _make_available() -> tuple[bool, str]:
         except (OSError, AttributeError) as again:
             return False, f"the library {path} failed to load: {again}"
         origin = f"rebuilt {path}"
-    jax.ffi.register_ffi_target(TARGET, jax.ffi.pycapsule(handler), platform="cpu")
+    for target, function in handler.items():
+        jax.ffi.register_ffi_target(target, jax.ffi.pycapsule(function), platform="cpu")
     return True, origin
 
 
@@ -224,7 +234,7 @@ def visible_halves(
     *,
     threads: int | None = None,
     band_rows: int = BAND_ROWS,
-) -> tuple[Int[Array, "H W"], Float[Array, "H W"]]:
+) -> tuple[Int[Array, "H W"], Float[Array, "H W"], Int[Array, " 2"]]:
     """The z-buffer's winner at every pixel, by the native kernel.
 
     **Arguments:**
@@ -242,9 +252,12 @@ def visible_halves(
 
     **Returns:**
 
-    `(half, depth)`, each `(height, width)`: the winning half `q` (-1 where no fragment with
-    window depth in `[0, 1]` covers the pixel) and its window depth (1 where uncovered), in the
-    dtype of `edges`. Ties go to the lowest `q` (`glDepthFunc(GL_LESS)` in submission order).
+    `(half, depth, counts)`: each `(height, width)`, the winning half `q` (-1 where no
+    fragment with window depth in `[0, 1]` covers the pixel) and its window depth (1 where
+    uncovered), in the dtype of `edges`; ties go to the lowest `q` (`glDepthFunc(GL_LESS)` in
+    submission order); `counts`, int32 `[fragments, longest span]`: the covered pixels of
+    every span before the depth test and the longest span, as the pure-JAX work lists count
+    them.
 
     No gradient: the inputs' gradients are stopped. Works under `jit` and `vmap` (a batch runs
     view by view). Raises a `RuntimeError` with `native_status()`'s reason when the library is
@@ -272,6 +285,7 @@ def visible_halves(
         (
             jax.ShapeDtypeStruct((height, width), jnp.int32),
             jax.ShapeDtypeStruct((height, width), edges.dtype),
+            jax.ShapeDtypeStruct((2,), jnp.int32),
         ),
         vmap_method="sequential",
     )
@@ -284,6 +298,50 @@ def visible_halves(
         threads=np.int64(threads),
         band_rows=np.int64(band_rows),
         fused=np.int64(xla_fuses(edges.dtype)),
+    )
+
+
+def silhouette_pairs(
+    window: Float[Array, "3 V"],
+    edges: Int[Array, "3 E"],
+    lines: Int[Array, "2 2E"],
+    triangle: Int[Array, "H W"],
+    depth: Float[Array, "H W"],
+) -> tuple[Int[Array, " 2HW"], Int[Array, " 2HW"], Int[Array, " 2HW"], Int[Array, " 2"]]:
+    """`SilhouetteWalk`'s pairs, by the native kernel (`csrc/silhouettes.cc`).
+
+    **Arguments:** `window`: `(3, V)` the vertices' window `x`, `y` and depth (float32 or
+    float64); `edges`: `(3, E)` int32 each face edge's start, end and own (opposite) vertex;
+    `lines`: `(2, 2 E)` int32 the first centre line and the number of lines each edge entry
+    crosses (entry `e < E` rows, `E + e` columns; 0 lines for an edge that is no
+    silhouette); `triangle`, `depth`: `(H, W)` the G-buffer's visible face and depth (the
+    depth in `window`'s dtype).
+
+    **Returns:** `(pair, entry, inner_high, counts)`: the blending pairs (`2 p + rows`) in
+    increasing order, the edge entry that blends each and whether its inner pixel is the
+    pair's higher one, each `(2 H W,)` with -1 (0) after the last; `counts`: `[pairs,
+    crossings walked]`. No gradient; under `vmap` a batch runs view by view.
+    """
+    available, reason = native_status()
+    if not available:
+        raise RuntimeError(f"jaxnorm's native silhouette pass is unavailable: {reason}.")
+    height, width = triangle.shape
+    size = 2 * height * width
+    call = jax.ffi.ffi_call(
+        SILHOUETTE_TARGET,
+        (
+            jax.ShapeDtypeStruct((size,), jnp.int32),
+            jax.ShapeDtypeStruct((size,), jnp.int32),
+            jax.ShapeDtypeStruct((size,), jnp.int32),
+            jax.ShapeDtypeStruct((2,), jnp.int32),
+        ),
+        vmap_method="sequential",
+    )
+    window = jax.lax.stop_gradient(window)
+    return call(
+        window, edges.astype(jnp.int32), lines.astype(jnp.int32), triangle.astype(jnp.int32),
+        jax.lax.stop_gradient(depth).astype(window.dtype),
+        width=np.int64(width), height=np.int64(height), fused=np.int64(xla_fuses(window.dtype)),
     )
 
 
@@ -311,7 +369,7 @@ def visible_halves_reference(
     height: int,
     *,
     capacities: tuple[int, int] | None = None,
-) -> tuple[Int[Array, "H W"], Float[Array, "H W"]]:
+) -> tuple[Int[Array, "H W"], Float[Array, "H W"], Int[Array, " 2"]]:
     """`visible_halves` by the renderer's pure-JAX discrete program: spans and fragments
     enumerated into static capacities (`_raster.make_spans`, `make_fragments`), each
     fragment's depth at its pixel centre (`_rasterize._span_point`, as `visibility_of`
@@ -323,7 +381,8 @@ def visible_halves_reference(
     edges, row_start, num_rows = _check(edges, row_start, num_rows, width, height)
     edges = jax.lax.stop_gradient(edges)
     if edges.shape[1] == 0:  # no halves: nothing covered (the work lists need an owner)
-        return jnp.full((height, width), -1, jnp.int32), jnp.ones((height, width), edges.dtype)
+        return (jnp.full((height, width), -1, jnp.int32), jnp.ones((height, width), edges.dtype),
+                jnp.zeros(2, jnp.int32))
     if capacities is None:
         if any(isinstance(a, jax.core.Tracer) for a in (edges, row_start, num_rows)):
             raise ValueError(
@@ -338,32 +397,15 @@ def visible_halves_reference(
 def _reference(edges, row_start, num_rows, width: int, height: int, capacities: tuple[int, int]):
     """The body of `visible_halves_reference`, one compiled program as the renderer's discrete
     half is (XLA contracts multiply-adds within a program, not across eager operations)."""
-    # Imported here: the rasterization stage is the one home of a fragment's depth, and it
-    # will call this module (a module-level import would be circular).
-    from ._rasterize import _depth_rows, _span_point
-
     span_capacity, fragment_capacity = capacities
     prims = _raster.Primitives(edges, row_start, num_rows, num_rows > 0)
-    spans, num_spans = _raster.make_spans(prims, span_capacity, width)
-    ends = _raster.unstack(spans.ends)
-    depth_rows = _raster.materialize(
-        jnp.stack(_depth_rows(ends[: len(ends) // 2], ends[len(ends) // 2 :]))
+    half, depth, num_spans, num_fragments, longest = scanline_halves(
+        prims, span_capacity, fragment_capacity, width, height
     )
-    spans = _raster.materialize(spans)
-    fragments, num_fragments = _raster.make_fragments(spans, fragment_capacity, width)
-    owner = fragments.span
-    _, depth = _span_point(
-        fragments.column, _raster.unstack(_raster.gather(depth_rows, owner)), fragments.valid
-    )
-    visible = fragments.valid & (depth >= 0) & (depth <= 1)
-    winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
-    owner, depth, winner = _raster.materialize((owner, depth, winner))
-    covered = winner < fragment_capacity
-    index = jnp.minimum(winner, fragment_capacity - 1)
-    half = jnp.where(covered, spans.half[owner[index]], -1).reshape(height, width)
     half = eqx.error_if(
-        half,
+        half.reshape(height, width),
         (num_spans > span_capacity) | (num_fragments > fragment_capacity),
         "visible_halves_reference: the capacities are too small for these triangles.",
     )
-    return half, jnp.where(covered, depth[index], 1).reshape(height, width)
+    counts = jnp.stack([num_fragments, longest]).astype(jnp.int32)
+    return half, depth.reshape(height, width), counts

@@ -29,8 +29,8 @@ from .._methods.api import check_interpolator
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
 from .._numerics import normalize_exact
-from . import _raster
 from ._rasterize import GBuffer, is_traced
+from ._xla_cpu import gather
 
 MethodLike = AbstractInterpolator
 
@@ -160,4 +160,4 @@ def _recurrent(method, gbuffer: GBuffer, na, nb) -> Float[Array, "3 N"]:
     along = method.along_span(na, nb, t0, dt, length)  # (3, L, N)
     local = jnp.clip(gbuffer.local.reshape(-1), 0, length - 1)
     flat = along.reshape(3, -1)
-    return _raster.gather(flat, local * na.shape[1] + jnp.arange(na.shape[1]))
+    return gather(flat, local * na.shape[1] + jnp.arange(na.shape[1]))

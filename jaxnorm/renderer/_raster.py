@@ -25,32 +25,10 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._camera import clip_to_window
 from .._numerics import safe_divide
+from ._xla_cpu import gather, running_sum, unstack
 
 # Channels of the per-corner data after projection: window x, y, z, then attributes.
 X, Y, Z = 0, 1, 2
-
-
-# Block length of `running_sum`'s two levels.
-_SUM_BLOCK = 128
-
-
-def running_sum(values: Int[Array, " n"]) -> Int[Array, " n"]:
-    """The inclusive running sum of integer `values` (`jnp.cumsum`, the same numbers).
-
-    In two levels: running sums within blocks of 128 values, plus each block's offset (the
-    running sum of the block totals). On XLA's CPU backend this is no slower than
-    `jnp.cumsum` on long arrays and, unlike `jax.lax.associative_scan` (a few dozen kernels,
-    one per level of its tree), compiles to about ten kernels: compile time, which a first
-    frame waits for, grows with the kernels of a program."""
-    n = values.shape[0]
-    if n <= _SUM_BLOCK:
-        return jnp.cumsum(values)
-    rows = -(-n // _SUM_BLOCK)
-    blocks = jnp.pad(values, (0, rows * _SUM_BLOCK - n)).reshape(rows, _SUM_BLOCK)
-    within = jnp.cumsum(blocks, axis=1)
-    totals = within[:, -1]
-    offsets = jnp.cumsum(totals) - totals
-    return (within + offsets[:, None]).reshape(-1)[:n]
 
 
 def enumerate_segments(
@@ -96,45 +74,6 @@ def enumerate_sparse_segments(
     owner = owner.astype(jnp.int32)
     local = slot - (ends[owner] - counts[owner])
     return owner, local, slot < ends[-1], ends[-1]
-
-
-def unstack(array: Array, axis: int = 0) -> list[Array]:
-    """The slices of `array` along `axis`, as a list (`list(array)` for `axis=0`).
-
-    Done with one split, whose transpose is one concatenate; indexing each row instead
-    transposes to a pad of the whole array per row."""
-    return [
-        jnp.squeeze(part, axis) for part in jnp.split(array, array.shape[axis], axis=axis)
-    ]
-
-
-def materialize(tree):
-    """The arrays of `tree`, computed into memory at this point of the program.
-
-    A fusion barrier: XLA otherwise fuses a producer into each consumer that gathers from
-    it and recomputes the producer per gathered element (a span's ends per fragment, a
-    fragment's depth chain per pixel). `jax.lax.optimization_barrier` does not hold on
-    XLA's CPU backend (jax 0.10 removes it before fusion), so each array goes through a
-    scatter that writes nothing (one index past the end, dropped), which XLA keeps as a
-    materialized buffer. Values and derivatives are the identity; scalars pass unchanged."""
-
-    def barrier(leaf):
-        if not isinstance(leaf, jax.Array) or leaf.ndim == 0:
-            return leaf
-        return leaf.at[leaf.shape[0]].set(jnp.zeros((), leaf.dtype), mode="drop")
-
-    return jax.tree_util.tree_map(barrier, tree)
-
-
-def gather(table: Array, index: Int[Array, " n"]) -> Array:
-    """`table[..., index]` for a component-first table `(..., N)`: shape `(..., n)`.
-
-    Done as one 1-D `take` per row, then stacked. On XLA's CPU backend this is 2-3x faster
-    than a 2-D gather of rows or columns followed by the transpose the component-first
-    layout needs (measured in `experiments/bench_render.py`'s notes)."""
-    flat = table.reshape(-1, table.shape[-1])
-    rows = [jnp.take(row, index, mode="clip") for row in unstack(flat)]
-    return jnp.stack(rows).reshape(table.shape[:-1] + index.shape)
 
 
 def _cut(a: Array, b: Array, s: Array, start: int, stop: int | None) -> Array:

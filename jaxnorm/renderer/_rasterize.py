@@ -23,6 +23,7 @@ from .._io import Mesh
 from .._numerics import safe_divide
 from . import _raster
 from ._buckets import round_up, span_bucket
+from ._xla_cpu import gather, materialize, unstack
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)
@@ -195,9 +196,9 @@ def _project(
     normal, or no channel without `with_attributes`). Without clipping, triangles with a
     corner in front of the near plane are dropped and counted in `num_crossing`."""
     corners = mesh.faces.T  # (3, F)
-    clip = _raster.gather(vertex_clip, corners)  # (4, 3, F)
+    clip = gather(vertex_clip, corners)  # (4, 3, F)
     if with_attributes:
-        positions = _raster.gather(mesh.vertices.astype(dtype).T, corners)  # (3, 3, F)
+        positions = gather(mesh.vertices.astype(dtype).T, corners)  # (3, 3, F)
         normals = jnp.transpose(mesh.normals.astype(dtype), (2, 1, 0))  # (3, 3, F)
         attributes = jnp.concatenate([positions, normals], axis=0)
     else:
@@ -382,44 +383,66 @@ def without_gradient(tree):
     return jax.tree_util.tree_map(stop, tree)
 
 
-def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Visibility:
-    """The pure-JAX scanline program's visibility (the reference discrete pass): triangle
-    setup, spans and fragments enumerated into `caps`' work lists, each fragment's depth,
-    and the z-buffer; to be traced into a discrete program (its inputs' gradients stopped)."""
-    dtype = float_dtype(mesh, camera)
-    width, height = camera.width, camera.height
-    prims, face, num_crossing, vertex_clip = setup(
-        mesh, camera, cull, dtype, caps.near_clipping, attributes=False
-    )
-    spans, num_spans = _raster.make_spans(prims, caps.spans, width)
-    ends = _raster.unstack(spans.ends)
+def scanline_halves(
+    prims: _raster.Primitives, span_capacity: int, fragment_capacity: int, width: int,
+    height: int,
+) -> tuple[Int[Array, " HW"], Float[Array, " HW"], Int[Array, ""], Int[Array, ""],
+           Int[Array, ""]]:
+    """The pure-JAX scanline program's z-buffer over triangle halves `prims`: spans and
+    fragments enumerated into static work lists of `span_capacity` and `fragment_capacity`
+    slots, each fragment's depth at its pixel centre (`_span_point`), the depth test
+    (`_raster.resolve_depth`). The reference of the native kernel.
+
+    Returns `(half, depth, num_spans, num_fragments, longest_span)`: per pixel `(H W,)` the
+    winning half (-1 uncovered) and its window depth (1 uncovered), and what the scene
+    needed (beyond a capacity, slots do not exist: the caller must check)."""
+    spans, num_spans = _raster.make_spans(prims, span_capacity, width)
+    ends = unstack(spans.ends)
     # What a fragment reads for its depth, materialized: otherwise XLA fuses the span
     # computation into the gather and redoes it per fragment.
-    depth_rows = _raster.materialize(
+    depth_rows = materialize(
         jnp.stack(_depth_rows(ends[: len(ends) // 2], ends[len(ends) // 2 :]))
     )
-    spans = _raster.materialize(spans)
-    fragments, num_fragments = _raster.make_fragments(spans, caps.fragments, width)
+    spans = materialize(spans)
+    fragments, num_fragments = _raster.make_fragments(spans, fragment_capacity, width)
     owner = fragments.span
     _, depth = _span_point(
-        fragments.column, _raster.unstack(_raster.gather(depth_rows, owner)), fragments.valid
+        fragments.column, unstack(gather(depth_rows, owner)), fragments.valid
     )
     visible = fragments.valid & (depth >= 0) & (depth <= 1)
     winner = _raster.resolve_depth(fragments.pixel, depth, visible, width * height)
     # Materialized: the per-pixel gathers below would otherwise make XLA recompute each
     # fragment's chain of gathers at every pixel.
-    owner, depth, winner = _raster.materialize((owner, depth, winner))
-    covered = winner < caps.fragments
-    index = jnp.minimum(winner, caps.fragments - 1)
+    owner, depth, winner = materialize((owner, depth, winner))
+    covered = winner < fragment_capacity
+    index = jnp.minimum(winner, fragment_capacity - 1)
     half = jnp.where(covered, spans.half[owner[index]], -1)
+    depth = jnp.where(covered, depth[index], 1)
+    return half, depth, num_spans, num_fragments, jnp.max(spans.num_columns)
+
+
+def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Visibility:
+    """The pure-JAX scanline program's visibility (the reference discrete pass): triangle
+    setup, then `scanline_halves` in `caps`' work lists; to be traced into a discrete program
+    (its inputs' gradients stopped)."""
+    dtype = float_dtype(mesh, camera)
+    width, height = camera.width, camera.height
+    prims, face, num_crossing, vertex_clip = setup(
+        mesh, camera, cull, dtype, caps.near_clipping, attributes=False
+    )
+    half, depth, num_spans, num_fragments, longest = scanline_halves(
+        prims, caps.spans, caps.fragments, width, height
+    )
     return Visibility(
         half=half,
-        triangle=jnp.where(covered, face[half // 2], -1).reshape(height, width),
-        depth=jnp.where(covered, depth[index], 1).reshape(height, width),
+        triangle=jnp.where(half >= 0, face[jnp.maximum(half, 0) // 2], -1).reshape(
+            height, width
+        ),
+        depth=depth.reshape(height, width),
         clip=vertex_clip,
         num_spans=num_spans,
         num_fragments=num_fragments,
-        longest_span=jnp.max(spans.num_columns),
+        longest_span=longest,
         num_crossing=num_crossing,
     )
 
@@ -443,7 +466,7 @@ def visible_surface(
     covered = half >= 0
     pixel = jnp.arange(width * height, dtype=jnp.int32)
     row, column = pixel // width, pixel % width
-    ends = _raster.unstack(_raster.span_ends(prims.edges, jnp.maximum(half, 0), row))
+    ends = unstack(_raster.span_ends(prims.edges, jnp.maximum(half, 0), row))
     left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
     rows = _depth_rows(left, right)
     pixel_t, pixel_depth = _span_point(column, rows, covered)
@@ -465,7 +488,7 @@ def visible_surface(
     normal_right = jnp.stack([per_pixel(b) for b in right[NORMAL]])
     # The G-buffer is read many times by later stages (neighbour pairs, gathers); materialize
     # it so that XLA does not recompute the per-pixel gather chains for every reader.
-    buffers = _raster.materialize(
+    buffers = materialize(
         (pixel_depth, pixel_t, t_first, t_step, position, normal_left, normal_right)
     )
     pixel_depth, pixel_t, t_first, t_step, position, normal_left, normal_right = buffers

@@ -29,7 +29,6 @@ from .._camera import Camera
 from .._io import Mesh
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
-from . import _raster
 from ._antialias import (
     AbstractSilhouetteRule,
     SilhouettePairs,
@@ -66,6 +65,7 @@ from ._rasterizers import (
     span_length_for,
 )
 from ._shade import AbstractShadingModel, Light, Material, Phong, shade
+from ._xla_cpu import materialize
 
 
 class RenderResult(eqx.Module):
@@ -160,7 +160,7 @@ def _render(
     gbuffer = visible_surface(mesh, camera, visibility, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
     # otherwise each recompute the normals (and their per-pixel gathers) in their fusions.
-    normal = _raster.materialize(span_method_normals(gbuffer, methods, triangle_method))
+    normal = materialize(span_method_normals(gbuffer, methods, triangle_method))
     position = gbuffer.position.astype(dtype)
     covered = gbuffer.coverage
     # The mesh's own colours, where it has them, replace the material's albedo.
@@ -172,7 +172,7 @@ def _render(
     if antialias is not None:
         # One materialized image for the blend to read and update (else XLA may recompute
         # the shading for each of its readers).
-        colour = _raster.materialize(colour)
+        colour = materialize(colour)
         colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs)
     else:
         num_pairs = jnp.zeros((), jnp.int32)
@@ -391,13 +391,21 @@ def render(
     )
     if recurrent and capacities is None:
         used = used._replace(span_length=span_length_for(visibility, camera))
-    # The blend runs over the pairs the walk found (a coarse bucket of their number, read
-    # from the discrete program where it is concrete), not over every slot of its list; cut
-    # to that size before the continuous program, which is then the same program whichever
-    # walk (and work list) found them.
-    num_blends = None if pairs is None else known_int(pairs.num_blends)
-    if num_blends is not None:
-        pairs = resized_pairs(pairs, crossing_bucket(num_blends))
+    # The blend runs over the pairs the walk found, not over every slot of its list: a coarse
+    # bucket of their number, read from the discrete program where it is concrete, else the
+    # capacity given for them (`antialias_pairs`; the native walk's list has a slot for
+    # every pixel pair). Cut before the continuous program, which is then the same program
+    # whichever walk found them.
+    walk = None  # the crossings a list holds, checked (where traced) against their count
+    if pairs is not None:
+        if rasterizer.uses_work_lists:
+            walk = walk_capacity(used.antialias_pairs, camera.height, camera.width)
+        num_blends = known_int(pairs.num_blends)
+        if num_blends is not None:
+            pairs = resized_pairs(pairs, crossing_bucket(num_blends))
+        elif used.antialias_pairs is not None:
+            walk = walk_capacity(used.antialias_pairs, camera.height, camera.width)
+            pairs = resized_pairs(pairs, walk)
     # Only what the continuous program reads: it is then one program for both rasterizers.
     continuous = Capacities(1, 1, used.span_length, used.near_clipping)
     result = _render(
@@ -406,9 +414,6 @@ def render(
         rule, visibility, pairs,
     )
     if traced:
-        walk = None
-        if rasterizer.uses_work_lists and rule is not None and rule.needs_capacity():
-            walk = walk_capacity(used.antialias_pairs, camera.height, camera.width)
         image = _checked(result, mesh.faces, mesh.vertices.shape[0], used, recurrent, walk,
                          rasterizer.uses_work_lists)
         return eqx.tree_at(lambda r: r.image, result, image)

@@ -5,7 +5,7 @@ clipping, culling, degenerate and off-screen triangles, float32 and float64, und
 `vmap` and `grad`, with any number of threads; its build (a fresh cache, several processes at
 once, no compiler) and its errors.
 
-The pure-JAX truth is the renderer's own program: `_rasterize.resolve_visibility` (the
+The pure-JAX truth is the renderer's own program: `_rasterizers.resolve_visibility` (the
 discrete half `render` runs) and `visible_halves_reference` (the same spans, fragments and
 z-buffer on the same triangle halves)."""
 
@@ -22,8 +22,9 @@ import numpy as np
 import pytest
 
 import jaxnorm
-from jaxnorm.renderer import _native, _rasterize
+from jaxnorm.renderer import ScanlineRasterizer, _native, _rasterize
 from jaxnorm.renderer._buckets import padded_mesh
+from jaxnorm.renderer._rasterizers import resolve_visibility
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -67,9 +68,11 @@ def bits(array):
 
 
 def assert_same(native, reference, min_covered=1):
-    """Native and reference `(half, depth)` are equal to the bit, and cover enough pixels."""
-    half, depth = (np.asarray(a) for a in native)
-    ref_half, ref_depth = (np.asarray(a) for a in reference)
+    """Native and reference `(half, depth, counts)` are equal to the bit, and cover enough
+    pixels."""
+    half, depth, counts = (np.asarray(a) for a in native)
+    ref_half, ref_depth, ref_counts = (np.asarray(a) for a in reference)
+    np.testing.assert_array_equal(counts, ref_counts)
     assert half.dtype == np.int32 and depth.dtype == ref_depth.dtype
     assert (half >= 0).sum() >= min_covered, "the scene covers too few pixels to test anything"
     np.testing.assert_array_equal(half, ref_half)
@@ -78,7 +81,8 @@ def assert_same(native, reference, min_covered=1):
 
 
 def check_scene(mesh, camera, dtype, cull="none", near_clipping=True, min_covered=1):
-    """Native == reference on the scene's halves; returns the native `(half, depth)`."""
+    """Native == reference on the scene's halves; returns the native `(half, depth,
+    counts)`."""
     edges, row_start, num_rows, _ = halves_of(mesh, camera, dtype, cull, near_clipping)
     size = (camera.width, camera.height)
     native = _native.visible_halves(edges, row_start, num_rows, *size)
@@ -92,8 +96,11 @@ def check_against_renderer(mesh, camera, dtype, cull="none"):
     program `render` runs), in `dtype`."""
     mesh, camera = as_dtype(padded_mesh(mesh), dtype), as_dtype(camera, dtype)
     caps = jaxnorm.capacities(mesh, camera, cull=cull)
-    visibility = _rasterize.resolve_visibility(mesh, camera, caps, cull)
-    half, depth, face = _native_visibility(mesh, camera, cull, caps.near_clipping)
+    visibility = resolve_visibility(mesh, camera, caps, cull, ScanlineRasterizer())
+    half, depth, counts, face = _native_visibility(mesh, camera, cull, caps.near_clipping)
+    np.testing.assert_array_equal(
+        np.asarray(counts), [int(visibility.num_fragments), int(visibility.longest_span)]
+    )
     half = np.asarray(half)
     triangle = np.where(half >= 0, np.asarray(face)[np.maximum(half, 0) // 2], -1)
     assert (triangle >= 0).sum() > 20
@@ -141,7 +148,7 @@ def test_icospheres_match_the_renderer_program(pose, dtype):
 def test_icospheres_sizes_and_culling(name, size, cull, dtype):
     mesh = jaxnorm.load_mesh(name)
     camera = jaxnorm.Camera((0.4, 0.9, 2.6), (0.0, 0.1, 0.0), width=size[0], height=size[1])
-    half, _ = check_scene(mesh, camera, dtype, cull, min_covered=size[0] * size[1] // 10)
+    half, _, _ = check_scene(mesh, camera, dtype, cull, min_covered=size[0] * size[1] // 10)
     q = np.asarray(half)[np.asarray(half) >= 0]
     if cull == "front":
         # Only the inside of the far hemisphere shows: different halves than with "back".
@@ -275,13 +282,15 @@ def test_degenerate_off_screen_and_far_triangles(dtype):
 def test_an_empty_scene_and_no_halves():
     edges = jnp.zeros((12, 4))
     zero = jnp.zeros(4, jnp.int32)
-    half, depth = _native.visible_halves(edges, zero, zero, 5, 3)
+    half, depth, counts = _native.visible_halves(edges, zero, zero, 5, 3)
     assert np.all(np.asarray(half) == -1) and np.all(np.asarray(depth) == 1)
-    assert_same((half, depth), _native.visible_halves_reference(edges, zero, zero, 5, 3), 0)
+    assert not np.any(np.asarray(counts))
+    assert_same((half, depth, counts),
+                _native.visible_halves_reference(edges, zero, zero, 5, 3), 0)
     for visible in (_native.visible_halves, _native.visible_halves_reference):
-        half, depth = visible(jnp.zeros((12, 0)), zero[:0], zero[:0], 5, 3)
+        half, depth, counts = visible(jnp.zeros((12, 0)), zero[:0], zero[:0], 5, 3)
         assert half.shape == depth.shape == (3, 5) and np.all(np.asarray(half) == -1)
-        assert np.all(np.asarray(depth) == 1)
+        assert np.all(np.asarray(depth) == 1) and not np.any(np.asarray(counts))
     assert _native.visible_halves(edges, zero, zero, 0, 0)[0].shape == (0, 0)
 
 
@@ -311,7 +320,7 @@ def test_jit_and_vmap():
     jitted = jax.jit(_native.visible_halves, static_argnums=(3, 4))
     batched = jax.vmap(_native.visible_halves, in_axes=(0, 0, 0, None, None))
     batched = jax.jit(batched, static_argnums=(3, 4))
-    half, depth = batched(edges, row_start, num_rows, 40, 36)
+    half, depth, counts = batched(edges, row_start, num_rows, 40, 36)
     assert half.shape == depth.shape[:1] + (36, 40) == (3, 36, 40)
     counts = [_native.reference_capacities(r, n, e, 40) for e, r, n in views]
     capacities = tuple(max(c[k] for c in counts) for k in range(2))
@@ -323,8 +332,9 @@ def test_jit_and_vmap():
         )
     )(edges, row_start, num_rows)
     for k, view in enumerate(views):
-        assert_same((half[k], depth[k]), (reference[0][k], reference[1][k]), min_covered=200)
-        assert_same(jitted(*view, 40, 36), (half[k], depth[k]), min_covered=200)
+        native = (half[k], depth[k], counts[k])
+        assert_same(native, tuple(r[k] for r in reference), min_covered=200)
+        assert_same(jitted(*view, 40, 36), native, min_covered=200)
 
 
 @needs_native
@@ -336,11 +346,11 @@ def test_under_grad_with_stopped_gradients():
     def covered_sum(scale):
         scaled = mesh.with_vertices(mesh.vertices * jax.lax.stop_gradient(scale))
         edges, row_start, num_rows, _ = halves_of(scaled, camera, jnp.float64)
-        half, depth = _native.visible_halves(edges, row_start, num_rows, 32, 32)
+        half, depth, _ = _native.visible_halves(edges, row_start, num_rows, 32, 32)
         return jnp.sum(jnp.where(half >= 0, scale * (1 - depth), 0.0))
 
     value, gradient = jax.value_and_grad(covered_sum)(1.0)
-    half, depth = _native.visible_halves(*halves_of(mesh, camera, jnp.float64)[:3], 32, 32)
+    half, depth, _ = _native.visible_halves(*halves_of(mesh, camera, jnp.float64)[:3], 32, 32)
     expected = np.sum(np.where(np.asarray(half) >= 0, 1 - np.asarray(depth), 0.0))
     assert expected > 0
     np.testing.assert_allclose([value, gradient], [expected, expected], rtol=1e-12)

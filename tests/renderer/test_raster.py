@@ -9,6 +9,7 @@ import render_reference as ref
 
 import jaxnorm
 from jaxnorm.renderer import _raster
+from jaxnorm.renderer._xla_cpu import running_sum
 
 LIGHTS = [((2.0, 1.5, 4.0), (1.0, 1.0, 1.0), False)]
 MATERIAL = (0.1, 0.7, 0.4, 16.0, (0.9, 0.6, 0.3))
@@ -292,7 +293,7 @@ def test_the_pixel_s_span_recomputed_in_closed_form_is_the_enumerated_one():
 @pytest.mark.parametrize("n", [1, 127, 128, 129, 128 * 128, 128 * 128 + 5, 300_001])
 def test_running_sum_equals_cumsum(n):
     counts = np.random.default_rng(n).integers(0, 50, n).astype(np.int32)
-    np.testing.assert_array_equal(np.asarray(_raster.running_sum(jnp.asarray(counts))),
+    np.testing.assert_array_equal(np.asarray(running_sum(jnp.asarray(counts))),
                                   np.cumsum(counts))
 
 

@@ -89,6 +89,11 @@ struct Problem {
   // Band b's halves are band_halves[band_offset[b] : band_offset[b + 1]], increasing.
   std::vector<int64_t> band_offset;
   std::vector<int32_t> band_halves;
+  // What band b counted, written by the thread that resolves it: its spans' fragments
+  // (covered pixels before the depth test) and the longest of its spans, as the pure-JAX
+  // program's work lists count them.
+  int64_t* band_fragments;
+  int64_t* band_longest;
 };
 
 template <typename T, bool kFused>
@@ -102,6 +107,7 @@ inline __attribute__((always_inline)) void ResolveBandImpl(const Problem& proble
   std::fill(out_half + band_first * width, out_half + band_end * width, -1);
   std::fill(out_depth + band_first * width, out_depth + band_end * width, T(1));
   const T limit = static_cast<T>(width) + T(1);
+  int64_t fragments = 0, longest = 0;
   for (int64_t k = problem.band_offset[band]; k < problem.band_offset[band + 1]; ++k) {
     const int32_t q = problem.band_halves[k];
     T corner[12];
@@ -117,6 +123,9 @@ inline __attribute__((always_inline)) void ResolveBandImpl(const Problem& proble
       const int64_t column_start = std::max<int64_t>(FirstCentreAtOrAfter(x_left, limit), 0);
       const int64_t column_end = std::min<int64_t>(FirstCentreAtOrAfter(x_right, limit), width);
       const T span_width = x_right - x_left;
+      const int64_t covered = std::max<int64_t>(column_end - column_start, 0);
+      fragments += covered;
+      longest = std::max(longest, covered);
       int32_t* half_row = out_half + row * width;
       T* depth_row = out_depth + row * width;
       for (int64_t column = column_start; column < column_end; ++column) {
@@ -131,6 +140,8 @@ inline __attribute__((always_inline)) void ResolveBandImpl(const Problem& proble
       }
     }
   }
+  problem.band_fragments[band] = fragments;
+  problem.band_longest[band] = longest;
 }
 
 // The band loop, in three builds: separate multiply and add; fused through `std::fma`
@@ -240,8 +251,10 @@ std::string Shape(ffi::Span<const int64_t> dims) {
 ffi::Error VisibleHalvesImpl(ffi::ThreadPool pool, ffi::AnyBuffer edges,
                              ffi::Buffer<ffi::S32> row_start, ffi::Buffer<ffi::S32> num_rows,
                              ffi::Result<ffi::Buffer<ffi::S32>> half,
-                             ffi::Result<ffi::AnyBuffer> depth, int64_t width, int64_t height,
-                             int64_t threads, int64_t band_rows, int64_t fused) {
+                             ffi::Result<ffi::AnyBuffer> depth,
+                             ffi::Result<ffi::Buffer<ffi::S32>> counts, int64_t width,
+                             int64_t height, int64_t threads, int64_t band_rows,
+                             int64_t fused) {
   const auto dtype = edges.element_type();
   if (dtype != ffi::DataType::F32 && dtype != ffi::DataType::F64) {
     return Fail("edges must be float32 or float64");
@@ -276,6 +289,13 @@ ffi::Error VisibleHalvesImpl(ffi::ThreadPool pool, ffi::AnyBuffer edges,
   if (threads < 0) return Fail("threads must be >= 0 (0: all of XLA's)");
   if (band_rows < 1) return Fail("band_rows must be >= 1");
   if (fused != 0 && fused != 1) return Fail("fused must be 0 or 1");
+  if (counts->dimensions().size() != 1 || counts->dimensions()[0] != 2) {
+    return Fail("counts must have shape (2,)");
+  }
+  // [fragments, longest span], as the pure-JAX program counts them (int32).
+  int32_t* out_counts = counts->typed_data();
+  out_counts[0] = 0;
+  out_counts[1] = 0;
 
   Problem problem;
   problem.width = width;
@@ -316,6 +336,9 @@ ffi::Error VisibleHalvesImpl(ffi::ThreadPool pool, ffi::AnyBuffer edges,
     }
   }
   if (problem.num_bands == 0 || width == 0) return ffi::Error::Success();
+  std::vector<int64_t> band_fragments(problem.num_bands), band_longest(problem.num_bands);
+  problem.band_fragments = band_fragments.data();
+  problem.band_longest = band_longest.data();
 
   if (threads == 0) threads = std::max<int64_t>(pool.num_threads(), 1);
   int32_t* out_half = half->typed_data();
@@ -327,6 +350,13 @@ ffi::Error VisibleHalvesImpl(ffi::ThreadPool pool, ffi::AnyBuffer edges,
                     reinterpret_cast<double*>(depth->untyped_data()), threads, fused != 0,
                     pool);
   }
+  int64_t fragments = 0, longest = 0;
+  for (int64_t b = 0; b < problem.num_bands; ++b) {
+    fragments += band_fragments[b];
+    longest = std::max(longest, band_longest[b]);
+  }
+  out_counts[0] = static_cast<int32_t>(std::min<int64_t>(fragments, INT32_MAX));
+  out_counts[1] = static_cast<int32_t>(longest);
   return ffi::Error::Success();
 }
 
@@ -344,6 +374,7 @@ XLA_FFI_DEFINE_HANDLER_SYMBOL(JaxnormVisibleHalves, VisibleHalvesImpl,
                                   .Arg<ffi::Buffer<ffi::S32>>()
                                   .Ret<ffi::Buffer<ffi::S32>>()
                                   .Ret<ffi::AnyBuffer>()
+                                  .Ret<ffi::Buffer<ffi::S32>>()
                                   .Attr<int64_t>("width")
                                   .Attr<int64_t>("height")
                                   .Attr<int64_t>("threads")
