@@ -384,7 +384,9 @@ def test_bad_arguments_are_clear_errors():
 
 
 def _python(code: str, env: dict, timeout=300) -> subprocess.CompletedProcess:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "JAX_PLATFORMS": "cpu", **env}
+    # The native pass on unless the case switches it off (this run may have it off).
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "JAX_PLATFORMS": "cpu", "JAXNORM_NATIVE": "1",
+           **env}
     return subprocess.run(
         [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=timeout
     )
