@@ -39,6 +39,7 @@ SCRIPTS = (
     "spans.py",
     "shape_pose.py",
     "bench_render.py",
+    "bench_native.py",
 )
 SMOKE_ENV = {
     **os.environ,

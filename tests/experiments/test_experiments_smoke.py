@@ -264,6 +264,17 @@ def test_bench_antialias(smoke):
     assert (tmp_path / "bench_antialias.md").stat().st_size > 100
 
 
+def test_bench_native(smoke):
+    if not jaxnorm.renderer.native_status()[0]:
+        pytest.skip(f"native rasterizer unavailable: {jaxnorm.renderer.native_status()[1]}")
+    tmp_path = smoke("bench_native.py")
+    (row,) = load(tmp_path, "bench_native_smoke.json")["results"]
+    assert row["equal"]  # both rasterizers: the same ids and images, bit for bit
+    assert all(math.isfinite(v) and v > 0 for v in row["median_ms"].values())
+    assert len(row["median_ms"]) == 4
+    assert (tmp_path / "bench_native_smoke.md").stat().st_size > 100
+
+
 def test_bench_render(smoke):
     tmp_path = smoke("bench_render.py")
     data = load(tmp_path, "bench_render_smoke.json")
