@@ -56,6 +56,7 @@ from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
 from ._singularity import Singularity as Singularity
 from ._singularity import find_singularity as find_singularity
+from ._singularity import on_domain as on_domain
 from ._status import RESULTS as RESULTS
 from ._status import status_names as status_names
 
@@ -109,6 +110,7 @@ __all__ = [
     "AbstractResult",
     "Singularity",
     "find_singularity",
+    "on_domain",
     "RESULTS",
     "status_names",
     "evaluation_format",

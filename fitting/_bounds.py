@@ -38,7 +38,7 @@ from ._refine import (
     sample_points,
 )
 from ._result import AbstractResult
-from ._singularity import require_bounded
+from ._singularity import on_domain
 
 
 class ErrorBounds(AbstractResult):
@@ -178,6 +178,7 @@ def error_bounds(
     if num_samples < 3 or num_peaks < 1:
         raise ValueError("`num_samples` must be >= 3 and `num_peaks` >= 1.")
     float64_dtype()
+    fn = on_domain(fn, a, b)
     t = np.linspace(-1.0, 1.0, num_samples)
     f = _sampled(fn, a, b, num_samples)
     padded = np.zeros(capacity(c.shape[0]))
@@ -213,7 +214,6 @@ def _sampled(fn: Callable, a: float, b: float, count: int) -> np.ndarray:
     f = evaluate(fn, x)
     if not np.all(np.isfinite(f)):
         raise ValueError(f"f is not finite somewhere on [{a}, {b}]; choose a domain where it is.")
-    require_bounded(fn, a, b)
     return read_only(f)
 
 
@@ -428,7 +428,7 @@ def float32_error(
     """
     a, b = check_domain(a, b)
     c = check_coefficients(coefficients)
-    require_bounded(fn, a, b)
+    fn = on_domain(fn, a, b)
     first, last = float32_grid(a, b)
     count = last - first + 1
     if count < 1:

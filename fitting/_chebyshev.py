@@ -24,10 +24,9 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import check_degree_and_domain, float64_dtype
-from ._compile import function_values
 from ._polynomial import horner
 from ._result import AbstractResult
-from ._singularity import require_bounded
+from ._singularity import finite_values, on_domain
 
 # Up to this many coefficients the recurrences are unrolled (fastest for the low degrees of
 # shading polynomials); above it they run as `lax.scan` loops.
@@ -237,43 +236,6 @@ class ChebyshevFit(AbstractResult):
         return horner(self.coefficients, x)
 
 
-def finite_values(fn: Callable, x: ArrayLike, what: str, a: float, b: float) -> np.ndarray:
-    """`fn` at the points `x` (`evaluate`'s one small program), checked real and finite: a
-    `ValueError` names the first point and the stretch where it is not (`what`: which points,
-    for the message)."""
-    x = np.asarray(x, np.float64)
-    values = function_values(fn, x)
-    if np.iscomplexobj(values):
-        raise ValueError(
-            f"f must be real on [{a!r}, {b!r}]; fn returned {values.dtype} values ({what})."
-        )
-    bad = ~np.isfinite(values)
-    if bool(np.any(bad)):
-        where = float(x[np.argmax(bad)])
-        raise ValueError(
-            f"f is not finite at z = {where!r} in [{a!r}, {b!r}] ({what}): {_stretch(x, bad)}; "
-            "choose a domain on which f is finite."
-        )
-    return values.astype(np.float64)
-
-
-def _stretch(x: Array, bad: Array) -> str:
-    """Where on the sample `x` f is not finite, in words: the first run of bad samples, from
-    its first to its last point (`"on z in [-1, 0]"`), with the other runs counted."""
-    bad = np.asarray(bad)
-    x = np.asarray(x)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(np.int8), [0]])))
-    starts, stops = edges[::2], edges[1::2] - 1
-    first = f"[{float(x[starts[0]])!r}, {float(x[stops[0]])!r}]"
-    if stops[0] > starts[0]:
-        text = f"f is not finite on the whole stretch z in {first} of the samples"
-    else:
-        text = "f is not finite at that sample only"
-    if starts.shape[0] > 1:
-        text += f" (and on {starts.shape[0] - 1} more stretches)"
-    return text
-
-
 def chebyshev_interpolant(fn: Callable, a, b, degree: int) -> ChebyshevFit:
     """The polynomial of degree `degree` interpolating `fn` at the `degree + 1` Chebyshev points
     of the first kind on `[a, b]`.
@@ -297,9 +259,9 @@ def chebyshev_interpolant(fn: Callable, a, b, degree: int) -> ChebyshevFit:
     a, b = check_degree_and_domain(a, b, degree)
     n = degree + 1
     dtype = float64_dtype()
+    fn = on_domain(fn, a, b)
     t = jnp.asarray(first_kind_points(n), dtype=dtype)
     values = finite_values(fn, from_unit(t, a, b), "at a Chebyshev point", a, b)
-    require_bounded(fn, a, b)
     # Discrete orthogonality of T_k at the roots of T_n: q_k = (2 - [k=0]) / n sum f T_k.
     q = (2.0 / n) * (vandermonde(t, n).T @ values)
     q = q.at[0].multiply(0.5)
@@ -327,9 +289,9 @@ def chebyshev_series(fn: Callable, a, b, degree: int, *, num_points: int = 512) 
     if num_points <= degree:
         raise ValueError(f"`num_points` ({num_points}) must exceed the degree ({degree}).")
     dtype = float64_dtype()
+    fn = on_domain(fn, a, b)
     t = jnp.asarray(first_kind_points(num_points), dtype=dtype)
     values = finite_values(fn, from_unit(t, a, b), "at a quadrature node", a, b)
-    require_bounded(fn, a, b)
     q = (2.0 / num_points) * (vandermonde(t, degree + 1).T @ values)
     q = q.at[0].multiply(0.5)
     return ChebyshevFit(to_monomial(q, a, b), q, jnp.asarray([a, b], dtype=dtype), "series")

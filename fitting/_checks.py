@@ -11,6 +11,10 @@ def check_domain(a, b) -> tuple[float, float]:
     b = float(b)
     if not (math.isfinite(a) and math.isfinite(b)):
         raise ValueError(f"The domain [{a}, {b}] must be finite.")
+    if a == b:
+        raise ValueError(
+            f"The domain [{a}, {b}] is a single point; give an interval with a < b."
+        )
     if not a < b:
         raise ValueError(f"The domain needs a < b; got a = {a}, b = {b} (swap them).")
     return a, b

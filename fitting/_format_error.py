@@ -27,6 +27,7 @@ from ._checks import check_coefficients, float64_dtype
 from ._formats import AbstractFloatingFormat, Float32, Float64
 from ._polynomial import horner
 from ._result import AbstractResult
+from ._singularity import as_callable, on_domain
 
 
 def _check_format(format) -> AbstractFloatingFormat:
@@ -318,6 +319,7 @@ def format_error(
     if not (math.isfinite(a) and math.isfinite(b) and a <= b):
         raise ValueError(f"Need finite a <= b; got [{a}, {b}].")
     c = check_coefficients(coefficients)
+    fn = on_domain(fn, a, b) if a < b else as_callable(fn)
     if max_count < 1 or samples_per_binade < 2 or chunk < 1:
         raise ValueError("`max_count` and `chunk` must be >= 1, `samples_per_binade` >= 2.")
     first, last = format.key_range(a, b)

@@ -8,11 +8,13 @@ Rounding model (what the proof relies on):
 - `+ - * /` and `sqrt` are IEEE 754 correctly rounded, so the exact result lies within half an
   ulp of the computed one; widening each computed endpoint outward by one ulp (`nextafter`)
   therefore contains it.
-- `exp, log, sin, cos, tan, arctan, erf` and `x**n` come from the platform libm / numpy, which is
-  not guaranteed correctly rounded. We widen their endpoints by `_LIBM_ULPS = 4` ulps, which
-  covers every mainstream libm (glibc documents <= 1-2 ulp for these functions in double); a
-  bound that involves them is rigorous under that assumption, and `Interval` says which
-  functions an expression used (`_expr.Expr.uses_libm`).
+- `exp, log, sin, cos, tan, arctan, erf`, the other elementary functions of
+  `_expr.FUNCTIONS` (`asin`, `tanh`, `log1p`, `cbrt`, `erfc`, ...) and `x**n` come from the
+  platform libm / numpy, which is not guaranteed correctly rounded. We widen their endpoints
+  by `_LIBM_ULPS = 4` ulps, which covers every mainstream libm (glibc documents <= 1-2 ulp
+  for these functions in double); a bound that involves them is rigorous under that
+  assumption, and `Interval` says which functions an expression used
+  (`_expr.Expr.uses_libm`).
 
 An `Interval` is a pair of arrays `lo <= hi` (any shape); an empty or undefined result (sqrt of a
 negative interval, division by an interval containing 0) is represented by `lo = -inf,
@@ -164,8 +166,96 @@ class Interval:
             hi = _up(np.log(self.hi), _LIBM_ULPS)
         return Interval(np.where(undefined, -_INF, lo), np.where(undefined, _INF, hi))
 
-    def arctan(self) -> "Interval":
+    def atan(self) -> "Interval":
         return Interval(_down(np.arctan(self.lo), _LIBM_ULPS), _up(np.arctan(self.hi), _LIBM_ULPS))
+
+    arctan = atan
+
+    def _monotone(
+        self,
+        fn,
+        *,
+        increasing: bool = True,
+        domain: tuple[float, float] = (-_INF, _INF),
+        open_ends: bool = False,
+        values: tuple[float, float] = (-_INF, _INF),
+    ) -> "Interval":
+        """`fn` (a monotone libm function) over the interval: its values at the ends,
+        widened by `_LIBM_ULPS` and clipped to the range `values`; undefined (`[-inf, inf]`)
+        where the interval leaves `domain` (closed, or open with `open_ends`)."""
+        if open_ends:
+            undefined = (self.lo <= domain[0]) | (self.hi >= domain[1])
+        else:
+            undefined = (self.lo < domain[0]) | (self.hi > domain[1])
+        with np.errstate(all="ignore"):
+            at_lo = fn(np.clip(self.lo, *domain))
+            at_hi = fn(np.clip(self.hi, *domain))
+        if not increasing:
+            at_lo, at_hi = at_hi, at_lo
+        lo = np.maximum(_down(at_lo, _LIBM_ULPS), values[0])
+        hi = np.minimum(_up(at_hi, _LIBM_ULPS), values[1])
+        bad = undefined | np.isnan(lo) | np.isnan(hi)
+        return Interval(np.where(bad, -_INF, lo), np.where(bad, _INF, hi))
+
+    def asin(self) -> "Interval":
+        return self._monotone(np.arcsin, domain=(-1.0, 1.0), values=(-np.pi, np.pi))
+
+    def acos(self) -> "Interval":
+        return self._monotone(np.arccos, increasing=False, domain=(-1.0, 1.0), values=(0.0, 4.0))
+
+    def sinh(self) -> "Interval":
+        return self._monotone(np.sinh)
+
+    def tanh(self) -> "Interval":
+        return self._monotone(np.tanh, values=(-1.0, 1.0))
+
+    def cosh(self) -> "Interval":
+        with np.errstate(over="ignore"):
+            lo = np.where(self.contains_zero(), 1.0, _down(np.cosh(self.mignitude()), _LIBM_ULPS))
+            hi = _up(np.cosh(self.magnitude()), _LIBM_ULPS)
+        return Interval(np.maximum(lo, 1.0), hi)
+
+    def asinh(self) -> "Interval":
+        return self._monotone(np.arcsinh)
+
+    def acosh(self) -> "Interval":
+        return self._monotone(np.arccosh, domain=(1.0, _INF), values=(0.0, _INF))
+
+    def atanh(self) -> "Interval":
+        return self._monotone(np.arctanh, domain=(-1.0, 1.0), open_ends=True)
+
+    def exp2(self) -> "Interval":
+        return self._monotone(np.exp2, values=(0.0, _INF))
+
+    def expm1(self) -> "Interval":
+        return self._monotone(np.expm1, values=(-1.0, _INF))
+
+    def log2(self) -> "Interval":
+        return self._monotone(np.log2, domain=(0.0, _INF), open_ends=True)
+
+    def log10(self) -> "Interval":
+        return self._monotone(np.log10, domain=(0.0, _INF), open_ends=True)
+
+    def log1p(self) -> "Interval":
+        return self._monotone(np.log1p, domain=(-1.0, _INF), open_ends=True)
+
+    def cbrt(self) -> "Interval":
+        return self._monotone(np.cbrt)
+
+    def erfc(self) -> "Interval":
+        import scipy.special  # on first use, as in `erf`
+
+        return self._monotone(scipy.special.erfc, increasing=False, values=(0.0, 2.0))
+
+    def min(self, other: "Interval") -> "Interval":
+        return Interval(np.minimum(self.lo, other.lo), np.minimum(self.hi, other.hi))
+
+    def max(self, other: "Interval") -> "Interval":
+        return Interval(np.maximum(self.lo, other.lo), np.maximum(self.hi, other.hi))
+
+    def hull(self, other: "Interval") -> "Interval":
+        """The smallest interval containing both."""
+        return Interval(np.minimum(self.lo, other.lo), np.maximum(self.hi, other.hi))
 
     def erf(self) -> "Interval":
         # Increasing; |erf| <= 1.
@@ -251,6 +341,15 @@ class Interval:
         return Interval(np.maximum(lo, 0.0), hi)
 
 
+def _libm_constant(c: float) -> Interval:
+    """A real constant computed by libm (`log(2)`), widened by `_LIBM_ULPS` each way."""
+    return Interval(_down(np.float64(c), _LIBM_ULPS), _up(np.float64(c), _LIBM_ULPS))
+
+
+def _overlap(x: Interval, y: Interval) -> np.ndarray:
+    return (x.lo <= y.hi) & (y.lo <= x.hi)
+
+
 class Taylor1:
     """A value enclosure and a derivative enclosure (forward mode over intervals)."""
 
@@ -310,15 +409,98 @@ class Taylor1:
         one = Interval(1.0)
         return Taylor1(t, (one + t.integer_power(2)) * self.derivative)
 
-    def erf(self):
+    def _erf_slope(self):
         # erf'(x) = 2 / sqrt(pi) exp(-x^2); the constant enclosed by its neighbours.
         scale = Interval(np.nextafter(_TWO_OVER_SQRT_PI, 0.0), np.nextafter(_TWO_OVER_SQRT_PI, 2.0))
-        slope = scale * (-self.value.integer_power(2)).exp()
-        return Taylor1(self.value.erf(), slope * self.derivative)
+        return scale * (-self.value.integer_power(2)).exp()
 
-    def arctan(self):
+    def erf(self):
+        return Taylor1(self.value.erf(), self._erf_slope() * self.derivative)
+
+    def erfc(self):
+        return Taylor1(self.value.erfc(), -(self._erf_slope() * self.derivative))
+
+    def atan(self):
         one = Interval(1.0)
-        return Taylor1(self.value.arctan(), self.derivative / (one + self.value.integer_power(2)))
+        return Taylor1(self.value.atan(), self.derivative / (one + self.value.integer_power(2)))
+
+    arctan = atan
+
+    def asin(self):
+        one = Interval(1.0)
+        slope = (one - self.value.integer_power(2)).sqrt().reciprocal()
+        return Taylor1(self.value.asin(), slope * self.derivative)
+
+    def acos(self):
+        one = Interval(1.0)
+        slope = (one - self.value.integer_power(2)).sqrt().reciprocal()
+        return Taylor1(self.value.acos(), -(slope * self.derivative))
+
+    def sinh(self):
+        return Taylor1(self.value.sinh(), self.value.cosh() * self.derivative)
+
+    def cosh(self):
+        return Taylor1(self.value.cosh(), self.value.sinh() * self.derivative)
+
+    def tanh(self):
+        t = self.value.tanh()
+        one = Interval(1.0)
+        return Taylor1(t, (one - t.integer_power(2)) * self.derivative)
+
+    def asinh(self):
+        one = Interval(1.0)
+        slope = (one + self.value.integer_power(2)).sqrt().reciprocal()
+        return Taylor1(self.value.asinh(), slope * self.derivative)
+
+    def acosh(self):
+        one = Interval(1.0)
+        slope = (self.value.integer_power(2) - one).sqrt().reciprocal()
+        return Taylor1(self.value.acosh(), slope * self.derivative)
+
+    def atanh(self):
+        one = Interval(1.0)
+        return Taylor1(self.value.atanh(), self.derivative / (one - self.value.integer_power(2)))
+
+    def exp2(self):
+        e = self.value.exp2()
+        return Taylor1(e, _libm_constant(math.log(2)) * e * self.derivative)
+
+    def expm1(self):
+        return Taylor1(self.value.expm1(), self.value.exp() * self.derivative)
+
+    def log2(self):
+        scale = _libm_constant(math.log(2))
+        return Taylor1(self.value.log2(), self.derivative / (scale * self.value))
+
+    def log10(self):
+        scale = _libm_constant(math.log(10))
+        return Taylor1(self.value.log10(), self.derivative / (scale * self.value))
+
+    def log1p(self):
+        one = Interval(1.0)
+        return Taylor1(self.value.log1p(), self.derivative / (one + self.value))
+
+    def cbrt(self):
+        root = self.value.cbrt()
+        three = Interval(3.0)
+        return Taylor1(root, self.derivative / (three * root.integer_power(2)))
+
+    def _select(self, other, value, self_wins):
+        """min/max: the derivative of the operand that is certainly selected, their hull
+        where either may be."""
+        other_wins = ~self_wins & ~_overlap(self.value, other.value)
+        both = self.derivative.hull(other.derivative)
+        lo = np.where(other_wins, other.derivative.lo, both.lo)
+        hi = np.where(other_wins, other.derivative.hi, both.hi)
+        lo = np.where(self_wins, self.derivative.lo, lo)
+        hi = np.where(self_wins, self.derivative.hi, hi)
+        return Taylor1(value, Interval(lo, hi))
+
+    def min(self, other):
+        return self._select(other, self.value.min(other.value), self.value.hi < other.value.lo)
+
+    def max(self, other):
+        return self._select(other, self.value.max(other.value), self.value.lo > other.value.hi)
 
     def abs(self):
         return Taylor1(self.value.abs(), self.value.sign() * self.derivative)

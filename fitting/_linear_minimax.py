@@ -29,7 +29,7 @@ import numpy as np
 from ._checks import check_domain, float64_dtype
 from ._compile import evaluate
 from ._result import AbstractResult
-from ._singularity import require_bounded
+from ._singularity import on_domain
 
 
 class AbstractBasis(eqx.Module):
@@ -292,6 +292,7 @@ def found_error(
     """
     c = np.asarray(coefficients, np.float64)
     a, b = check_domain(a, b)
+    fn = on_domain(fn, a, b)
     if c.ndim != 1 or c.shape[0] == 0 or not np.all(np.isfinite(c)):
         raise ValueError(
             f"`coefficients` must be a non-empty 1-D array of finite numbers; got {c}."
@@ -374,6 +375,9 @@ def check_problem(
         raise ValueError(
             f"`weight` must be 'absolute', 'relative' or a positive function; got {weight!r}."
         )
+    # Strings and numpy functions become formulas; removable singularities their limits;
+    # poles between the samples (formulas only: interval arithmetic) are refused.
+    fn = on_domain(fn, a, b)
     problem = WeightedError(
         fn,
         weight_fn,
@@ -389,8 +393,6 @@ def check_problem(
     if not np.all(np.isfinite(f)):
         bad = float(x[np.flatnonzero(~np.isfinite(f))[0]])
         raise ValueError(f"f is not finite at {bad!r} in [{a}, {b}]; choose a domain where it is.")
-    # Poles between the samples (formulas only: interval arithmetic).
-    require_bounded(fn, a, b)
     if relative and (np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0]))):
         powers = [*free, *(j for j, v in fixed.items() if v != 0)]
         lowest = min(powers)

@@ -41,8 +41,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._chebyshev import finite_values, from_unit, to_monomial
-from ._checks import check_degree_and_domain, float64_dtype
+from ._chebyshev import from_unit, to_monomial
+from ._checks import check_degree_and_domain, check_domain, float64_dtype
 from ._compile import (
     evaluate,
     fast_compiling,
@@ -62,10 +62,11 @@ from ._exchange import (
     step,
     unit_grid,
 )
+from ._expr import Expr
 from ._polynomial import horner
 from ._refine import SAMPLES_PER_BRACKET
 from ._result import AbstractResult
-from ._singularity import require_bounded
+from ._singularity import as_callable, finite_values, on_domain
 from ._status import RESULTS, status_name
 
 Weight = Literal["absolute", "relative"] | Callable
@@ -117,6 +118,7 @@ class MinimaxResult(AbstractResult):
     iterations: Int[Array, ""]
     result: RESULTS
     search: tuple[tuple[int, float, str], ...] = eqx.field(static=True, default=())
+    notes: tuple[str, ...] = eqx.field(static=True, default=())
 
     @property
     def degree(self) -> int:
@@ -360,8 +362,12 @@ def remez(
     **Arguments:**
 
     - `fn`: scalar JAX-traceable function of one variable, elementwise on arrays (for
-      example `fitting.Expr("1/sqrt(2+z)")` or `jnp.exp`); must be finite on `[a, b]` and,
-      for the extrema search, differentiable almost everywhere.
+      example `fitting.Expr("1/sqrt(2+z)")` or `jnp.exp`), or a formula string
+      (`"exp(z)"`); a numpy ufunc or `math` function of a formula function (`np.exp`) is
+      taken as that formula, another is refused (`fitting.on_domain`). It must be finite on
+      `[a, b]` (a formula's removable singularity, `sin(z)/z` at 0, is evaluated by its
+      limit, said in `result.notes`) and, for the extrema search, differentiable almost
+      everywhere.
     - `a`, `b`: the interval, floats, `a < b`.
     - `degree`: `0 <= n <= 512`; with `max_error`, the highest degree tried (default 64).
     - `weight`: `"absolute"` (minimise `max |f - p|`), `"relative"` (minimise
@@ -417,12 +423,14 @@ def remez(
     """
     dtype = float64_dtype()
     if max_error is not None:
+        fn = on_domain(fn, *check_domain(a, b))
         return _degree_search(
             fn, a, b, degree, weight, max_error, progress, rtol, max_steps, num_samples, throw
         )
     if degree is None:
         raise ValueError("Give `degree`, or `max_error` to search for the smallest degree.")
     a, b = check_degree_and_domain(a, b, degree)
+    fn = on_domain(fn, a, b)
     if degree > MAX_DEGREE:
         raise ValueError(
             f"Degree {degree} is above fitting.remez's limit of {MAX_DEGREE} (each exchange step "
@@ -451,6 +459,8 @@ def remez(
     )
     if throw and fit.status != "successful":
         raise eqx.EquinoxRuntimeError(RESULTS[fit.result])
+    if isinstance(fn, Expr) and fn.notes:
+        fit = dataclasses.replace(fit, notes=fn.notes)
     return fit
 
 
@@ -459,7 +469,6 @@ def _checked_function(fn: Callable, a: float, b: float) -> np.ndarray:
     """`fn` on 4097 equispaced points of `[a, b]`, after checking that it is real and finite
     there and, for a `fitting.Expr`, bounded in between (interval arithmetic)."""
     f = finite_values(fn, np.linspace(a, b, 4097), "on a dense grid", a, b)
-    require_bounded(fn, a, b)
     return read_only(f)
 
 
@@ -594,6 +603,7 @@ def remez_batch(
         raise ValueError(f"`a` and `b` must be 1-D of equal length; got {a.shape}, {b.shape}.")
     if rtol is None:
         rtol = default_rtol(dtype)
+    fn = as_callable(fn)
     return _remez_batch_jit(
         fn,
         _weight_function(fn, weight),

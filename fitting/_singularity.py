@@ -23,12 +23,15 @@ Functions given as plain JAX callables have no interval form; for them only the 
 """
 
 import dataclasses
+import functools
+import math
 from collections.abc import Callable
 
 import jax.numpy as jnp
 import numpy as np
 
-from ._expr import Expr
+from ._compile import function_values
+from ._expr import FUNCTIONS, Expr, canonical_function
 from ._interval import Interval
 
 _INITIAL_CELLS = 1024
@@ -115,21 +118,176 @@ def find_singularity(expr: Expr, a: float, b: float) -> Singularity | None:
     return None
 
 
+def finite_values(fn: Callable, x, what: str, a: float, b: float) -> np.ndarray:
+    """`fn` at the points `x` (`evaluate`'s one small program), checked real and finite: a
+    `ValueError` names the first point and the stretch where it is not (`what`: which points,
+    for the message)."""
+    x = np.asarray(x, np.float64)
+    values = function_values(fn, x)
+    if np.iscomplexobj(values):
+        raise ValueError(
+            f"f must be real on [{a!r}, {b!r}]; fn returned {values.dtype} values ({what})."
+        )
+    bad = ~np.isfinite(values)
+    if bool(np.any(bad)):
+        where = float(x[np.argmax(bad)])
+        raise ValueError(
+            f"f is not finite at z = {where!r} in [{a!r}, {b!r}] ({what}): {_stretch(x, bad)}; "
+            "choose a domain on which f is finite."
+        )
+    return values.astype(np.float64)
+
+
+def _stretch(x: np.ndarray, bad: np.ndarray) -> str:
+    """Where on the sample `x` f is not finite, in words: the first run of bad samples, from
+    its first to its last point (`"on z in [-1, 0]"`), with the other runs counted."""
+    bad = np.asarray(bad)
+    x = np.asarray(x)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], bad.astype(np.int8), [0]])))
+    starts, stops = edges[::2], edges[1::2] - 1
+    first = f"[{float(x[starts[0]])!r}, {float(x[stops[0]])!r}]"
+    if stops[0] > starts[0]:
+        text = f"f is not finite on the whole stretch z in {first} of the samples"
+    else:
+        text = "f is not finite at that sample only"
+    if starts.shape[0] > 1:
+        text += f" (and on {starts.shape[0] - 1} more stretches)"
+    return text
+
+
+def _refusal(kind: str, name: str) -> ValueError:
+    return ValueError(
+        f"fn = {name} is a {kind}, which JAX cannot trace; pass a formula string such as "
+        "'exp(z)' or its JAX counterpart (from jax.numpy or jax.scipy.special), which "
+        "is traceable."
+    )
+
+
+def as_callable(fn) -> Callable:
+    """`fn` as fitting calls it: a formula string becomes a `fitting.Expr`; a numpy ufunc or
+    a `math` function of one argument that names a formula function (`np.exp`, `math.atan`)
+    becomes that formula (`Expr("exp(z)")`, which also gives interval bounds); another numpy
+    or `math` function, which JAX cannot trace, is refused with what to pass instead; a JAX
+    callable is returned as it is."""
+    if isinstance(fn, str):
+        return Expr(fn)
+    if isinstance(fn, Expr):
+        return fn
+    module = getattr(fn, "__module__", None) or ""
+    name = getattr(fn, "__name__", None)
+    if isinstance(fn, np.ufunc) or module == "math" or module.split(".")[0] == "numpy":
+        kind = "numpy ufunc" if isinstance(fn, np.ufunc) else f"{module or 'numpy'} function"
+        qualified = f"{'numpy' if isinstance(fn, np.ufunc) else module}.{name}"
+        canonical = canonical_function(name or "")
+        if canonical is not None and FUNCTIONS[canonical][2] == 1:
+            return Expr(f"{canonical}(z)")
+        raise _refusal(kind, qualified)
+    if not callable(fn):
+        raise ValueError(
+            f"fn must be a formula string (such as 'exp(z)'), a fitting.Expr or a JAX-traceable "
+            f"function; got {type(fn).__name__} {fn!r}."
+        )
+    return fn
+
+
+# A removable singularity's limit is extrapolated (Neville, in h -> 0) from f at z0 +- h,
+# h = (b - a) / 64 halved this many times; accepted when two successive extrapolations agree
+# to this relative tolerance, and the two sides (inside [a, b]) agree to it too.
+_LIMIT_STEPS = 8
+_LIMIT_RTOL = 1e-8
+
+
+def removable_limit(fn: Callable, z0: float, a: float, b: float) -> tuple[float, float] | None:
+    """`(limit, away)`: the limit of `fn` at `z0` and a nearby point where `fn` is finite,
+    if `fn` tends to the same finite limit from each side of `z0` inside `[a, b]` (a removable
+    singularity such as `sin(z)/z` at 0); None otherwise (a pole, a jump, oscillation)."""
+    h = (b - a) / 64 * 0.5 ** np.arange(_LIMIT_STEPS)
+    estimates = []
+    for side in (1.0, -1.0):
+        points = z0 + side * h
+        if not (a <= points[0] <= b):
+            continue
+        values = np.asarray(fn(jnp.asarray(points, jnp.float64)), np.float64)
+        if not np.all(np.isfinite(values)):
+            return None
+        # Neville's tableau: polynomial extrapolation of values(h) to h = 0.
+        table = values.copy()
+        diagonal = [table[0]]
+        for k in range(1, _LIMIT_STEPS):
+            table = table[1:] + (table[1:] - table[:-1]) * h[k:] / (h[:-k] - h[k:])
+            diagonal.append(table[0])
+        # Higher orders cancel more of the truncation error and amplify more of the
+        # rounding: the estimate is the one that changed least from the order below.
+        changes = np.abs(np.diff(diagonal))[1:]
+        k = int(np.argmin(changes)) + 2
+        limit = diagonal[k]
+        if not changes[k - 2] <= _LIMIT_RTOL * (1 + abs(limit)):
+            return None
+        # Where f is well conditioned next to z0 (sin(z)/z, not (1 - cos z)/z^2), its value
+        # a few floats away is the limit to an ulp, and closer than the extrapolation.
+        step = max(float(np.spacing(abs(z0))), float(np.finfo(np.float64).tiny))
+        near = z0 + side * step * 2.0 ** np.arange(30, -1, -10)
+        near_values = np.asarray(fn(jnp.asarray(near, jnp.float64)), np.float64)
+        if np.all(np.abs(near_values - limit) <= _LIMIT_RTOL * (1 + abs(limit))):
+            limit = near_values[-1]
+        estimates.append((float(limit), float(points[-1])))
+    if not estimates:
+        return None
+    if len(estimates) == 2:
+        (left, _), (right, _) = estimates
+        if not abs(left - right) <= _LIMIT_RTOL * (1 + abs(left)):
+            return None
+    return estimates[0]
+
+
+# At most this many removable singularities are resolved in one domain.
+_MAX_REMOVABLE = 8
+
+
+@functools.lru_cache(maxsize=256)
+def _on_domain(expr: Expr, a: float, b: float) -> Expr:
+    for _ in range(_MAX_REMOVABLE + 1):
+        found = find_singularity(expr, a, b)
+        if found is None:
+            return expr
+        if found.kind == "undefined" and math.isnan(found.value):
+            limit = removable_limit(expr, found.z, a, b)
+            if limit is not None:
+                expr = expr.with_limit(found.z, *limit)
+                continue
+        if found.kind == "undefined":
+            # Where f is not finite on the samples themselves, say on which stretch (the
+            # message of the sampled check: "the whole stretch z in [-1, 0]" for log(z)).
+            finite_values(expr, np.linspace(a, b, 4097), "on a dense grid", a, b)
+        what = (
+            f"is undefined at z = {found.z!r} (f = {found.value})"
+            if found.kind == "undefined"
+            else f"is unbounded near z = {found.z:.12g} (a pole or singularity; f = "
+            f"{found.value:.3g} there)"
+        )
+        raise ValueError(
+            f"f = {expr.text} {what}, inside the domain [{a}, {b}] (found by interval "
+            "arithmetic between the sample points); choose a domain that excludes it."
+        )
+    raise ValueError(
+        f"f = {expr.text} has more than {_MAX_REMOVABLE} removable singularities in "
+        f"[{a}, {b}]; choose a shorter domain."
+    )
+
+
+def on_domain(fn, a: float, b: float) -> Callable:
+    """`fn` as fitting evaluates it on `[a, b]` (`as_callable`), and for a formula: each
+    removable singularity (0/0 with a finite limit, `sin(z)/z` at 0) evaluated by its limit
+    (listed in `Expr.notes`), after interval arithmetic has found it; a pole, a singularity or
+    an undefined point anywhere in `[a, b]`, between samples included, raises `ValueError`.
+    Needs float64 (`jax_enable_x64`)."""
+    fn = as_callable(fn)
+    if not isinstance(fn, Expr):
+        return fn
+    return _on_domain(fn, float(a), float(b))
+
+
 def require_bounded(fn: Callable, a: float, b: float) -> None:
     """Raise `ValueError` if `fn` is a formula (`fitting.Expr`) with a pole, a singularity or an
-    undefined point anywhere in `[a, b]`, between samples included; other callables pass."""
-    if not isinstance(fn, Expr):
-        return
-    found = find_singularity(fn, a, b)
-    if found is None:
-        return
-    what = (
-        f"is undefined at z = {found.z!r} (f = {found.value})"
-        if found.kind == "undefined"
-        else f"is unbounded near z = {found.z:.12g} (a pole or singularity; f = {found.value:.3g} "
-        "there)"
-    )
-    raise ValueError(
-        f"f = {fn.text} {what}, inside the domain [{a}, {b}] (found by interval arithmetic "
-        "between the sample points); choose a domain that excludes it."
-    )
+    undefined point anywhere in `[a, b]` that is not a removable singularity (`on_domain`)."""
+    on_domain(fn, a, b)

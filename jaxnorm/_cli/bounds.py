@@ -54,10 +54,12 @@ def run(args: argparse.Namespace) -> int:
     jax.config.update("jax_enable_x64", True)
     import fitting
 
-    from .fit import infinite_relative_note, parse_domain
+    from .fit import _checked_domain, infinite_relative_note, parse_domain
 
     expr = fitting.Expr(args.function)
     a, b = parse_domain(args.domain)
+    # Removable singularities (sin(z)/z at 0) by their limit, with a note; poles refused.
+    expr = fitting.on_domain(expr, *_checked_domain(a, b))
     coefficients = parse_coefficients(args.coeffs)
     found = fitting.error_bounds(expr, coefficients, a, b)
     certified = fitting.certified_bound(expr, coefficients, a, b)
@@ -78,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
         "certified_assumes_libm": list(certified.libm_functions),
         "evaluation_format": fmt,
         **formatted,
+        "notes": list(expr.notes),
     }
     if "horner_abs" in shader:
         out.update(
@@ -136,4 +139,6 @@ def run(args: argparse.Namespace) -> int:
     note = infinite_relative_note(out["max_rel_error"], out["argmax_rel"])
     if note:
         print(f"  note: {note}")
+    for line in expr.notes:
+        print(f"  note: {line}")
     return 0

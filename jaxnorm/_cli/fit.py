@@ -83,6 +83,18 @@ def parse_domain(text: str) -> tuple[float, float]:
     return fitting.parse_constant(parts[0]), fitting.parse_constant(parts[1])
 
 
+def _checked_domain(a: float, b: float) -> tuple[float, float]:
+    import math
+
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ValueError(f"--domain must be finite; got [{a}, {b}].")
+    if a == b:
+        raise ValueError(f"--domain [{a!r}, {b!r}] is a single point; give A < B.")
+    if a > b:
+        raise ValueError(f"--domain needs A < B; got A = {a!r}, B = {b!r} (swap them).")
+    return a, b
+
+
 def infinite_relative_note(max_rel: float, where: float | None) -> str | None:
     """Why a relative error is infinite (`None` if it is finite)."""
     if max_rel < float("inf"):
@@ -205,6 +217,8 @@ def run(args: argparse.Namespace) -> int:
 
     expr = fitting.Expr(args.function)
     a, b = parse_domain(args.domain)
+    # Removable singularities (sin(z)/z at 0) by their limit, with a note; poles refused.
+    expr = fitting.on_domain(expr, *_checked_domain(a, b))
     if args.format is not None:
         return run_fit(args, expr, a, b)
     if args.monomials is not None or args.fix or args.weight is not None:
@@ -281,6 +295,7 @@ def run(args: argparse.Namespace) -> int:
         "rounding_level": float(fit.rounding_level),
         "at_rounding_level": fit.at_rounding_level,
         "note": note,
+        "notes": list(expr.notes),
     }
     if fit.search:
         out["degree_search"] = [{"degree": d, "error": e, "how": how} for d, e, how in fit.search]
@@ -307,6 +322,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  note: {reason}")
     if note:
         print(f"  note: {note}")
+    for line in expr.notes:
+        print(f"  note: {line}")
     if fit.at_rounding_level:
         print(f"  note: {fit.rounding_message}")
     print("  equioscillation points and weighted errors:")

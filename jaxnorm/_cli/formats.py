@@ -462,6 +462,7 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
             "lower_bound": fit.lower_bound,
         },
         "candidates_scored": fit.candidates,
+        "notes": list(getattr(expr, "notes", ())),
     }
     if fit.basis == "monomial":
         out["source"] = source_lines(best, fmt)
@@ -514,6 +515,8 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         print(f"  GLSL: {out['source']['glsl']}")
     else:
         print(f"  {out['errors_note']}.")
+    for note in out["notes"]:
+        print(f"  note: {note}")
     print_errors(
         [
             ("best", out["errors"]["best"]),

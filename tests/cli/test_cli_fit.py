@@ -74,7 +74,7 @@ def test_bounds_json(capsys):
     "argv, message",
     [
         (["fit", "--function", "1/sqrt(2+z)", "--domain=-3,0", "--degree", "2"], "not finite"),
-        (["fit", "--function", "1/sqrt(2+z)", "--domain", "2,1", "--degree", "2"], "a < b"),
+        (["fit", "--function", "1/sqrt(2+z)", "--domain", "2,1", "--degree", "2"], "A < B"),
         (["fit", "--function", "open('x')", "--domain", "0,1", "--degree", "2"], "not allowed"),
         (["fit", "--function", "z", "--domain", "0,1,2", "--degree", "2"], "A,B"),
         (["fit", "--function", "sqr(z)", "--domain", "0,1", "--degree", "2"], "mean 'sqrt'"),
@@ -137,3 +137,22 @@ def test_judge_uses_printed_precision():
     assert judge(6.1e-4, 5e-4, "0.0005")["at_printed_precision"] == "fails"
     assert judge(1.175e-3, 1.2e-3, "0.12 %")["at_printed_precision"] == "holds"
     assert judge(1.26e-3, 1.2e-3, "0.12 %")["at_printed_precision"] == "fails"
+
+
+def test_fit_formula_language_and_removable_singularity(capsys):
+    # Another variable name, an alias and `^`: the same fit as the Python API's.
+    code, out, _ = run(
+        capsys, "fit", "--function", "arcsin(x)^2", "--domain=-1/2,1/2", "--degree", "6", "--json"
+    )
+    assert code == 0
+    data = json.loads(out)
+    reference = fitting.remez("asin(z)**2", -0.5, 0.5, 6)
+    np.testing.assert_allclose(data["coefficients"], reference.coefficients, rtol=1e-12)
+    assert data["notes"] == []
+    # sin(z)/z on [0, 1]: 0/0 at 0, evaluated by its limit, with a note (JSON and text).
+    code, out, _ = run(capsys, "fit", "--function", "sin(z)/z", "--domain", "0,1", "--degree", "6")
+    assert code == 0 and "removable singularity" in out and "by its limit 1\n" in out
+    code, out, _ = run(
+        capsys, "bounds", "--function", "sin(z)/z", "--domain", "0,1", "--coeffs", "1,0,-0.1666"
+    )
+    assert code == 0 and "removable singularity" in out

@@ -167,9 +167,9 @@ def test_max_error_searches_the_degree_and_shows_the_table(capsys):
         (["--function=z", "--domain", "--degree", "1"], "--domain=-1"),
         (["--function=z", "--domain=0,1", "--degree", "1.5"], "invalid int value"),
         (["--function=z", "--domain=0,1", "--degree", "2", "--basis", "hermite"], "--basis"),
-        (["--function=z", "--domain=0,nan", "--degree", "2"], "name 'nan'"),
+        (["--function=z", "--domain=0,nan", "--degree", "2"], "'nan' is not finite"),
         (["--function=z", "--domain=0,1e999", "--degree", "2"], "non-finite"),
-        (["--function=z", "--domain=1,1", "--degree", "2"], "a < b"),
+        (["--function=z", "--domain=1,1", "--degree", "2"], "is a single point"),
         (["--function=z", "--domain=0,1", "--degree=-1"], "non-negative integer"),
     ],
 )
@@ -238,7 +238,7 @@ def test_bounds_json_has_no_infinity(capsys):
     "coeffs, fragment",
     [
         ("1,,2", "--coeffs"),
-        ("1,nan", "name 'nan'"),
+        ("1,nan", "'nan' is not finite"),
         ("1,1e999", "non-finite"),
         ("1,z", "must be a constant"),
         ("1,(2", "not valid syntax"),
@@ -251,8 +251,18 @@ def test_bad_coefficients(capsys, coeffs, fragment):
 
 @pytest.mark.parametrize(
     "domain, fragment",
-    [("2,1", "a < b"), ("0", "'A,B'"), ("0,inf", "name 'inf'"), ("0,1e400", "non-finite")],
+    [
+        ("2,1", "A < B"),
+        ("1,1", "is a single point"),
+        ("0", "'A,B'"),
+        ("0,inf", "'inf' is not finite"),
+        ("0,1e400", "non-finite"),
+    ],
 )
 def test_bad_domains(capsys, domain, fragment):
     message = error(capsys, "bounds", "--function=z", f"--domain={domain}", "--coeffs", "1,2")
     assert fragment in message
+    # Neither a hint that cannot help (swapping equal ends) nor a spelling suggestion for a
+    # word that is spelled right ('inf' is no misspelt 'sin').
+    assert "swap" not in message or domain == "2,1"
+    assert "Did you mean" not in message

@@ -7,6 +7,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import scipy.special
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -21,6 +22,18 @@ FORMULAS = {
     "cos(3*z) + tan(z/4)": lambda z: np.cos(3 * z) + np.tan(z / 4),
     "abs(z-1.25)*pi + e": lambda z: np.abs(z - 1.25) * np.pi + np.e,
     "z**0.5 + (-z)**2": lambda z: z**0.5 + z**2,
+    "asin(z/4) + arccos(z/4) * atan(z)": lambda z: (
+        np.arcsin(z / 4) + np.arccos(z / 4) * np.arctan(z)
+    ),
+    "tanh(z) + sinh(z) - cosh(z/2)": lambda z: np.tanh(z) + np.sinh(z) - np.cosh(z / 2),
+    "exp2(z) + log2(z) - log10(z)": lambda z: np.exp2(z) + np.log2(z) - np.log10(z),
+    "log1p(z) * expm1(-z)": lambda z: np.log1p(z) * np.expm1(-z),
+    "cbrt(z + 1) + erfc(z)": lambda z: np.cbrt(z + 1) + scipy.special.erfc(z),
+    "min(z, 2.5 - z) + max(z^2, 1)": lambda z: np.minimum(z, 2.5 - z) + np.maximum(z**2, 1),
+    "x^(1/3) + pow(x, 1.5) + ln(x)": lambda z: z ** (1 / 3) + z**1.5 + np.log(z),
+    "asinh(z) + arccosh(1 + z) + atanh(z/4)": lambda z: (
+        np.arcsinh(z) + np.arccosh(1 + z) + np.arctanh(z / 4)
+    ),
 }
 
 
@@ -36,9 +49,12 @@ def test_jax_evaluation_matches_numpy(text):
     [
         ("__import__('os').system('true')", "__import__"),
         ("z.real", "Attribute"),
-        ("y + 1", "'y'"),
+        ("y + z", "2 free variables (y, z)"),
+        ("np.exp(z)", "write exp(...), not np.exp(...)"),
+        ("sin + 1", "call it"),
+        ("acosx(z)", "Did you mean 'acos'?"),
+        ("pow(z)", "2 positional"),
         ("lambda: 1", "Lambda"),
-        ("z ^ 2", "'^'"),
         ("'a'", "constant"),
         ("sqrt(z, 2)", "one positional"),
         ("sqrt(x=z)", "one positional"),
@@ -56,6 +72,31 @@ def test_rejected_formulas_name_the_problem(text, fragment):
     with pytest.raises(ValueError) as info:
         fitting.Expr(text)
     assert fragment in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "text, same",
+    [
+        ("2*z^2 + 1", "2*z**2 + 1"),
+        ("-z^2", "-(z**2)"),
+        ("z^2^3", "z**8"),
+        ("arcsin(z) + ln(z)", "asin(z) + log(z)"),
+        ("pow(z, 4/2)", "z*z"),
+        ("z**(1/3)", "cbrt(z)"),
+        ("fmax(z, 0.5) - fmin(z, 0.5)", "abs(z - 0.5)"),
+    ],
+)
+def test_spellings_agree(text, same):
+    z = jnp.linspace(0.1, 0.9, 17)
+    np.testing.assert_allclose(fitting.Expr(text)(z), fitting.Expr(same)(z), rtol=1e-15)
+
+
+def test_integer_powers_are_exact_and_the_variable_is_any_name():
+    # A folded integer exponent is `ipow` (exact for a negative base); `x` is the variable.
+    f = fitting.Expr("x**(6/3) + x^-1")
+    assert f.variable == "x" and ("ipow", 2) in f.program and ("ipow", -1) in f.program
+    assert float(f(-2.0)) == 3.5
+    assert fitting.Expr("3").variable == "z"
 
 
 def test_constants():
