@@ -29,6 +29,7 @@ from ._expr import Expr
 from ._format_error import FormatEvaluation, format_error
 from ._formats import Float32
 from ._interval import Interval, Taylor1
+from ._polynomial import horner
 from ._refine import (
     Brackets,
     MonomialError,
@@ -38,14 +39,16 @@ from ._refine import (
     sample_points,
 )
 from ._result import AbstractResult
-from ._singularity import on_domain
+from ._singularity import on_domain, removable_limit
 
 
 class ErrorBounds(AbstractResult):
     """Found maxima of the error of `p` against `f` on `[a, b]` (see `error_bounds`).
 
     - `max_abs_error`, `argmax_abs`: `max |f - p|` and where.
-    - `max_rel_error`, `argmax_rel`: `max |f - p| / |f|` and where.
+    - `max_rel_error`, `argmax_rel`: `max |f - p| / |f|` and where; at a zero of `f` that `p`
+      shares (odd `f` with odd monomials at 0), the relative error there is its limit
+      (infinite where `p` does not vanish with `f`).
     """
 
     max_abs_error: Float[Array, ""]
@@ -181,6 +184,7 @@ def error_bounds(
     fn = on_domain(fn, a, b)
     t = np.linspace(-1.0, 1.0, num_samples)
     f = _sampled(fn, a, b, num_samples)
+    t, f, limits = _shared_zeros(fn, c, a, b, t, f)
     padded = np.zeros(capacity(c.shape[0]))
     padded[: c.shape[0]] = c
     peaks = min(num_peaks, num_samples)
@@ -202,8 +206,52 @@ def error_bounds(
         value = max(float(v[k]), float(largest)) if np.isfinite(largest) else math.inf
         answers.append((value, float(from_unit(x[k], a, b))))
     (e_abs, x_abs), (e_rel, x_rel) = answers
+    for z0, limit in limits:
+        if not limit <= e_rel:
+            e_rel, x_rel = limit, z0
     # `device_put`, not `jnp.float64`, which compiles a small program.
     return ErrorBounds(*jax.device_put(tuple(map(np.float64, (e_abs, x_abs, e_rel, x_rel)))))
+
+
+def _relative_error(fn: Callable, c: np.ndarray) -> Callable:
+    coefficients = jnp.asarray(c, jnp.float64)
+
+    def error(z):
+        f = fn(z)
+        return jnp.abs(f - horner(coefficients, z)) / jnp.abs(f)
+
+    return error
+
+
+def _shared_zeros(fn, c, a, b, t, f):
+    """Where a sample of `f` is exactly 0 and `p` vanishes there too (odd `f` and odd
+    monomials at 0, `z g(z)`), the relative error `|f - p| / |f|` is 0/0 at that point and
+    its value is its limit (`removable_limit`, extrapolated from nearby values): returns the
+    grid with each such sample moved a millionth of a step inside (so the search sees the
+    error's values next to the zero, never the 0/0), and the `(z0, limit)` pairs. Where `p`
+    does not vanish with `f` (or the limit does not exist) the grid is returned as it is, and
+    the relative error is infinite."""
+    zero = f == 0
+    if not np.any(zero):
+        return t, f, []
+    x0 = from_unit(t[zero], a, b)
+    p0 = np.polynomial.polynomial.polyval(x0, c)
+    if np.any(p0 != 0):
+        return t, f, []
+    error = _relative_error(fn, c)
+    limits = []
+    for z0 in x0:
+        limit = removable_limit(error, float(z0), a, b)
+        if limit is None:
+            return t, f, []
+        limits.append((float(z0), abs(limit[0])))
+    t = t.copy()
+    f = f.copy()
+    inward = np.where(t[zero] < 0, 1.0, -1.0) if t.shape[0] > 1 else np.zeros(1)
+    step = (t[1] - t[0]) if t.shape[0] > 1 else 0.0
+    t[zero] = t[zero] + inward * 1e-6 * step
+    f[zero] = evaluate(fn, from_unit(t[zero], a, b))
+    return t, f, limits
 
 
 @per_function
@@ -325,9 +373,28 @@ def certified_bound(
             bound = np.where(np.isnan(bound), np.inf, bound)
             f_min = f_cell.mignitude()
             rel = np.where(f_min > 0, np.nextafter(bound / f_min, np.inf), np.inf)
+            if shared_zero is not None:
+                # On a cell holding the shared zero z0 (e(z0) = f(z0) = 0 exactly), the mean
+                # value theorem gives e(x) = e'(xi) (x - z0) and f(x) = f'(eta) (x - z0):
+                # |e / f| <= max |e'| / min |f'| over the cell.
+                holds = (lo <= shared_zero) & (shared_zero <= hi)
+                f_slope = expr.taylor1(on_cell).derivative.mignitude()
+                ratio = np.nextafter(e_slope.magnitude() / f_slope, np.inf)
+                rel = np.where(holds & (f_slope > 0) & ~np.isnan(ratio), ratio, rel)
             found_rel = e_mid.mignitude() / f_mid.magnitude()
         return bound, rel, e_mid.mignitude(), np.where(np.isfinite(found_rel), found_rel, 0.0)
 
+    # A zero that f and p share exactly (odd f and odd monomials at 0): the relative error
+    # has a finite limit there, bounded on the cells holding it by the mean value theorem.
+    shared_zero = None
+    if a <= 0.0 <= b:
+        origin = Interval.point(np.zeros(1))
+        with np.errstate(all="ignore"):
+            exact = (
+                expr.enclose(origin).is_zero()
+                & polynomial(Taylor1.variable(origin)).value.is_zero()
+            )
+        shared_zero = 0.0 if bool(exact[0]) else None
     bound, rel, found_abs, found_rel = cells(cell_lo, cell_hi)
     # Adaptive refinement: where a cell's bound exceeds the largest error found at a midpoint
     # by more than `_SLACK`, split it in two, until none does or the budget is spent. The

@@ -107,6 +107,19 @@ class Interval:
     def contains_zero(self) -> np.ndarray:
         return (self.lo <= 0) & (self.hi >= 0)
 
+    def is_zero(self) -> np.ndarray:
+        """Where the interval is exactly `[0, 0]`."""
+        return (self.lo == 0) & (self.hi == 0)
+
+    def is_finite(self) -> np.ndarray:
+        return np.isfinite(self.lo) & np.isfinite(self.hi)
+
+    def where_zero(self, exact: np.ndarray) -> "Interval":
+        """This interval, exactly `[0, 0]` where `exact`."""
+        if not np.any(exact):
+            return self
+        return Interval(np.where(exact, 0.0, self.lo), np.where(exact, 0.0, self.hi))
+
     def __add__(self, other: "Interval") -> "Interval":
         return Interval(_sum_down(self.lo, other.lo), _sum_up(self.hi, other.hi))
 
@@ -124,7 +137,10 @@ class Interval:
         # 0 * inf is nan; the true product set is still bounded by the other products.
         products_lo = np.where(np.isnan(products), _INF, products)
         products_hi = np.where(np.isnan(products), -_INF, products)
-        return Interval(_down(products_lo.min(0)), _up(products_hi.max(0)))
+        out = Interval(_down(products_lo.min(0)), _up(products_hi.max(0)))
+        # 0 times a finite real is exactly 0 (no rounding to widen for).
+        exact = (self.is_zero() & other.is_finite()) | (other.is_zero() & self.is_finite())
+        return out.where_zero(exact)
 
     def reciprocal(self) -> "Interval":
         zero = self.contains_zero()
@@ -143,7 +159,8 @@ class Interval:
         quotients_hi = np.where(np.isnan(quotients), _INF, quotients)
         lo = _down(quotients_lo.min(0))
         hi = _up(quotients_hi.max(0))
-        return Interval(np.where(zero, -_INF, lo), np.where(zero, _INF, hi))
+        out = Interval(np.where(zero, -_INF, lo), np.where(zero, _INF, hi))
+        return out.where_zero(self.is_zero() & ~zero & other.is_finite())
 
     def sqrt(self) -> "Interval":
         undefined = self.lo < 0
@@ -331,6 +348,9 @@ class Interval:
             return Interval(np.ones_like(self.lo))
         if n < 0:
             return self.integer_power(-n).reciprocal()
+        return self._positive_power(n).where_zero(self.is_zero())
+
+    def _positive_power(self, n: int) -> "Interval":
         with np.errstate(over="ignore", invalid="ignore"):
             a = self.lo**n
             b = self.hi**n
@@ -339,6 +359,40 @@ class Interval:
         lo = np.where(self.contains_zero(), 0.0, _down(np.minimum(a, b), _LIBM_ULPS))
         hi = _up(np.maximum(a, b), _LIBM_ULPS)
         return Interval(np.maximum(lo, 0.0), hi)
+
+
+def _fixing_zero(method):
+    """`method` (a function that vanishes at 0: `sin`, `atan`, `sqrt`, ...), returning
+    exactly `[0, 0]` where its argument is exactly `[0, 0]`: the real value there is 0, so
+    there is no rounding to widen for (what lets `fitting.certified_bound` see that `f` and
+    `p` share the zero of an odd `f` at 0)."""
+
+    def wrapped(self):
+        return method(self).where_zero(self.is_zero())
+
+    wrapped.__name__ = method.__name__
+    wrapped.__doc__ = method.__doc__
+    return wrapped
+
+
+_VANISHING_AT_ZERO = (
+    "sqrt",
+    "cbrt",
+    "sin",
+    "tan",
+    "atan",
+    "asin",
+    "sinh",
+    "tanh",
+    "asinh",
+    "atanh",
+    "expm1",
+    "log1p",
+    "erf",
+)
+for _name in _VANISHING_AT_ZERO:
+    setattr(Interval, _name, _fixing_zero(getattr(Interval, _name)))
+Interval.arctan = Interval.atan
 
 
 def _libm_constant(c: float) -> Interval:

@@ -156,3 +156,19 @@ def test_fit_formula_language_and_removable_singularity(capsys):
         capsys, "bounds", "--function", "sin(z)/z", "--domain", "0,1", "--coeffs", "1,0,-0.1666"
     )
     assert code == 0 and "removable singularity" in out
+
+
+# Odd coefficients for sin on [0, 1]: the relative error's limit at 0 is |1 - c1| = 1e-6.
+ODD = [0.0, 1 + 1e-6, 0.0, -1 / 6 - 1e-6, 0.0, 1 / 120, 0.0, -1 / 5040, 0.0, 1 / 362880]
+
+
+def test_bounds_command_reports_the_limit(capsys):
+    coeffs = ",".join(repr(c) for c in ODD)
+    code, out, _ = run(
+        capsys, "bounds", "--function", "sin(z)", "--domain", "0,1", "--coeffs", coeffs, "--json"
+    )
+    assert code == 0
+    data = json.loads(out)
+    limit = abs(1 - ODD[1])
+    assert data["max_rel_error"] == pytest.approx(limit, rel=1e-6)
+    assert limit <= data["certified_rel_upper"] <= 1.001 * limit
