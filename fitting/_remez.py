@@ -100,7 +100,9 @@ class MinimaxResult(AbstractResult):
     - `result`: a `fitting.RESULTS` status (an `optimistix.RESULTS` subclass, each status
       carrying its message): `successful`, `nonlinear_max_steps_reached` (not converged),
       `nonfinite` (f, w or the solve produced inf / nan), `unbounded_between_samples` (the
-      levelled error exceeds every sampled `|w f|`) or a lineax code.
+      levelled error exceeds every sampled `|w f|`), `worse_than_zero` (the polynomial's
+      error is above `max |w f|`, that of `p = 0`: float64 cannot resolve the weighted
+      problem, as for a relative fit of `exp(z)` on `[0, 100]`) or a lineax code.
     - `search`: with `remez(..., max_error=)`, the degree search as it went: one
       `(degree, error, how)` row per degree considered, `how` being `"fit"` (the minimax
       error of that degree's fit) or `"lower bound"` (a lower bound on it from the Chebyshev
@@ -127,7 +129,10 @@ class MinimaxResult(AbstractResult):
 
     @property
     def at_rounding_level(self) -> bool:
-        """Whether the whole error is below float64's rounding noise (unbatched)."""
+        """Whether the whole error is below float64's rounding noise (unbatched; never for a
+        polynomial worse than `p = 0`, status `worse_than_zero`)."""
+        if self.status == "worse_than_zero":
+            return False
         return bool(self.max_error <= self.rounding_level)
 
     @property
@@ -457,11 +462,36 @@ def remez(
         int(num_samples),
         _f_noise(fn, a, b),
     )
+    fit = _no_worse_than_zero(fit, fn, weight_fn, a, b)
     if throw and fit.status != "successful":
-        raise eqx.EquinoxRuntimeError(RESULTS[fit.result])
+        raise eqx.EquinoxRuntimeError(fit.status_message)
     if isinstance(fn, Expr) and fn.notes:
         fit = dataclasses.replace(fit, notes=fn.notes)
     return fit
+
+
+def _zero_error(fn: Callable, weight_fn: Callable, a: float, b: float) -> float:
+    """`max |w f|` on the dense grid: the weighted error of `p = 0` (1 for the relative
+    error)."""
+    f = _checked_function(fn, a, b)
+    if isinstance(weight_fn, _RelativeWeight):
+        return 1.0
+    if isinstance(weight_fn, _AbsoluteWeight):
+        return float(np.max(np.abs(f)))
+    w = evaluate(weight_fn, np.linspace(a, b, f.shape[0]))
+    return float(np.max(np.abs(w * f)))
+
+
+def _no_worse_than_zero(fit: MinimaxResult, fn, weight_fn, a: float, b: float) -> MinimaxResult:
+    """The fit, with status `worse_than_zero` if its error is above that of `p = 0` (then
+    the polynomial is rounding noise, whatever its rounding level says: exp(z) on [0, 100],
+    relative, degree 8, gave 1e26)."""
+    if fit.status != "successful":
+        return fit
+    zero = _zero_error(fn, weight_fn, a, b)
+    if not float(fit.max_error) > zero * (1 + 1e-9):
+        return fit
+    return dataclasses.replace(fit, result=RESULTS.worse_than_zero)
 
 
 @per_function

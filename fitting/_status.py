@@ -39,6 +39,14 @@ with warnings.catch_warnings():
             "extrema on the sampling grid, so the exchange cannot go on (f may oscillate "
             f"faster than the grid resolves, or the solve failed); {_ADVICE_FINITE}."
         )
+        worse_than_zero = (
+            "The returned polynomial's weighted error max |w (f - p)| is above max |w f|, the "
+            "error of p = 0, so it is no approximation: float64 cannot resolve this weighted "
+            "problem (a weight spanning many orders of magnitude, such as 1/|f| for a "
+            "fast-growing f on a long domain, makes the rounding of w (f - p) larger than w f "
+            "itself); shorten the domain, lower the degree, fit the absolute error, or fit a "
+            "rescaled function (log f, or f divided by a known factor)."
+        )
         unbounded_between_samples = (
             "The levelled error is above every sampled |w f|, which proves that |w f| is "
             "larger between the samples than on them: a singularity or a spike narrower than "

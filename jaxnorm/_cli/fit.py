@@ -262,6 +262,7 @@ def run(args: argparse.Namespace) -> int:
         advice = {
             "nonlinear_max_steps_reached": f"try --max-steps {2 * args.max_steps}, a lower "
             f"--degree, a shorter --domain{unrelative}",
+            "worse_than_zero": f"a shorter --domain, a lower --degree{unrelative}",
         }.get(fit.status, "try a lower --degree or a --domain on which the function is finite")
         raise CommandError(f"{fit.status_message} On the command line: {advice}.")
     note = None

@@ -172,3 +172,11 @@ def test_bounds_command_reports_the_limit(capsys):
     limit = abs(1 - ODD[1])
     assert data["max_rel_error"] == pytest.approx(limit, rel=1e-6)
     assert limit <= data["certified_rel_upper"] <= 1.001 * limit
+
+
+def test_fit_beyond_float64_is_a_one_line_refusal(capsys):
+    code, _, err = run(
+        capsys, "fit", "--function", "exp(z)", "--domain", "0,100", "--degree", "8", "--relative"
+    )
+    assert code == 2 and len(err.strip().splitlines()) == 1
+    assert "worse_than_zero" in err and "error of p = 0" in err and "shorter --domain" in err
