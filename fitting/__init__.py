@@ -54,6 +54,11 @@ from ._remez import MinimaxResult as MinimaxResult
 from ._remez import remez as remez
 from ._remez import remez_batch as remez_batch
 from ._result import AbstractResult as AbstractResult
+from ._schemes import AbstractScheme as AbstractScheme
+from ._schemes import Estrin as Estrin
+from ._schemes import Horner as Horner
+from ._schemes import ShaderCode as ShaderCode
+from ._schemes import shader_code as shader_code
 from ._singularity import Singularity as Singularity
 from ._singularity import find_singularity as find_singularity
 from ._singularity import on_domain as on_domain
@@ -108,6 +113,11 @@ __all__ = [
     "remez",
     "remez_batch",
     "AbstractResult",
+    "AbstractScheme",
+    "Estrin",
+    "Horner",
+    "ShaderCode",
+    "shader_code",
     "Singularity",
     "find_singularity",
     "on_domain",

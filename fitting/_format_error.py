@@ -27,31 +27,8 @@ from ._checks import check_coefficients, float64_dtype
 from ._formats import AbstractFloatingFormat, Float32, Float64
 from ._polynomial import horner
 from ._result import AbstractResult
+from ._schemes import AbstractScheme, check_format, evaluate_in_format, fused_sum
 from ._singularity import as_callable, on_domain
-
-
-def _check_format(format) -> AbstractFloatingFormat:
-    if not isinstance(format, AbstractFloatingFormat):
-        raise ValueError(
-            "Horner evaluation needs a binary floating format (fitting.Float32(), Float16(), "
-            f"BFloat16()); got {format!r}. Fixed and decimal coefficients are stored, not "
-            "computed in: evaluate them in the shader's float format, e.g. fitting.Float32()."
-        )
-    return format
-
-
-def _fused_sum(product: np.ndarray, addend: np.ndarray) -> np.ndarray:
-    """`product + addend` (exact float64 inputs) rounded to odd in float64: the float64
-    neighbour with an odd last bit when the sum is inexact."""
-    s = product + addend
-    bb = s - product
-    err = (product - (s - bb)) + (addend - bb)
-    inexact = err != 0
-    toward_zero = inexact & (np.sign(err) != np.sign(s))
-    truncated = np.where(toward_zero, np.nextafter(s, 0.0), s)
-    even = (truncated.view(np.int64) & 1) == 0
-    away = np.nextafter(truncated, np.copysign(np.inf, truncated))
-    return np.where(inexact & even, away, truncated)
 
 
 def horner_in_format(
@@ -78,7 +55,7 @@ def horner_in_format(
 
     A float64 numpy array of the shape of `x` holding values of the format (overflow: `inf`).
     """
-    format = _check_format(format)
+    format = check_format(format)
     c = format.round(check_coefficients(coefficients))
     x = format.round(np.asarray(x, np.float64))
     if fma and format.precision > 26:
@@ -93,7 +70,7 @@ def horner_in_format(
         p = np.full_like(x, c[-1])
         for coefficient in c[-2::-1]:
             if fma:
-                p = format.round(_fused_sum(p * x, coefficient))
+                p = format.round(fused_sum(p * x, coefficient))
             else:
                 p = format.round(format.round(p * x) + coefficient)
         return p
@@ -120,7 +97,7 @@ def clenshaw_in_format(
 
     **Returns:** float64 numpy array of the shape of `x` holding values of the format.
     """
-    format = _check_format(format)
+    format = check_format(format)
     q = format.round(check_coefficients(coefficients))
     x = format.round(np.asarray(x, np.float64))
     if fma and format.precision > 26:
@@ -131,7 +108,7 @@ def clenshaw_in_format(
     def multiply_add(u, v, w):
         # u * v + w in the format: one rounding if fused, two otherwise.
         if fma:
-            return format.round(_fused_sum(u * v, w))
+            return format.round(fused_sum(u * v, w))
         return format.round(format.round(u * v) + w)
 
     with np.errstate(over="ignore", invalid="ignore"):
@@ -269,6 +246,7 @@ def format_error(
     *,
     fma: bool = False,
     basis=None,
+    scheme: AbstractScheme | None = None,
     compiled: bool = False,
     max_count: int = 2**24,
     samples_per_binade: int = 2**12,
@@ -295,6 +273,9 @@ def format_error(
     - `basis`: `None` or `fitting.MonomialBasis()` (Horner's rule on ascending powers), or
       `fitting.ChebyshevBasis()` (coefficients of `T_k` on `[a, b]`, evaluated by
       `clenshaw_in_format`).
+    - `scheme`: monomial basis only: evaluate by this scheme's program
+      (`fitting.Horner()` in `z^2` for a polynomial of one parity, `fitting.Estrin()`), the
+      code `fitting.shader_code` emits, instead of Horner's rule over every power.
     - `compiled`: also evaluate `fitting.horner` compiled by XLA in the format's JAX dtype
       (`jnp.float32`, `jnp.float16`, `jnp.bfloat16`; monomial basis only) at the same values,
       reported as `compiled_max_abs_error` and `compiled_max_rel_error`.
@@ -311,7 +292,7 @@ def format_error(
     `ValueError` without float64 in JAX (the reference needs it), for an empty `[a, b]` (no
     value of the format in it), or where `fn` is not finite at a checked value.
     """
-    format = _check_format(format)
+    format = check_format(format)
     if isinstance(format, Float64):
         raise ValueError("format_error checks formats narrower than float64 (its reference).")
     float64_dtype()  # the float64 reference
@@ -334,7 +315,18 @@ def format_error(
         dtype = jnp.dtype(format.name)
         compiled_worst = _Worst()
         compiled_coefficients = jnp.asarray(format.round(c), dtype)
-    if monomial:
+    if scheme is not None:
+        if not isinstance(scheme, AbstractScheme) or not monomial:
+            raise ValueError(
+                "`scheme` must be fitting.Horner() or fitting.Estrin(), for the monomial basis; "
+                f"got {scheme!r}."
+            )
+        program = scheme.program(c, fma)
+
+        def evaluate(x):
+            return evaluate_in_format(program, format, x)
+
+    elif monomial:
 
         def evaluate(x):
             return horner_in_format(c, x, format, fma=fma)
@@ -426,7 +418,7 @@ def horner_rounding_bound(
     bound over the reals (`fitting.certified_bound`) it bounds the error the shader sees.
     Returns `inf` if the evaluation may overflow.
     """
-    format = _check_format(format)
+    format = check_format(format)
     c = format.round(check_coefficients(coefficients))
     n = c.shape[0] - 1
     r = max(abs(float(a)), abs(float(b)))

@@ -33,6 +33,7 @@ from ._format_error import format_error, horner_in_format
 from ._formats import AbstractFloatingFormat, Float32
 from ._polynomial import horner
 from ._result import AbstractResult
+from ._schemes import AbstractScheme, evaluate_in_format
 
 Mode = Literal["sampled", "certified", "exhaustive"]
 MODES: tuple[str, ...] = ("sampled", "certified", "exhaustive")
@@ -62,6 +63,7 @@ class ErrorBoundCheck(AbstractResult):
     - `count`: points checked (sampled: samples; certified: interval cells; exhaustive: every
       number of the format in `[a, b]`).
     - `reproduce`: a one-line `jaxnorm bounds ...` command printing the same figures.
+    - `scheme`: the evaluation form in the format (`"Horner"`, or the `scheme` passed).
     """
 
     mode: str = eqx.field(static=True)
@@ -80,6 +82,7 @@ class ErrorBoundCheck(AbstractResult):
     found_rel_error: float = eqx.field(static=True)
     count: int = eqx.field(static=True)
     reproduce: str = eqx.field(static=True)
+    scheme: str = eqx.field(static=True, default="Horner")
 
 
 def _bound(name: str, value) -> float | None:
@@ -142,6 +145,7 @@ def assert_error_bound(
     format: AbstractFloatingFormat | None = None,
     fma: bool = False,
     mode: Mode | None = None,
+    scheme: AbstractScheme | None = None,
 ) -> ErrorBoundCheck:
     """Assert that `p(z) = c0 + c1 z + ... ` (Horner's form) stays within `abs` of `fn`
     (`max |fn - p| <= abs`) and/or within `rel` relative to it (`max |fn - p| / |fn| <=
@@ -158,7 +162,12 @@ def assert_error_bound(
       bound.
     - `"sampled"` (default when `fn` is a Python callable): the found maximum over the reals,
       16385 samples, their peaks refined (`fitting.error_bounds`); a lower bound on the true
-      maximum, sharp for smooth errors.
+      maximum, sharp for smooth errors. With a `format`: the polynomial evaluated in the
+      format as in `"exhaustive"`, at 4096 values per binade of the format and every value
+      around the largest errors found (`fitting.format_error`'s sampled mode, what `jaxnorm
+      bounds --format` does beyond its exhaustive limit): for float32 on `[0, pi/2]`, which
+      holds over 10^9 values. `mode=None` with a `format` picks it where the interval holds
+      more than 2^27 values of the format.
 
     Every mode works in float64 (x64 is switched on inside the call and restored after).
 
@@ -170,14 +179,17 @@ def assert_error_bound(
     - `coefficients`: ascending powers, shape `(n,)`, as stored in the shader.
     - `domain`: `(a, b)`, numbers or constant formulas (`("sqrt(2)", 2)`), `a < b`.
     - `abs`, `rel`: the bounds; at least one.
-    - `format`: the binary floating format Horner's rule runs in for the exhaustive mode
-      (`fitting.Float32()`, `fitting.Float16()`, `fitting.BFloat16()`; default `Float32()`
-      when `mode="exhaustive"`); the coefficients are rounded to it first, as a shader stores
-      them.
-    - `fma`: exhaustive mode: fuse each multiply-add into one rounding (as GPU compilers
+    - `format`: the binary floating format the polynomial is evaluated in for the exhaustive
+      mode and the sampled mode in a format (`fitting.Float32()`, `fitting.Float16()`,
+      `fitting.BFloat16()`; default `Float32()` when `mode="exhaustive"`); the coefficients
+      are rounded to it first, as a shader stores them.
+    - `fma`: in a format: fuse each multiply-add into one rounding (as GPU compilers
       usually emit) instead of rounding the multiply and the add separately.
     - `mode`: `"sampled"`, `"certified"` or `"exhaustive"` (strings, as
       `jax.test_util.check_grads(modes=...)`).
+    - `scheme`: with a `format`, the evaluation form the shader uses (`fitting.Horner()`, in
+      `z^2` for a polynomial of one parity, or `fitting.Estrin()`: the code
+      `fitting.shader_code` emits); default: Horner's rule over every power.
 
     **Returns:**
 
@@ -202,17 +214,25 @@ def assert_error_bound(
             f"`fn` must be a formula string, a fitting.Expr or a callable; got {fn!r}."
         )
     format = _check_format(format)
+    (a, b), domain_text = _domain(domain)
     if mode is None:
         mode = "certified" if expr is not None else "sampled"
-        mode = "exhaustive" if format is not None else mode
+        if format is not None:
+            lo, hi = format.key_range(a, b)
+            mode = "exhaustive" if hi - lo + 1 <= MAX_EXHAUSTIVE else "sampled"
     if mode not in MODES:
         raise ValueError(f"Unknown mode {mode!r}; choose one of {list(MODES)}.")
     if mode == "exhaustive" and format is None:
         format = Float32()
-    if mode != "exhaustive" and (format is not None or fma):
+    if format is None and (fma or scheme is not None):
         raise ValueError(
-            f"`format` and `fma` apply to mode 'exhaustive' only; mode {mode!r} works over the "
-            "reals in float64."
+            "`fma` and `scheme` describe the evaluation in a number format: pass `format` too "
+            "(e.g. fitting.Float32())."
+        )
+    if mode == "certified" and (format is not None or fma or scheme is not None):
+        raise ValueError(
+            "`format`, `fma` and `scheme` apply to modes 'exhaustive' and 'sampled' (in the "
+            "format); mode 'certified' works over the reals in float64."
         )
     if mode == "certified" and expr is None:
         raise ValueError(
@@ -220,7 +240,6 @@ def assert_error_bound(
             "fitting.Expr) to evaluate it in interval arithmetic; use mode 'sampled' or "
             "'exhaustive' for a Python callable."
         )
-    (a, b), domain_text = _domain(domain)
     c = np.asarray(coefficients, np.float64)
     function = expr if expr is not None else fn
     reproduce = _reproduction(expr, domain_text, c.ravel() if c.ndim else [c], format, fma, mode)
@@ -229,15 +248,24 @@ def assert_error_bound(
         found = error_bounds(function, c, a, b)
         found_abs, found_rel = float(found.max_abs_error), float(found.max_rel_error)
         where_abs, where_rel = float(found.argmax_abs), float(found.argmax_rel)
-        if mode == "sampled":
+        if mode == "sampled" and format is None:
             measured_abs, measured_rel, count = found_abs, found_rel, 16385
         elif mode == "certified":
             certified = certified_bound(expr, c, a, b)
             measured_abs, measured_rel = certified.abs_upper, certified.rel_upper
             count = 8192
         else:
-            exhaustive = format_error(function, c, a, b, format, fma=fma, max_count=MAX_EXHAUSTIVE)
-            if not exhaustive.exhaustive:
+            exhaustive = format_error(
+                function,
+                c,
+                a,
+                b,
+                format,
+                fma=fma,
+                scheme=scheme,
+                max_count=MAX_EXHAUSTIVE if mode == "exhaustive" else 1,
+            )
+            if mode == "exhaustive" and not exhaustive.exhaustive:
                 raise ValueError(
                     f"[{a!r}, {b!r}] holds {exhaustive.total} {format.label} values, more than "
                     f"{MAX_EXHAUSTIVE} for mode 'exhaustive'; check a shorter interval (or "
@@ -246,6 +274,8 @@ def assert_error_bound(
             measured_abs, measured_rel = exhaustive.max_abs_error, exhaustive.max_rel_error
             where_abs, where_rel = exhaustive.argmax_abs, exhaustive.argmax_rel
             count = exhaustive.count
+            # A 16-bit format is checked exhaustively even when sampling was asked for.
+            mode = exhaustive.method
         failures = []
         for kind, bound, measured, where, found_value in (
             ("absolute", abs_bound, measured_abs, where_abs, found_abs),
@@ -254,10 +284,21 @@ def assert_error_bound(
             if bound is not None and not measured <= bound:
                 failures.append(
                     _failure_line(
-                        kind, bound, measured, where, found_value, mode, function, c, format, fma
+                        kind,
+                        bound,
+                        measured,
+                        where,
+                        found_value,
+                        mode,
+                        function,
+                        c,
+                        format,
+                        fma,
+                        scheme,
                     )
                 )
     check = ErrorBoundCheck(
+        scheme=_scheme_text(scheme),
         mode=mode,
         format=None if format is None else format.label,
         fma=fma,
@@ -282,14 +323,22 @@ def assert_error_bound(
 
 _MODE_TEXT = {
     "sampled": "found maximum over the reals (16385 samples, refined)",
+    "sampled_format": "largest error over {format} values of [a, b] sampled per binade, "
+    "{format} {scheme}{fma}",
     "certified": "rigorous upper bound over the reals (interval arithmetic, 8192 cells)",
-    "exhaustive": "exact maximum over every {format} value in [a, b], {format} Horner{fma}",
+    "exhaustive": "exact maximum over every {format} value in [a, b], {format} {scheme}{fma}",
 }
 
 
-def _failure_line(kind, bound, measured, where, found_value, mode, function, c, format, fma):
+def _failure_line(
+    kind, bound, measured, where, found_value, mode, function, c, format, fma, scheme
+):
     f = float(function(jnp.asarray(where, jnp.float64)))
-    if mode == "exhaustive":
+    if format is not None and scheme is not None:
+        program = scheme.program(c, fma)
+        p = float(evaluate_in_format(program, format, np.asarray([where]))[0])
+        evaluated = f"{format.label} {_scheme_text(scheme)}" + (" with fma" if fma else "")
+    elif format is not None:
         p = float(horner_in_format(c, np.asarray([where]), format, fma=fma)[0])
         evaluated = f"{format.label} Horner" + (" with fma" if fma else "")
     else:
@@ -311,11 +360,21 @@ def _failure_line(kind, bound, measured, where, found_value, mode, function, c, 
     return line
 
 
+def _scheme_text(scheme: AbstractScheme | None) -> str:
+    """How the format evaluation ran, in words ("Horner", "Horner in z^2", "Estrin")."""
+    if scheme is None:
+        return "Horner"
+    return scheme.label + (" in z^2 where one parity" if scheme.square is not False else "")
+
+
 def _failure_message(check: ErrorBoundCheck, expr, fn, coefficients, failures) -> str:
     name = expr.text if expr is not None else getattr(fn, "__name__", repr(fn))
     a, b = check.domain
-    how = _MODE_TEXT[check.mode].format(
-        format=check.format, fma=" with fused multiply-adds" if check.fma else ""
+    key = "sampled_format" if check.mode == "sampled" and check.format else check.mode
+    how = _MODE_TEXT[key].format(
+        format=check.format,
+        fma=" with fused multiply-adds" if check.fma else "",
+        scheme=check.scheme,
     )
     lines = [
         f"error bound exceeded: p(z) = {_polynomial_text(coefficients)} against {name} on "

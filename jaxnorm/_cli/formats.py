@@ -123,7 +123,25 @@ def add_fit_options(parser: argparse.ArgumentParser) -> None:
     add_evaluation_options(group)
 
 
+SCHEMES = ("horner", "horner-powers", "estrin")
+
+
 def add_evaluation_options(group) -> None:
+    group.add_argument(
+        "--scheme",
+        choices=SCHEMES,
+        default="horner",
+        help="the form the shader evaluates: horner (default; in w = z*z for a polynomial of "
+        "only odd or only even powers), horner-powers (Horner over every power), estrin "
+        "(Estrin's tree, in z*z likewise: shorter dependency chains); the code printed and "
+        "the errors in the format are of this form",
+    )
+    group.add_argument(
+        "--forms",
+        action="store_true",
+        help="also compare every form, with and without fused multiply-adds: operation "
+        "counts and errors in the format, each measured on the code as emitted",
+    )
     group.add_argument(
         "--evaluate",
         metavar="FORMAT",
@@ -148,6 +166,25 @@ def add_evaluation_options(group) -> None:
     )
 
 
+def scheme_of(name: str):
+    """A `--scheme` name -> a `fitting` scheme object."""
+    import fitting
+
+    return {
+        "horner": fitting.Horner(),
+        "horner-powers": fitting.Horner(square=False),
+        "estrin": fitting.Estrin(),
+    }[name]
+
+
+def scheme_label(scheme, coefficients) -> str:
+    """The form as evaluated, in words: "Horner in z^2", "Estrin", ..."""
+    import fitting
+
+    code = fitting.shader_code(coefficients, fitting.Float32(), scheme=scheme)
+    return scheme.label + (" in z^2" if code.square else "")
+
+
 def evaluation_format(args, formats):
     import fitting
 
@@ -170,6 +207,7 @@ def shader_errors(expr, coefficients, a, b, fmt, args, basis=None, quick=False) 
         raise CommandError("--exhaustive-limit must be >= 1 and --samples-per-binade >= 2.")
     basis = basis or fitting.MonomialBasis()
     monomial = basis.label == "monomial"
+    scheme = scheme_of(getattr(args, "scheme", "horner")) if monomial else None
     found_abs, argmax_abs = fitting.found_error(expr, coefficients, a, b, basis=basis)
     found_rel, _ = fitting.found_error(expr, coefficients, a, b, weight="relative", basis=basis)
     out = {
@@ -177,7 +215,7 @@ def shader_errors(expr, coefficients, a, b, fmt, args, basis=None, quick=False) 
         "reals_found_rel": found_rel,
         "reals_argmax_abs": argmax_abs,
         "evaluation_format": fmt.label,
-        "evaluation": "Horner" if monomial else "Clenshaw",
+        "evaluation": scheme_label(scheme, coefficients) if monomial else "Clenshaw",
     }
     if monomial and not quick:
         certified = fitting.certified_bound(expr, coefficients, a, b)
@@ -194,7 +232,8 @@ def shader_errors(expr, coefficients, a, b, fmt, args, basis=None, quick=False) 
             b,
             fmt,
             fma=fma,
-            basis=basis,
+            basis=None if monomial else basis,
+            scheme=scheme,
             max_count=args.exhaustive_limit,
             samples_per_binade=args.samples_per_binade,
         )
@@ -206,7 +245,11 @@ def shader_errors(expr, coefficients, a, b, fmt, args, basis=None, quick=False) 
         out[f"{key}_values_in_domain"] = result.total
         out[f"{key}_note"] = result.note
     if monomial and not quick:
-        # |p_fmt - f| <= |p - f| + |p_fmt - p|: certified over the reals plus Horner's rounding.
+        # |p_fmt - f| <= |p - f| + |p_fmt - p|: certified over the reals plus the rounding of
+        # the evaluation. `horner_rounding_bound` (gamma_2n sum |c_j| r^j + underflow) holds
+        # for each `--scheme`: in each, every term c_j z^j is formed by at most 2n rounded
+        # operations, so its computed value is c_j z^j prod (1 + d_i) with at most 2n factors
+        # (Higham, Accuracy and Stability of Numerical Algorithms, Lemma 3.1).
         rounding = fitting.horner_rounding_bound(coefficients, a, b, fmt)
         upper = out["reals_certified_abs"] + rounding
         out["horner_certified_abs"] = float(math.nextafter(upper, math.inf))
@@ -227,14 +270,16 @@ def print_errors(rows: list[tuple[str, dict]]) -> None:
     """One table: a column per polynomial (`rows` = [(label, shader_errors dict)])."""
     names = [label for label, _ in rows]
     width = max(14, *(len(n) for n in names))
-    print("  " + " " * 34 + "".join(f"{n:>{width + 2}}" for n in names))
+    how_text = rows[0][1].get("evaluation", "Horner")
+    title_width = max(34, len(f"max abs error, float32 {how_text} + FMA"))
+    print("  " + " " * title_width + "".join(f"{n:>{width + 2}}" for n in names))
 
     def line(title, key, fmt="{:.4g}"):
         cells = []
         for _, errors in rows:
             value = errors.get(key)
             cells.append("-" if value is None else fmt.format(value))
-        print(f"  {title:34}" + "".join(f"{c:>{width + 2}}" for c in cells))
+        print(f"  {title:{title_width}}" + "".join(f"{c:>{width + 2}}" for c in cells))
 
     line("max abs error, reals (found)", "reals_found_abs")
     line("max abs error, reals (certified)", "reals_certified_abs")
@@ -262,12 +307,73 @@ def literal_rows(fmt_list, coefficients) -> list[dict]:
     return [f.literal(c) for f, c in zip(fmt_list, coefficients)]
 
 
-def source_lines(coefficients, fmt) -> dict:
-    """The Horner line for C and GLSL computing in the floating format `fmt`
-    (`fitting.horner_source`)."""
+def source_lines(coefficients, fmt, scheme_name: str = "horner") -> dict:
+    """The code for C and GLSL computing in the floating format `fmt` in the `--scheme` form,
+    without and with fused multiply-adds, and the operation counts
+    (`fitting.shader_code`)."""
     import fitting
 
-    return {lang: fitting.horner_source(coefficients, fmt, lang) for lang in ("c", "glsl")}
+    scheme = scheme_of(scheme_name)
+    out = {}
+    for fma, suffix in ((False, ""), (True, "_fma")):
+        code = fitting.shader_code(coefficients, fmt, scheme=scheme, fma=fma)
+        out[f"c{suffix}"] = code.c
+        out[f"glsl{suffix}"] = code.glsl
+        out[f"operations{suffix}"] = {
+            "multiplies": code.multiplies,
+            "adds": code.adds,
+            "fmas": code.fmas,
+            "depth": code.depth,
+        }
+    return out
+
+
+def forms_table(expr, coefficients, a, b, fmt, args, kind: str) -> list[dict]:
+    """Every form (`SCHEMES`) with and without fused multiply-adds: its operation count and
+    its max `kind` error in `fmt`, measured on its own program (`fitting.format_error`)."""
+    import fitting
+
+    rows = []
+    for name in SCHEMES:
+        scheme = scheme_of(name)
+        for fma in (False, True):
+            code = fitting.shader_code(coefficients, fmt, scheme=scheme, fma=fma)
+            row = {
+                "scheme": name,
+                "form": scheme_label(scheme, coefficients),
+                "fma": fma,
+                "multiplies": code.multiplies,
+                "adds": code.adds,
+                "fmas": code.fmas,
+                "depth": code.depth,
+            }
+            if not isinstance(fmt, fitting.Float64):
+                result = fitting.format_error(
+                    expr,
+                    coefficients,
+                    a,
+                    b,
+                    fmt,
+                    fma=fma,
+                    scheme=scheme,
+                    max_count=args.exhaustive_limit,
+                    samples_per_binade=args.samples_per_binade,
+                )
+                row["error"] = result.max_rel_error if kind == "rel" else result.max_abs_error
+                row["method"] = result.method
+            rows.append(row)
+    return rows
+
+
+def print_forms(rows: list[dict], fmt, kind: str) -> None:
+    print(f"  evaluation forms ({fmt.label}, max {kind} error on the code as emitted):")
+    print(f"    {'form':18} {'fma':4} {'mul':>4} {'add':>4} {'fma':>4} {'depth':>6} {'error':>12}")
+    for r in rows:
+        error = f"{r['error']:12.4g}" if "error" in r else f"{'-':>12}"
+        print(
+            f"    {r['form']:18} {'yes' if r['fma'] else 'no':4} {r['multiplies']:4d} "
+            f"{r['adds']:4d} {r['fmas']:4d} {r['depth']:6d} {error}"
+        )
 
 
 # The error in the shader's format is called far above the error over the reals past this
@@ -465,7 +571,9 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         "notes": list(getattr(expr, "notes", ())),
     }
     if fit.basis == "monomial":
-        out["source"] = source_lines(best, fmt)
+        out["source"] = source_lines(best, fmt, args.scheme)
+        if args.forms:
+            out["forms"] = forms_table(expr, best, a, b, fmt, args, kind)
     else:
         out["errors_note"] = (
             "Chebyshev coefficients of T_k(t), t = alpha z + beta on the domain: errors over "
@@ -511,8 +619,18 @@ def run_fit(args: argparse.Namespace, expr, a: float, b: float) -> int:
         f"any coefficients {fit.lower_bound:.4g})"
     )
     if fit.basis == "monomial":
+        ops = out["source"]["operations"]
+        ops_fma = out["source"]["operations_fma"]
         print(f"  C:    {out['source']['c']}")
         print(f"  GLSL: {out['source']['glsl']}")
+        print(f"  GLSL with fma: {out['source']['glsl_fma']}")
+        print(
+            f"  operations: {ops['multiplies']} mul + {ops['adds']} add (depth {ops['depth']}); "
+            f"with fma {ops_fma['multiplies']} mul + {ops_fma['fmas']} fma (depth "
+            f"{ops_fma['depth']})"
+        )
+        if "forms" in out:
+            print_forms(out["forms"], fmt, kind)
     else:
         print(f"  {out['errors_note']}.")
     for note in out["notes"]:

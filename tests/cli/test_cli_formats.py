@@ -321,3 +321,44 @@ def test_degree_table_draws_a_progress_bar_on_a_terminal(monkeypatch):
     assert "\r\033[K" in text and text.endswith("\r\033[K")  # erased when done
     rows = [line.split("\r\033[K")[-1] for line in text.split("\n") if "fit" in line]
     assert "       1         1e-07  fit  meets" in rows
+
+
+def test_fit_emits_the_z_squared_form_and_compares_forms(capsys):
+    code, out, _ = run(
+        capsys,
+        "fit",
+        "--function",
+        "sin(z)",
+        "--domain",
+        "0,pi/2",
+        "--degree",
+        "7",
+        "--monomials",
+        "odd",
+        "--format",
+        "float16",
+        "--forms",
+        "--json",
+    )
+    assert code == 0
+    data = strict_json(out)
+    source = data["source"]
+    assert source["glsl"].startswith("float16_t w = z * z; float16_t p = z * (")
+    assert source["operations"] == {"multiplies": 5, "adds": 3, "fmas": 0, "depth": 8}
+    assert "fma(" in source["glsl_fma"] and source["operations_fma"]["fmas"] == 3
+    best = data["errors"]["best"]
+    assert best["evaluation"] == "Horner in z^2" and best["horner_method"] == "exhaustive"
+    # The figures are of the emitted form: recompute them on every float16 of the interval.
+    f16 = fitting.Float16()
+    z = f16.values(0.0, math.pi / 2)
+    program = fitting.Horner().program(data["coefficients"])
+    from fitting._schemes import evaluate_in_format
+
+    p = evaluate_in_format(program, f16, z)
+    assert best["horner_abs"] == np.max(np.abs(p - np.sin(z)))
+    forms = {(r["scheme"], r["fma"]): r for r in data["forms"]}
+    assert len(forms) == 6
+    assert forms[("horner", False)]["error"] == best["horner_abs"]
+    assert forms[("horner", True)]["error"] == best["horner_fma_abs"]
+    assert forms[("horner-powers", False)]["multiplies"] == 7
+    assert forms[("estrin", True)]["depth"] < forms[("horner", True)]["depth"]

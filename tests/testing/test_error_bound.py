@@ -152,8 +152,11 @@ def test_works_with_x64_off_and_leaves_it_off():
         (dict(abs=1e-3, mode="random"), "Unknown mode"),
         (dict(abs=1e-3, format="float32"), "floating format object"),
         (dict(abs=1e-3, format=fitting.Fixed(8)), "floating format object"),
-        (dict(abs=1e-3, format=fitting.Float32(), mode="certified"), "apply to mode 'exhaustive'"),
-        (dict(abs=1e-3, fma=True, mode="sampled"), "apply to mode 'exhaustive'"),
+        (
+            dict(abs=1e-3, format=fitting.Float32(), mode="certified"),
+            "apply to modes 'exhaustive' and 'sampled'",
+        ),
+        (dict(abs=1e-3, fma=True, mode="sampled"), "pass `format` too"),
         (dict(abs=1e-3, domain=(2, 1)), "a < b|b > a|must be"),
         (dict(abs=1e-3, domain="sqrt(2),2"), "must be a pair"),
     ],
