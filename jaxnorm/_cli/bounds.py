@@ -117,12 +117,13 @@ def run(args: argparse.Namespace) -> int:
     if "horner_abs" in shader:
         exhaustive = shader["horner_method"] == "exhaustive"
         what = "exact max" if exhaustive else "sampled max"
-        for key, label in (("horner", f"{fmt} Horner"), ("horner_fma", f"{fmt} Horner+FMA")):
+        how = shader.get("evaluation", "Horner")
+        for key, label in (("horner", f"{fmt} {how}"), ("horner_fma", f"{fmt} {how}+FMA")):
             print(
                 f"  {what + ', ' + label:32} {shader[key + '_abs']:12.6g} "
                 f"{shader[key + '_rel']:12.6g}"
             )
-        print(f"  {'certified, ' + fmt + ' Horner':32} {shader['horner_certified_abs']:12.6g}")
+        print(f"  {'certified, ' + fmt + ' ' + how:32} {shader['horner_certified_abs']:12.6g}")
         print(f"  {fmt} values: {shader['horner_method']}, {shader['horner_note']}")
     literals = formatted["format_literals"]
     rounded = [c for c in formatted["not_representable"] if c not in literals]
