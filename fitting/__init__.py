@@ -49,6 +49,8 @@ from ._linear_minimax import linear_minimax as linear_minimax
 from ._polynomial import horner as horner
 from ._quantize import QuantizedFit as QuantizedFit
 from ._quantize import best_quantized as best_quantized
+from ._rational import RationalMinimax as RationalMinimax
+from ._rational import rational_minimax as rational_minimax
 from ._remez import SEARCH_MAX_DEGREE as SEARCH_MAX_DEGREE
 from ._remez import MinimaxResult as MinimaxResult
 from ._remez import remez as remez
@@ -57,7 +59,9 @@ from ._result import AbstractResult as AbstractResult
 from ._schemes import AbstractScheme as AbstractScheme
 from ._schemes import Estrin as Estrin
 from ._schemes import Horner as Horner
+from ._schemes import Quotient as Quotient
 from ._schemes import ShaderCode as ShaderCode
+from ._schemes import evaluate_in_format as evaluate_in_format
 from ._schemes import shader_code as shader_code
 from ._singularity import Singularity as Singularity
 from ._singularity import find_singularity as find_singularity
@@ -110,12 +114,16 @@ __all__ = [
     "QuantizedFit",
     "best_quantized",
     "MinimaxResult",
+    "RationalMinimax",
+    "rational_minimax",
     "remez",
     "remez_batch",
     "AbstractResult",
     "AbstractScheme",
     "Estrin",
     "Horner",
+    "Quotient",
+    "evaluate_in_format",
     "ShaderCode",
     "shader_code",
     "Singularity",

@@ -63,7 +63,10 @@ class Program:
     def counts(self) -> dict[str, int]:
         """Multiplies, adds and fused multiply-adds."""
         kinds = [op[0] for op in self.instructions]
-        return {k: kinds.count(k) for k in ("mul", "add", "fma")}
+        counts = {k: kinds.count(k) for k in ("mul", "add", "fma")}
+        if "div" in kinds:
+            counts["div"] = kinds.count("div")
+        return counts
 
     @property
     def depth(self) -> int:
@@ -91,6 +94,12 @@ class _Builder:
 
     def mul(self, i: int, j: int) -> int:
         return self.emit(("mul", i, j))
+
+    def square(self) -> int:
+        """`w = z * z`, computed once however many parts use it."""
+        if ("mul", 0, 0) in self.ops:
+            return self.ops.index(("mul", 0, 0))
+        return self.mul(0, 0)
 
     def madd(self, i: int, j: int, k: int) -> int:
         """`v_i * v_j + v_k`: one fused operation or a multiply and an add; an exact zero
@@ -145,17 +154,28 @@ def _trimmed(coefficients) -> np.ndarray:
 
 
 class AbstractScheme(eqx.Module):
-    """An evaluation scheme: `program(coefficients, fma)` builds its straight-line program.
-    `square`: evaluate a polynomial of one parity in `z^2` (`None`: when it applies)."""
-
-    square: bool | None = None
+    """An evaluation scheme: `program(coefficients, fma)` builds its straight-line program."""
 
     label: eqx.AbstractClassVar[str]
 
     def program(self, coefficients: ArrayLike, fma: bool = False) -> Program:
-        """The program computing `sum_k c_k z^k` (ascending `coefficients`)."""
-        c = _trimmed(coefficients)
+        """The program computing the scheme's function of the ascending `coefficients`."""
         builder = _Builder(bool(fma))
+        self.emit(builder, coefficients)
+        return Program(tuple(builder.ops))
+
+    def emit(self, builder: "_Builder", coefficients: ArrayLike) -> int:
+        raise NotImplementedError
+
+
+class _AbstractPolynomialScheme(AbstractScheme):
+    """A scheme for `sum_k c_k z^k`. `square`: evaluate a polynomial of one parity in `z^2`
+    (`None`: when it applies)."""
+
+    square: bool | None = None
+
+    def emit(self, builder: "_Builder", coefficients: ArrayLike) -> int:
+        c = _trimmed(coefficients)
         parity = _parity(c)
         if self.square is True and parity is None:
             raise ValueError(
@@ -163,19 +183,18 @@ class AbstractScheme(eqx.Module):
                 "or only even powers, degree >= 2); use square=None or False."
             )
         if self.square is not False and parity is not None:
-            w = builder.mul(0, 0)
+            w = builder.square()
             inner = self._build(builder, c[parity::2].tolist(), w)
             if parity:
                 inner = builder.mul(0, inner)
-        else:
-            self._build(builder, c.tolist(), 0)
-        return Program(tuple(builder.ops))
+            return inner
+        return self._build(builder, c.tolist(), 0)
 
     def _build(self, builder: _Builder, a: list[float], v: int) -> int:
         raise NotImplementedError
 
 
-class Horner(AbstractScheme):
+class Horner(_AbstractPolynomialScheme):
     """Horner's rule (in `z^2` for a polynomial of one parity unless `square=False`)."""
 
     label = "Horner"
@@ -184,13 +203,28 @@ class Horner(AbstractScheme):
         return builder.horner(a, v)
 
 
-class Estrin(AbstractScheme):
+class Estrin(_AbstractPolynomialScheme):
     """Estrin's scheme (in `z^2` for a polynomial of one parity unless `square=False`)."""
 
     label = "Estrin"
 
     def _build(self, builder, a, v):
         return builder.estrin(a, v)
+
+
+class Quotient(AbstractScheme):
+    """`p(z) / q(z)` with one division: the coefficients given to `program` are `p`'s,
+    `denominator` holds `q`'s (ascending), each evaluated by `scheme` (`w = z^2` shared)."""
+
+    denominator: tuple[float, ...]
+    scheme: _AbstractPolynomialScheme = Horner()
+
+    label = "quotient"
+
+    def emit(self, builder: "_Builder", coefficients: ArrayLike) -> int:
+        numerator = self.scheme.emit(builder, coefficients)
+        denominator = self.scheme.emit(builder, np.asarray(self.denominator))
+        return builder.emit(("div", numerator, denominator))
 
 
 def evaluate_in_format(
@@ -219,11 +253,22 @@ def evaluate_in_format(
                 u, v = values[op[1]], values[op[2]]
                 if native:
                     u32, v32 = u.astype(np.float32), v.astype(np.float32)
-                    value = (u32 * v32 if kind == "mul" else u32 + v32).astype(np.float64)
+                    value = _arithmetic(kind, u32, v32).astype(np.float64)
                 else:
-                    value = fmt.round(u * v if kind == "mul" else u + v)
+                    # One rounding in float64 then one to the format: the same as one to the
+                    # format for + - * / when float64 has 2p + 2 bits or more (p <= 25).
+                    value = fmt.round(_arithmetic(kind, u, v))
             values.append(value)
     return values[-1]
+
+
+def _arithmetic(kind: str, u, v):
+    if kind == "mul":
+        return u * v
+    if kind == "add":
+        return u + v
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return u / v
 
 
 def source(
@@ -239,7 +284,7 @@ def source(
     fma_name = "fmaf" if language == "c" and isinstance(fmt, Float32) else "fma"
     uses = [0] * len(program.instructions)
     for op in program.instructions:
-        if op[0] in ("mul", "add", "fma"):
+        if op[0] in ("mul", "add", "fma", "div"):
             for i in op[1:]:
                 uses[i] += 1
     texts: list[str] = []
@@ -256,6 +301,10 @@ def source(
             text = f"{left} * {right}"
         elif op[0] == "add":
             text = f"{texts[op[1]]} + {_operand(texts, program, op[2], ('add',))}"
+        elif op[0] == "div":
+            left = _operand(texts, program, op[1], ("add", "mul"))
+            right = _operand(texts, program, op[2], ("add", "mul"))
+            text = f"{left} / {right}"
         else:
             text = f"{fma_name}({texts[op[1]]}, {texts[op[2]]}, {texts[op[3]]})"
         last = i == len(program.instructions) - 1
@@ -282,7 +331,8 @@ class ShaderCode(AbstractResult):
     - `scheme`: `"Horner"` or `"Estrin"`; `square`: evaluated in `z^2`; `fma`: fused
       multiply-adds.
     - `glsl`, `c`: the code, one line each.
-    - `multiplies`, `adds`, `fmas`: the operation count; `operations` their sum.
+    - `multiplies`, `adds`, `fmas`, `divisions` (1 for a rational `p / q`): the operation
+      count; `operations` their sum.
     - `depth`: operations on the longest dependency chain (latency).
     """
 
@@ -295,10 +345,11 @@ class ShaderCode(AbstractResult):
     adds: int = eqx.field(static=True)
     fmas: int = eqx.field(static=True)
     depth: int = eqx.field(static=True)
+    divisions: int = eqx.field(static=True, default=0)
 
     @property
     def operations(self) -> int:
-        return self.multiplies + self.adds + self.fmas
+        return self.multiplies + self.adds + self.fmas + self.divisions
 
 
 def shader_code(
@@ -326,7 +377,7 @@ def shader_code(
         raise ValueError(f"`scheme` must be fitting.Horner() or fitting.Estrin(); got {scheme!r}.")
     program = scheme.program(coefficients, fma)
     counts = program.counts
-    square = any(op == ("mul", 0, 0) for op in program.instructions[:2])
+    square = ("mul", 0, 0) in program.instructions
     return ShaderCode(
         scheme=scheme.label,
         square=square,
@@ -336,5 +387,6 @@ def shader_code(
         multiplies=counts["mul"],
         adds=counts["add"],
         fmas=counts["fma"],
+        divisions=counts.get("div", 0),
         depth=program.depth,
     )

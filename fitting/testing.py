@@ -364,7 +364,8 @@ def _scheme_text(scheme: AbstractScheme | None) -> str:
     """How the format evaluation ran, in words ("Horner", "Horner in z^2", "Estrin")."""
     if scheme is None:
         return "Horner"
-    return scheme.label + (" in z^2 where one parity" if scheme.square is not False else "")
+    square = getattr(scheme, "square", None) is not False
+    return scheme.label + (" in z^2 where one parity" if square else "")
 
 
 def _failure_message(check: ErrorBoundCheck, expr, fn, coefficients, failures) -> str:

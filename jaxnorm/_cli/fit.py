@@ -41,6 +41,13 @@ def add_parser(subparsers) -> None:
         "error as it goes (stderr, with a progress bar on a terminal)",
     )
     parser.add_argument(
+        "--rational",
+        metavar="M,N",
+        help="best rational approximation p/q of type (M, N), deg p <= M, deg q <= N (rational "
+        "Remez exchange, Newton on the levelled equations); prints p, q, the equioscillation, "
+        "the GLSL/C line with one division and its error in --evaluate (default float32)",
+    )
+    parser.add_argument(
         "--relative",
         action="store_true",
         help="minimise the relative instead of the absolute error",
@@ -219,6 +226,8 @@ def run(args: argparse.Namespace) -> int:
     a, b = parse_domain(args.domain)
     # Removable singularities (sin(z)/z at 0) by their limit, with a note; poles refused.
     expr = fitting.on_domain(expr, *_checked_domain(a, b))
+    if args.rational is not None:
+        return run_rational(args, expr, a, b)
     if args.format is not None:
         return run_fit(args, expr, a, b)
     if args.monomials is not None or args.fix or args.weight is not None:
@@ -328,6 +337,115 @@ def run(args: argparse.Namespace) -> int:
     if fit.at_rounding_level:
         print(f"  note: {fit.rounding_message}")
     print("  equioscillation points and weighted errors:")
+    for x, e in zip(out["extrema"], out["extrema_errors"]):
+        print(f"    z = {x: .12f}   {e: .6e}")
+    return 0
+
+
+def parse_type(text: str) -> tuple[int, int]:
+    """`"M,N"` -> `(M, N)`."""
+    parts = text.split(",")
+    try:
+        m, n = (int(p) for p in parts)
+    except ValueError:
+        raise CommandError(f"--rational must be 'M,N' (two integers); got {text!r}.") from None
+    if m < 0 or n < 1:
+        raise CommandError(
+            f"--rational M,N needs M >= 0 and N >= 1 (N = 0 is --degree M); got {text!r}."
+        )
+    return m, n
+
+
+def run_rational(args: argparse.Namespace, expr, a: float, b: float) -> int:
+    """`jaxnorm fit --rational M,N`."""
+    import numpy as np
+
+    import fitting
+
+    from .formats import parse_format, scheme_of
+
+    if args.format is not None or args.degree is not None or args.max_error is not None:
+        raise CommandError("--rational M,N gives the type: drop --degree, --max-error, --format.")
+    m, n = parse_type(args.rational)
+    weight = "relative" if args.relative else "absolute"
+    fit = fitting.rational_minimax(expr, a, b, m, n, weight=weight, max_steps=args.max_steps)
+    if fit.status != "successful":
+        raise CommandError(fit.message)
+    fmt = parse_format(args.evaluate) if args.evaluate else fitting.Float32()
+    if not isinstance(fmt, fitting.AbstractFloatingFormat) or isinstance(fmt, fitting.Float64):
+        raise CommandError("--evaluate must be float32, float16 or bfloat16 for --rational.")
+    scheme = scheme_of(args.scheme)
+    shader = {}
+    for fma, key in ((False, "plain"), (True, "fma")):
+        code = fit.shader_code(fmt, scheme=scheme, fma=fma)
+        error = fit.format_error(
+            expr,
+            fmt,
+            scheme=scheme,
+            fma=fma,
+            max_count=args.exhaustive_limit,
+            samples_per_binade=args.samples_per_binade,
+        )
+        shader[key] = {
+            "glsl": code.glsl,
+            "c": code.c,
+            "operations": {
+                "multiplies": code.multiplies,
+                "adds": code.adds,
+                "fmas": code.fmas,
+                "divisions": code.divisions,
+                "depth": code.depth,
+            },
+            "max_abs_error": error.max_abs_error,
+            "max_rel_error": error.max_rel_error,
+            "method": error.method,
+            "note": error.note,
+        }
+    out = {
+        "function": args.function,
+        "domain": [a, b],
+        "type": [m, n],
+        "weight": weight,
+        "numerator": np.asarray(fit.numerator).tolist(),
+        "denominator": np.asarray(fit.denominator).tolist(),
+        "max_error": fit.max_error,
+        "levelled_error": fit.levelled_error,
+        "extrema": np.asarray(fit.extrema).tolist(),
+        "extrema_errors": np.asarray(fit.extrema_errors).tolist(),
+        "iterations": fit.iterations,
+        "status": fit.status,
+        "at_rounding_level": fit.at_rounding_level,
+        "evaluation_format": fmt.label,
+        "shader": shader,
+        "notes": list(expr.notes),
+    }
+    if args.json:
+        print(to_json(out, {}, indent=2))
+        return 0
+    print(
+        f"best rational ({weight} error) of {args.function} on [{a!r}, {b!r}], type ({m}, {n})"
+    )
+    print(f"  iterations       {fit.iterations}")
+    for k, c in enumerate(out["numerator"]):
+        print(f"  p{k:<15} {c: .17g}")
+    for k, c in enumerate(out["denominator"]):
+        print(f"  q{k:<15} {c: .17g}")
+    print(f"  max {weight} error {fit.max_error:.6g}   (levelled {fit.levelled_error:.6g})")
+    if fit.at_rounding_level:
+        print("  note: the error is float64 rounding: f is a rational function of this type")
+    for line in expr.notes:
+        print(f"  note: {line}")
+    for key, label in (("plain", ""), ("fma", " with fma")):
+        row = shader[key]
+        ops = row["operations"]
+        print(f"  GLSL{label}: {row['glsl']}")
+        print(
+            f"    {ops['multiplies']} mul + {ops['adds']} add + {ops['fmas']} fma + "
+            f"{ops['divisions']} div (depth {ops['depth']}); {fmt.label} max abs error "
+            f"{row['max_abs_error']:.4g}, rel {row['max_rel_error']:.4g} ({row['method']})"
+        )
+    print(f"  {fmt.label} values: {shader['plain']['note']}")
+    print(f"  equioscillation ({m + n + 2} alternating extrema of equal modulus):")
     for x, e in zip(out["extrema"], out["extrema_errors"]):
         print(f"    z = {x: .12f}   {e: .6e}")
     return 0

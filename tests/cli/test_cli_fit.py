@@ -180,3 +180,27 @@ def test_fit_beyond_float64_is_a_one_line_refusal(capsys):
     )
     assert code == 2 and len(err.strip().splitlines()) == 1
     assert "worse_than_zero" in err and "error of p = 0" in err and "shorter --domain" in err
+
+
+def test_fit_rational_json_and_refusal(capsys):
+    code, out, _ = run(
+        capsys, "fit", "--function", "exp(z)", "--domain=-1,1", "--rational", "2,2", "--json"
+    )
+    assert code == 0
+    data = json.loads(out)
+    reference = fitting.rational_minimax("exp(z)", -1.0, 1.0, 2, 2)
+    np.testing.assert_allclose(data["numerator"], reference.numerator, rtol=1e-12)
+    np.testing.assert_allclose(data["denominator"], reference.denominator, rtol=1e-12)
+    assert data["status"] == "successful" and len(data["extrema"]) == 6
+    plain, fused = data["shader"]["plain"], data["shader"]["fma"]
+    assert plain["glsl"].count("/") == 1 and plain["operations"]["divisions"] == 1
+    assert "fma(" in fused["glsl"] and fused["operations"]["fmas"] == 4
+    assert plain["max_abs_error"] >= data["max_error"]
+    code, _, err = run(
+        capsys, "fit", "--function", "abs(z)", "--domain=-1,1", "--rational", "8,8"
+    )
+    assert code == 2 and "try another type" in err and len(err.strip().splitlines()) == 1
+    code, _, err = run(
+        capsys, "fit", "--function", "exp(z)", "--domain=-1,1", "--rational", "2"
+    )
+    assert code == 2 and "'M,N'" in err

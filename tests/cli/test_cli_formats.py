@@ -352,9 +352,8 @@ def test_fit_emits_the_z_squared_form_and_compares_forms(capsys):
     f16 = fitting.Float16()
     z = f16.values(0.0, math.pi / 2)
     program = fitting.Horner().program(data["coefficients"])
-    from fitting._schemes import evaluate_in_format
-
-    p = evaluate_in_format(program, f16, z)
+    
+    p = fitting.evaluate_in_format(program, f16, z)
     assert best["horner_abs"] == np.max(np.abs(p - np.sin(z)))
     forms = {(r["scheme"], r["fma"]): r for r in data["forms"]}
     assert len(forms) == 6

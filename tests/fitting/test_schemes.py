@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 
 import fitting
-from fitting._schemes import evaluate_in_format
 from fitting.testing import assert_error_bound
 
 SIN7 = [0.0, 1.0, 0.0, -1 / 6, 0.0, 1 / 120, 0.0, -1 / 5040]
@@ -56,7 +55,7 @@ def test_square_form_matches_a_hand_written_float32_evaluation():
     w = x * x
     hand = x * (((c[7] * w + c[5]) * w + c[3]) * w + c[1])
     program = fitting.Horner().program(SIN7)
-    got = evaluate_in_format(program, fitting.Float32(), x.astype(np.float64))
+    got = fitting.evaluate_in_format(program, fitting.Float32(), x.astype(np.float64))
     np.testing.assert_array_equal(got, hand.astype(np.float64))
 
 
@@ -111,7 +110,37 @@ def test_emitted_c_code_computes_what_is_measured(tmp_path, scheme, fma):
     out = subprocess.run([str(binary)], input=x.tobytes(), capture_output=True, check=True)
     compiled = np.frombuffer(out.stdout, np.float32)
     program = scheme.program(coefficients, fma)
-    measured = evaluate_in_format(program, fitting.Float32(), x.astype(np.float64))
+    measured = fitting.evaluate_in_format(program, fitting.Float32(), x.astype(np.float64))
+    np.testing.assert_array_equal(compiled.astype(np.float64), measured)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="needs a C compiler")
+@pytest.mark.parametrize("fma", [False, True])
+def test_emitted_rational_c_code_computes_what_is_measured(tmp_path, fma):
+    fit = fitting.rational_minimax("exp(z)", -1.0, 1.0, 3, 2)
+    code = fit.shader_code(fitting.Float32(), fma=fma)
+    assert code.divisions == 1
+    source = tmp_path / "shader.c"
+    source.write_text(_C_MAIN % code.c)
+    binary = tmp_path / "shader"
+    subprocess.run(
+        [
+            "gcc",
+            "-O2",
+            "-ffp-contract=off",
+            "-fno-fast-math",
+            str(source),
+            "-o",
+            str(binary),
+            "-lm",
+        ],
+        check=True,
+    )
+    x = np.random.default_rng(4).uniform(-1, 1, 20000).astype(np.float32)
+    out = subprocess.run([str(binary)], input=x.tobytes(), capture_output=True, check=True)
+    compiled = np.frombuffer(out.stdout, np.float32)
+    program = fit.quotient(None).program(fit.numerator, fma)
+    measured = fitting.evaluate_in_format(program, fitting.Float32(), x.astype(np.float64))
     np.testing.assert_array_equal(compiled.astype(np.float64), measured)
 
 
@@ -123,7 +152,7 @@ def test_format_error_of_a_scheme_is_exhaustive_in_float16(scheme, fma):
     assert result.exhaustive
     every = np.arange(0, 2**15, dtype=np.uint16).view(np.float16).astype(np.float64)
     every = every[(every >= a) & (every <= b)]
-    p = evaluate_in_format(scheme.program(SIN7, fma), fitting.Float16(), every)
+    p = fitting.evaluate_in_format(scheme.program(SIN7, fma), fitting.Float16(), every)
     assert result.count == every.size
     assert result.max_abs_error == np.max(np.abs(p - np.sin(every)))
 
