@@ -24,6 +24,7 @@ from ._chebyshev import first_kind_points, from_unit, to_monomial, vandermonde
 from ._checks import float64_dtype
 from ._remez import remez_batch
 from ._result import AbstractResult
+from ._singularity import as_callable
 from ._status import status_names
 
 RECOVERY_METHODS = ("minimax", "minimax_relative", "interpolant", "series")
@@ -49,6 +50,7 @@ def batch_coefficients(
     `method` (one of `RECOVERY_METHODS`) on each interval `[a_i, b_i]`; NaN rows where the fit
     failed."""
     dtype = float64_dtype()
+    fn = as_callable(fn)
     a = jnp.asarray(a, dtype)
     b = jnp.asarray(b, dtype)
     if method in ("minimax", "minimax_relative"):

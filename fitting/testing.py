@@ -34,6 +34,7 @@ from ._formats import AbstractFloatingFormat, Float32
 from ._polynomial import horner
 from ._result import AbstractResult
 from ._schemes import AbstractScheme, evaluate_in_format
+from ._singularity import as_callable
 
 Mode = Literal["sampled", "certified", "exhaustive"]
 MODES: tuple[str, ...] = ("sampled", "certified", "exhaustive")
@@ -208,11 +209,13 @@ def assert_error_bound(
     rel_bound = _bound("rel", rel)
     if abs_bound is None and rel_bound is None:
         raise ValueError("assert_error_bound needs a bound: pass abs=..., rel=... or both.")
-    expr = Expr(fn) if isinstance(fn, str) else fn if isinstance(fn, Expr) else None
-    if expr is None and not callable(fn):
+    if not (isinstance(fn, str) or callable(fn)):
         raise ValueError(
             f"`fn` must be a formula string, a fitting.Expr or a callable; got {fn!r}."
         )
+    # Strings, and numpy / math functions of the formula language (np.exp), are formulas.
+    fn = as_callable(fn)
+    expr = fn if isinstance(fn, Expr) else None
     format = _check_format(format)
     (a, b), domain_text = _domain(domain)
     if mode is None:

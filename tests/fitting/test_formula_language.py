@@ -106,3 +106,15 @@ def test_domain_messages():
         assert "not finite" in str(info.value) and "Did you mean" not in str(info.value)
     with pytest.raises(ValueError, match="'sin' is a function"):
         fitting.parse_constant("sin")
+
+
+def test_numpy_functions_are_formulas_in_the_assertion_helper_and_domain_recovery():
+    from fitting.testing import assert_error_bound
+
+    # np.exp is the formula exp(z): the default mode is then the certified one.
+    check = assert_error_bound(np.exp, [1.0, 1.0, 0.5], (0, 0.1), abs=1e-3)
+    assert check.mode == "certified" and check.max_abs_error >= 1.7e-4
+    mask = fitting.recover_domain(
+        "1/sqrt(2+z)", [[0.64, -0.07]], [2], grid=(3, 3), left=(1.4, 1.41), left_step=0.01
+    )
+    assert mask.grid_total == 9
