@@ -269,7 +269,8 @@ class CertifiedBound(AbstractResult):
     """Rigorous upper bounds over the reals (see `certified_bound`).
 
     - `abs_upper`: `>= max_{x in [a, b]} |f(x) - p(x)|`.
-    - `rel_upper`: `>= max |f(x) - p(x)| / |f(x)|` (`inf` if `f` may vanish).
+    - `rel_upper`: `>= max |f(x) - p(x)| / |f(x)|` (`inf` if `f` may vanish, except at a zero
+      at 0 that `p` shares exactly, where the relative error's limit is bounded).
     - `libm_functions`: transcendental functions the formula used; the bound assumes their
       float64 implementations are accurate to 4 ulps (empty: the bound relies only on IEEE 754
       correctly rounded `+ - * / sqrt`).
@@ -315,8 +316,11 @@ def certified_bound(
     side, computed with upward rounding; cells whose bound exceeds the largest error found
     at a midpoint by more than 0.01 % are bisected (at most 48 rounds, 2^17 cells), which
     keeps the relative bound tight next to a zero of `f`. Relative: `|e(x)| / |f(x)| <=
-    (that cell's bound) / min |F(X_k)|`. The overestimate is `O(max|e''| r^2)`, negligible for
-    thousands of cells.
+    (that cell's bound) / min |F(X_k)|`; on the cells holding a zero at 0 that `f` and `p`
+    share exactly (proved by interval arithmetic: `F([0, 0]) = P([0, 0]) = [0, 0]`, as for an
+    odd `f` and odd monomials), `max |E'(X_k)| / min |F'(X_k)|` instead, by the mean value
+    theorem (`e(x) = e'(xi) x`, `f(x) = f'(eta) x`), which bounds the limit there. The
+    overestimate is `O(max|e''| r^2)`, negligible for thousands of cells.
     If `f` is undefined somewhere on a cell (sqrt of a negative, division by 0), the enclosure
     is `[-inf, inf]` and the bound is `inf`: never a silently finite number.
 

@@ -1,5 +1,5 @@
-"""Safe formulas in one variable `z`: parsed with `ast`, checked against a whitelist, never
-passed to `eval`.
+"""Safe formulas in one variable (`z`, `x`, ...): parsed with `ast`, checked against a
+whitelist, never passed to `eval`.
 
 A formula such as `1/sqrt(2+z)` becomes an `Expr`, which evaluates
 
@@ -510,7 +510,8 @@ def _compiled(program: tuple, limits: tuple = ()) -> Callable:
 
 @dataclasses.dataclass(frozen=True)
 class Expr:
-    """A parsed, whitelisted formula in `z`; hashable, so `jit` caches on it.
+    """A parsed, whitelisted formula in one variable (`variable`: its name, `z` when it has
+    none); hashable, so `jit` caches on it.
 
     **Arguments:**
 
