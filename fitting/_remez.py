@@ -533,7 +533,11 @@ def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callabl
         if np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0])):
             raise ValueError(
                 "weight='relative' needs f != 0 on the whole domain, but f vanishes on "
-                f"[{a!r}, {b!r}]; use weight='absolute' or a domain without zeros."
+                f"[{a!r}, {b!r}]; use weight='absolute', a domain without zeros, or, for a "
+                "zero at z = 0 of an odd f (sin, tan), odd monomials only: "
+                "fitting.linear_minimax(fn, a, b, [1, 3, 5, ...], weight='relative') (jaxnorm "
+                "fit --monomials odd --format float64), whose relative error has a finite "
+                "limit there."
             )
     if isinstance(weight_fn, _AbsoluteWeight | _RelativeWeight):
         return weight_fn
