@@ -146,10 +146,11 @@ def _dense_monomial_errors(expr, c, a, b):
     """Max abs and rel error of float64 Horner on `c` at 2**20 + 1 points (numpy: no FMA)."""
     import numpy as np
 
+    import fitting
+
     z = np.linspace(a, b, 2**20 + 1)
-    p = np.full_like(z, c[-1])
-    for coefficient in c[-2::-1]:
-        p = p * z + coefficient
+    # Horner's rule in float64, each multiply and add rounded (fitting's one home for it).
+    p = fitting.horner_in_format(c, z, fitting.Float64())
     f = np.asarray(expr(z), np.float64)
     e = np.abs(f - p)
     with np.errstate(divide="ignore", invalid="ignore"):
