@@ -13,7 +13,9 @@ alternating signs at `m + n + 2` points. The exchange:
    `optimistix.root_find` with `optimistix.Newton`, warm-started from the previous step (the
    first from the linear interpolation problem with `E = 0`, so Newton finds the level of
    smallest modulus), and where Newton fails by `optimistix.LevenbergMarquardt` on the same
-   equations (accepted only if their residual vanishes); one compiled program per `(m, n)`
+   equations (accepted only if their residual vanishes), and then as the generalized
+   eigenvalue problem they are for a fixed reference (the pole-free level of smallest
+   modulus); one compiled program per `(m, n)`
    for every function. The first reference is the equioscillation points of the degree
    `m + n` polynomial minimax (`fitting.remez`);
 3. the weighted error on a dense grid (`q` must keep one sign: a pole of `r` in `[a, b]`
@@ -193,6 +195,41 @@ def _first_guess(t, f, m, n):
     return np.concatenate([solution, [0.0]])
 
 
+def _level_by_eigenvalues(t, f, w, m, n, t_grid) -> np.ndarray | None:
+    """The levelled equations as a generalized eigenvalue problem, for a reference where
+    Newton fails: with `D = diag((-1)^i / w_i)`, `[T_p, -F T_q] v = E [0, -D T_q] v` for
+    `v = (p, q)`; of the finite real levels `E` whose `q` keeps one sign on `[a, b]` (no
+    pole), the smallest in modulus. `(p, q_1.., E)` with `q`'s first Chebyshev coefficient
+    1, or None."""
+    import scipy.linalg  # on first use, as elsewhere in fitting
+
+    tp = np.asarray(_basis(jnp.asarray(t), m + 1))
+    tq = np.asarray(_basis(jnp.asarray(t), n + 1))
+    sign = np.where(np.arange(t.shape[0]) % 2 == 0, 1.0, -1.0)
+    left = np.concatenate([tp, -f[:, None] * tq], axis=1)
+    right = np.concatenate([np.zeros_like(tp), -(sign / w)[:, None] * tq], axis=1)
+    with np.errstate(all="ignore"):
+        levels, vectors = scipy.linalg.eig(left, right)
+    grid = np.asarray(_basis(jnp.asarray(t_grid), n + 1))
+    best = None
+    for level, vector in zip(levels, vectors.T):
+        if not np.isfinite(level) or abs(level.imag) > 1e-9 * (1 + abs(level.real)):
+            continue
+        vector = vector.real / np.max(np.abs(vector.real))
+        q = vector[m + 1 :]
+        if abs(q[0]) < 1e-12 * np.max(np.abs(q)):
+            continue
+        values = grid @ q
+        if not (np.all(values > 0) or np.all(values < 0)):
+            continue
+        if best is None or abs(level.real) < abs(best[0]):
+            best = (level.real, vector / q[0])
+    if best is None:
+        return None
+    level, vector = best
+    return np.concatenate([vector[: m + 1], vector[m + 2 :], [level]])
+
+
 def _alternating_extrema(e: np.ndarray, count: int) -> np.ndarray | None:
     """Indices of `count` alternating extrema of the sampled error `e` (one per run of one
     sign, the largest of each), the largest included; None if there are fewer runs."""
@@ -221,7 +258,7 @@ def rational_minimax(
     n: int,
     *,
     weight: str = "absolute",
-    rtol: float = 1e-9,
+    rtol: float = 1e-8,
     max_steps: int = 40,
 ) -> RationalMinimax:
     """Best rational approximation `p / q`, `deg p <= m`, `deg q <= n`, of `fn` on `[a, b]`
@@ -234,7 +271,7 @@ def rational_minimax(
     - `a`, `b`: the interval, `a < b`.
     - `m`, `n`: the type, `m >= 0`, `n >= 1` (`n = 0` is `fitting.remez`).
     - `weight`: `"absolute"` or `"relative"` (`f != 0` on `[a, b]`).
-    - `rtol`: levelling tolerance of the extrema (beyond float64's rounding noise of the
+    - `rtol`: levelling tolerance of the extrema, `1e-8` (beyond float64's rounding noise of the
       weighted error, `16 eps max |w f|`).
     - `max_steps`: exchange steps.
 
@@ -307,6 +344,9 @@ def rational_minimax(
         solved, ok = _level(*arrays, m, n, 1e-13, 1e-15, 64)
         if not bool(ok):
             solved, ok = _level_damped(*arrays, m, n, 1e-13, 1e-15, 256)
+        if not bool(ok):
+            solved = _level_by_eigenvalues(t_ref, f_ref, weight_of(f_ref), m, n, t_grid)
+            ok = solved is not None
         if not bool(ok):
             status = "defective"
             break
