@@ -41,8 +41,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float, Int
 
-from ._chebyshev import finite_values, from_unit, to_monomial
-from ._checks import check_degree_and_domain, float64_dtype
+from ._chebyshev import from_unit, to_monomial
+from ._checks import check_degree_and_domain, check_domain, float64_dtype
 from ._compile import (
     evaluate,
     fast_compiling,
@@ -62,10 +62,11 @@ from ._exchange import (
     step,
     unit_grid,
 )
+from ._expr import Expr
 from ._polynomial import horner
 from ._refine import SAMPLES_PER_BRACKET
 from ._result import AbstractResult
-from ._singularity import require_bounded
+from ._singularity import as_callable, finite_values, on_domain
 from ._status import RESULTS, status_name
 
 Weight = Literal["absolute", "relative"] | Callable
@@ -99,7 +100,9 @@ class MinimaxResult(AbstractResult):
     - `result`: a `fitting.RESULTS` status (an `optimistix.RESULTS` subclass, each status
       carrying its message): `successful`, `nonlinear_max_steps_reached` (not converged),
       `nonfinite` (f, w or the solve produced inf / nan), `unbounded_between_samples` (the
-      levelled error exceeds every sampled `|w f|`) or a lineax code.
+      levelled error exceeds every sampled `|w f|`), `worse_than_zero` (the polynomial's
+      error is above `max |w f|`, that of `p = 0`: float64 cannot resolve the weighted
+      problem, as for a relative fit of `exp(z)` on `[0, 100]`) or a lineax code.
     - `search`: with `remez(..., max_error=)`, the degree search as it went: one
       `(degree, error, how)` row per degree considered, `how` being `"fit"` (the minimax
       error of that degree's fit) or `"lower bound"` (a lower bound on it from the Chebyshev
@@ -117,6 +120,7 @@ class MinimaxResult(AbstractResult):
     iterations: Int[Array, ""]
     result: RESULTS
     search: tuple[tuple[int, float, str], ...] = eqx.field(static=True, default=())
+    notes: tuple[str, ...] = eqx.field(static=True, default=())
 
     @property
     def degree(self) -> int:
@@ -125,7 +129,10 @@ class MinimaxResult(AbstractResult):
 
     @property
     def at_rounding_level(self) -> bool:
-        """Whether the whole error is below float64's rounding noise (unbatched)."""
+        """Whether the whole error is below float64's rounding noise (unbatched; never for a
+        polynomial worse than `p = 0`, status `worse_than_zero`)."""
+        if self.status == "worse_than_zero":
+            return False
         return bool(self.max_error <= self.rounding_level)
 
     @property
@@ -360,8 +367,12 @@ def remez(
     **Arguments:**
 
     - `fn`: scalar JAX-traceable function of one variable, elementwise on arrays (for
-      example `fitting.Expr("1/sqrt(2+z)")` or `jnp.exp`); must be finite on `[a, b]` and,
-      for the extrema search, differentiable almost everywhere.
+      example `fitting.Expr("1/sqrt(2+z)")` or `jnp.exp`), or a formula string
+      (`"exp(z)"`); a numpy ufunc or `math` function of a formula function (`np.exp`) is
+      taken as that formula, another is refused (`fitting.on_domain`). It must be finite on
+      `[a, b]` (a formula's removable singularity, `sin(z)/z` at 0, is evaluated by its
+      limit, said in `result.notes`) and, for the extrema search, differentiable almost
+      everywhere.
     - `a`, `b`: the interval, floats, `a < b`.
     - `degree`: `0 <= n <= 512`; with `max_error`, the highest degree tried (default 64).
     - `weight`: `"absolute"` (minimise `max |f - p|`), `"relative"` (minimise
@@ -417,12 +428,14 @@ def remez(
     """
     dtype = float64_dtype()
     if max_error is not None:
+        fn = on_domain(fn, *check_domain(a, b))
         return _degree_search(
             fn, a, b, degree, weight, max_error, progress, rtol, max_steps, num_samples, throw
         )
     if degree is None:
         raise ValueError("Give `degree`, or `max_error` to search for the smallest degree.")
     a, b = check_degree_and_domain(a, b, degree)
+    fn = on_domain(fn, a, b)
     if degree > MAX_DEGREE:
         raise ValueError(
             f"Degree {degree} is above fitting.remez's limit of {MAX_DEGREE} (each exchange step "
@@ -449,9 +462,36 @@ def remez(
         int(num_samples),
         _f_noise(fn, a, b),
     )
+    fit = _no_worse_than_zero(fit, fn, weight_fn, a, b)
     if throw and fit.status != "successful":
-        raise eqx.EquinoxRuntimeError(RESULTS[fit.result])
+        raise eqx.EquinoxRuntimeError(fit.status_message)
+    if isinstance(fn, Expr) and fn.notes:
+        fit = dataclasses.replace(fit, notes=fn.notes)
     return fit
+
+
+def _zero_error(fn: Callable, weight_fn: Callable, a: float, b: float) -> float:
+    """`max |w f|` on the dense grid: the weighted error of `p = 0` (1 for the relative
+    error)."""
+    f = _checked_function(fn, a, b)
+    if isinstance(weight_fn, _RelativeWeight):
+        return 1.0
+    if isinstance(weight_fn, _AbsoluteWeight):
+        return float(np.max(np.abs(f)))
+    w = evaluate(weight_fn, np.linspace(a, b, f.shape[0]))
+    return float(np.max(np.abs(w * f)))
+
+
+def _no_worse_than_zero(fit: MinimaxResult, fn, weight_fn, a: float, b: float) -> MinimaxResult:
+    """The fit, with status `worse_than_zero` if its error is above that of `p = 0` (then
+    the polynomial is rounding noise, whatever its rounding level says: exp(z) on [0, 100],
+    relative, degree 8, gave 1e26)."""
+    if fit.status != "successful":
+        return fit
+    zero = _zero_error(fn, weight_fn, a, b)
+    if not float(fit.max_error) > zero * (1 + 1e-9):
+        return fit
+    return dataclasses.replace(fit, result=RESULTS.worse_than_zero)
 
 
 @per_function
@@ -459,7 +499,6 @@ def _checked_function(fn: Callable, a: float, b: float) -> np.ndarray:
     """`fn` on 4097 equispaced points of `[a, b]`, after checking that it is real and finite
     there and, for a `fitting.Expr`, bounded in between (interval arithmetic)."""
     f = finite_values(fn, np.linspace(a, b, 4097), "on a dense grid", a, b)
-    require_bounded(fn, a, b)
     return read_only(f)
 
 
@@ -494,7 +533,11 @@ def _checked_weight(fn: Callable, weight: Weight, a: float, b: float) -> Callabl
         if np.any(f == 0) or np.any(np.sign(f) != np.sign(f[0])):
             raise ValueError(
                 "weight='relative' needs f != 0 on the whole domain, but f vanishes on "
-                f"[{a!r}, {b!r}]; use weight='absolute' or a domain without zeros."
+                f"[{a!r}, {b!r}]; use weight='absolute', a domain without zeros, or, for a "
+                "zero at z = 0 of an odd f (sin, tan), odd monomials only: "
+                "fitting.linear_minimax(fn, a, b, [1, 3, 5, ...], weight='relative') (jaxnorm "
+                "fit --monomials odd --format float64), whose relative error has a finite "
+                "limit there."
             )
     if isinstance(weight_fn, _AbsoluteWeight | _RelativeWeight):
         return weight_fn
@@ -594,6 +637,7 @@ def remez_batch(
         raise ValueError(f"`a` and `b` must be 1-D of equal length; got {a.shape}, {b.shape}.")
     if rtol is None:
         rtol = default_rtol(dtype)
+    fn = as_callable(fn)
     return _remez_batch_jit(
         fn,
         _weight_function(fn, weight),

@@ -41,6 +41,13 @@ def add_parser(subparsers) -> None:
         "error as it goes (stderr, with a progress bar on a terminal)",
     )
     parser.add_argument(
+        "--rational",
+        metavar="M,N",
+        help="best rational approximation p/q of type (M, N), deg p <= M, deg q <= N (rational "
+        "Remez exchange, Newton on the levelled equations); prints p, q, the equioscillation, "
+        "the GLSL/C line with one division and its error in --evaluate (default float32)",
+    )
+    parser.add_argument(
         "--relative",
         action="store_true",
         help="minimise the relative instead of the absolute error",
@@ -81,6 +88,18 @@ def parse_domain(text: str) -> tuple[float, float]:
             f"--domain must be 'A,B' (two formulas separated by a comma); got {text!r}."
         )
     return fitting.parse_constant(parts[0]), fitting.parse_constant(parts[1])
+
+
+def _checked_domain(a: float, b: float) -> tuple[float, float]:
+    import math
+
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise ValueError(f"--domain must be finite; got [{a}, {b}].")
+    if a == b:
+        raise ValueError(f"--domain [{a!r}, {b!r}] is a single point; give A < B.")
+    if a > b:
+        raise ValueError(f"--domain needs A < B; got A = {a!r}, B = {b!r} (swap them).")
+    return a, b
 
 
 def infinite_relative_note(max_rel: float, where: float | None) -> str | None:
@@ -127,10 +146,11 @@ def _dense_monomial_errors(expr, c, a, b):
     """Max abs and rel error of float64 Horner on `c` at 2**20 + 1 points (numpy: no FMA)."""
     import numpy as np
 
+    import fitting
+
     z = np.linspace(a, b, 2**20 + 1)
-    p = np.full_like(z, c[-1])
-    for coefficient in c[-2::-1]:
-        p = p * z + coefficient
+    # Horner's rule in float64, each multiply and add rounded (fitting's one home for it).
+    p = fitting.horner_in_format(c, z, fitting.Float64())
     f = np.asarray(expr(z), np.float64)
     e = np.abs(f - p)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -205,6 +225,10 @@ def run(args: argparse.Namespace) -> int:
 
     expr = fitting.Expr(args.function)
     a, b = parse_domain(args.domain)
+    # Removable singularities (sin(z)/z at 0) by their limit, with a note; poles refused.
+    expr = fitting.on_domain(expr, *_checked_domain(a, b))
+    if args.rational is not None:
+        return run_rational(args, expr, a, b)
     if args.format is not None:
         return run_fit(args, expr, a, b)
     if args.monomials is not None or args.fix or args.weight is not None:
@@ -248,6 +272,7 @@ def run(args: argparse.Namespace) -> int:
         advice = {
             "nonlinear_max_steps_reached": f"try --max-steps {2 * args.max_steps}, a lower "
             f"--degree, a shorter --domain{unrelative}",
+            "worse_than_zero": f"a shorter --domain, a lower --degree{unrelative}",
         }.get(fit.status, "try a lower --degree or a --domain on which the function is finite")
         raise CommandError(f"{fit.status_message} On the command line: {advice}.")
     note = None
@@ -281,6 +306,7 @@ def run(args: argparse.Namespace) -> int:
         "rounding_level": float(fit.rounding_level),
         "at_rounding_level": fit.at_rounding_level,
         "note": note,
+        "notes": list(expr.notes),
     }
     if fit.search:
         out["degree_search"] = [{"degree": d, "error": e, "how": how} for d, e, how in fit.search]
@@ -307,9 +333,120 @@ def run(args: argparse.Namespace) -> int:
         print(f"  note: {reason}")
     if note:
         print(f"  note: {note}")
+    for line in expr.notes:
+        print(f"  note: {line}")
     if fit.at_rounding_level:
         print(f"  note: {fit.rounding_message}")
     print("  equioscillation points and weighted errors:")
+    for x, e in zip(out["extrema"], out["extrema_errors"]):
+        print(f"    z = {x: .12f}   {e: .6e}")
+    return 0
+
+
+def parse_type(text: str) -> tuple[int, int]:
+    """`"M,N"` -> `(M, N)`."""
+    parts = text.split(",")
+    try:
+        m, n = (int(p) for p in parts)
+    except ValueError:
+        raise CommandError(f"--rational must be 'M,N' (two integers); got {text!r}.") from None
+    if m < 0 or n < 1:
+        raise CommandError(
+            f"--rational M,N needs M >= 0 and N >= 1 (N = 0 is --degree M); got {text!r}."
+        )
+    return m, n
+
+
+def run_rational(args: argparse.Namespace, expr, a: float, b: float) -> int:
+    """`jaxnorm fit --rational M,N`."""
+    import numpy as np
+
+    import fitting
+
+    from .formats import parse_format, scheme_of
+
+    if args.format is not None or args.degree is not None or args.max_error is not None:
+        raise CommandError("--rational M,N gives the type: drop --degree, --max-error, --format.")
+    m, n = parse_type(args.rational)
+    weight = "relative" if args.relative else "absolute"
+    fit = fitting.rational_minimax(expr, a, b, m, n, weight=weight, max_steps=args.max_steps)
+    if fit.status != "successful":
+        raise CommandError(fit.message)
+    fmt = parse_format(args.evaluate) if args.evaluate else fitting.Float32()
+    if not isinstance(fmt, fitting.AbstractFloatingFormat) or isinstance(fmt, fitting.Float64):
+        raise CommandError("--evaluate must be float32, float16 or bfloat16 for --rational.")
+    scheme = scheme_of(args.scheme)
+    shader = {}
+    for fma, key in ((False, "plain"), (True, "fma")):
+        code = fit.shader_code(fmt, scheme=scheme, fma=fma)
+        error = fit.format_error(
+            expr,
+            fmt,
+            scheme=scheme,
+            fma=fma,
+            max_count=args.exhaustive_limit,
+            samples_per_binade=args.samples_per_binade,
+        )
+        shader[key] = {
+            "glsl": code.glsl,
+            "c": code.c,
+            "operations": {
+                "multiplies": code.multiplies,
+                "adds": code.adds,
+                "fmas": code.fmas,
+                "divisions": code.divisions,
+                "depth": code.depth,
+            },
+            "max_abs_error": error.max_abs_error,
+            "max_rel_error": error.max_rel_error,
+            "method": error.method,
+            "note": error.note,
+        }
+    out = {
+        "function": args.function,
+        "domain": [a, b],
+        "type": [m, n],
+        "weight": weight,
+        "numerator": np.asarray(fit.numerator).tolist(),
+        "denominator": np.asarray(fit.denominator).tolist(),
+        "max_error": fit.max_error,
+        "levelled_error": fit.levelled_error,
+        "extrema": np.asarray(fit.extrema).tolist(),
+        "extrema_errors": np.asarray(fit.extrema_errors).tolist(),
+        "iterations": fit.iterations,
+        "status": fit.status,
+        "at_rounding_level": fit.at_rounding_level,
+        "evaluation_format": fmt.label,
+        "shader": shader,
+        "notes": list(expr.notes),
+    }
+    if args.json:
+        print(to_json(out, {}, indent=2))
+        return 0
+    print(
+        f"best rational ({weight} error) of {args.function} on [{a!r}, {b!r}], type ({m}, {n})"
+    )
+    print(f"  iterations       {fit.iterations}")
+    for k, c in enumerate(out["numerator"]):
+        print(f"  p{k:<15} {c: .17g}")
+    for k, c in enumerate(out["denominator"]):
+        print(f"  q{k:<15} {c: .17g}")
+    print(f"  max {weight} error {fit.max_error:.6g}   (levelled {fit.levelled_error:.6g})")
+    if fit.at_rounding_level:
+        print("  note: the error is float64 rounding: f is a rational function of this type")
+    for line in expr.notes:
+        print(f"  note: {line}")
+    for key, label in (("plain", ""), ("fma", " with fma")):
+        row = shader[key]
+        ops = row["operations"]
+        print(f"  GLSL{label}: {row['glsl']}")
+        print(
+            f"    {ops['multiplies']} mul + {ops['adds']} add + {ops['fmas']} fma + "
+            f"{ops['divisions']} div (depth {ops['depth']}); {fmt.label} max abs error "
+            f"{row['max_abs_error']:.4g}, rel {row['max_rel_error']:.4g} ({row['method']})"
+        )
+    print(f"  {fmt.label} values: {shader['plain']['note']}")
+    print(f"  equioscillation ({m + n + 2} alternating extrema of equal modulus):")
     for x, e in zip(out["extrema"], out["extrema_errors"]):
         print(f"    z = {x: .12f}   {e: .6e}")
     return 0
