@@ -52,9 +52,11 @@ FITTING = [
     "AbstractFormat", "BFloat16", "Decimal", "Fixed", "Float16", "Float32", "Float64",
     "FormatFit", "fpminimax", "AbstractBasis", "ChebyshevBasis", "LinearMinimax",
     "MonomialBasis", "found_error", "linear_minimax", "to_json", "to_python", "horner",
-    "QuantizedFit", "best_quantized", "MinimaxResult", "remez", "remez_batch",
-    "AbstractResult", "Singularity", "find_singularity", "RESULTS", "status_names",
-    "evaluation_format", "horner_source", "SEARCH_MAX_DEGREE",
+    "QuantizedFit", "best_quantized", "MinimaxResult", "RationalMinimax", "rational_minimax",
+    "remez", "remez_batch", "AbstractResult", "AbstractScheme", "Estrin", "Horner", "Quotient",
+    "evaluate_in_format", "ShaderCode", "shader_code", "Singularity", "find_singularity",
+    "on_domain", "RESULTS", "status_names", "evaluation_format", "horner_source",
+    "SEARCH_MAX_DEGREE",
 ]
 SURFACES = {
     "jaxnorm": (jaxnorm, JAXNORM),
