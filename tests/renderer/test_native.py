@@ -270,7 +270,7 @@ def test_degenerate_off_screen_and_far_triangles(dtype):
     faces = np.arange(len(vertices)).reshape(-1, 3)
     mesh = jaxnorm.Mesh(vertices, faces, None)
     camera = jaxnorm.Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), width=40, height=30, far=50.0)
-    half, _ = check_scene(mesh, camera, dtype, min_covered=600)
+    half, _, _ = check_scene(mesh, camera, dtype, min_covered=600)
     check_scene(mesh, camera, dtype, near_clipping=False, min_covered=600)
     face = np.asarray(halves_of(mesh, camera, dtype)[3])
     half = np.asarray(half)
@@ -320,7 +320,7 @@ def test_jit_and_vmap():
     jitted = jax.jit(_native.visible_halves, static_argnums=(3, 4))
     batched = jax.vmap(_native.visible_halves, in_axes=(0, 0, 0, None, None))
     batched = jax.jit(batched, static_argnums=(3, 4))
-    half, depth, counts = batched(edges, row_start, num_rows, 40, 36)
+    half, depth, batch_counts = batched(edges, row_start, num_rows, 40, 36)
     assert half.shape == depth.shape[:1] + (36, 40) == (3, 36, 40)
     counts = [_native.reference_capacities(r, n, e, 40) for e, r, n in views]
     capacities = tuple(max(c[k] for c in counts) for k in range(2))
@@ -332,7 +332,7 @@ def test_jit_and_vmap():
         )
     )(edges, row_start, num_rows)
     for k, view in enumerate(views):
-        native = (half[k], depth[k], counts[k])
+        native = (half[k], depth[k], batch_counts[k])
         assert_same(native, tuple(r[k] for r in reference), min_covered=200)
         assert_same(jitted(*view, 40, 36), native, min_covered=200)
 
@@ -377,7 +377,8 @@ def test_bad_arguments_are_clear_errors():
     # The kernel checks what it is given itself (a caller bypassing the wrapper).
     call = jax.ffi.ffi_call(
         _native.TARGET,
-        (jax.ShapeDtypeStruct((4, 4), jnp.int32), jax.ShapeDtypeStruct((4, 4), jnp.int32)),
+        (jax.ShapeDtypeStruct((4, 4), jnp.int32), jax.ShapeDtypeStruct((4, 4), jnp.int32),
+         jax.ShapeDtypeStruct((2,), jnp.int32)),
         vmap_method="sequential",
     )
     attributes = {k: np.int64(v) for k, v in
@@ -386,7 +387,8 @@ def test_bad_arguments_are_clear_errors():
         call(jnp.zeros((12, 3), jnp.int32), row_start, num_rows, **attributes)
     call = jax.ffi.ffi_call(
         _native.TARGET,
-        (jax.ShapeDtypeStruct((4, 5), jnp.int32), jax.ShapeDtypeStruct((4, 5), jnp.float32)),
+        (jax.ShapeDtypeStruct((4, 5), jnp.int32), jax.ShapeDtypeStruct((4, 5), jnp.float32),
+         jax.ShapeDtypeStruct((2,), jnp.int32)),
         vmap_method="sequential",
     )
     with pytest.raises(Exception, match=r"outputs must have shape \(height, width\) = \(4, 4\)"):
@@ -420,7 +422,7 @@ except RuntimeError as error:
     "env, reason",
     [
         ({"CXX": "/nonexistent/c++"}, "the C++ compiler CXX='/nonexistent/c++' was not found"),
-        ({"CXX": "false"}, "building visibility.cc failed"),
+        ({"CXX": "false"}, "building the native kernels failed"),
         ({"JAXNORM_NATIVE": "0"}, "disabled by JAXNORM_NATIVE=0"),
     ],
 )
