@@ -39,18 +39,26 @@ from ._normals import face_normals as face_normals
 from ._normals import split_normals as split_normals
 from ._normals import surface_normal as surface_normal
 from ._normals import vertex_normals as vertex_normals
+from .renderer import Bilinear as Bilinear
 from .renderer import BlinnPhong as BlinnPhong
 from .renderer import Capacities as Capacities
+from .renderer import Clamp as Clamp
 from .renderer import GBuffer as GBuffer
 from .renderer import Light as Light
 from .renderer import Material as Material
+from .renderer import Nearest as Nearest
 from .renderer import Phong as Phong
+from .renderer import Texture as Texture
+from .renderer import Trilinear as Trilinear
+from .renderer import Wrap as Wrap
 from .renderer import antialias as antialias
 from .renderer import capacities as capacities
+from .renderer import interpolate_attributes as interpolate_attributes
 from .renderer import pixel_normals as pixel_normals
 from .renderer import rasterize as rasterize
 from .renderer import render as render
 from .renderer import render_views as render_views
+from .renderer import sample_texture as sample_texture
 from .renderer import shade as shade
 
 __version__ = _version("jaxnorm")
@@ -98,4 +106,12 @@ __all__ = [
     "render",
     "render_views",
     "shade",
+    "interpolate_attributes",
+    "sample_texture",
+    "Texture",
+    "Nearest",
+    "Bilinear",
+    "Trilinear",
+    "Wrap",
+    "Clamp",
 ]

@@ -10,6 +10,13 @@ colour = jnp.where(gbuffer.coverage, colour, 0)
 image = antialias(colour, gbuffer, mesh, camera)         # silhouette gradients
 ```
 
+Textures follow nvdiffrast's `interpolate` + `texture`:
+
+```python
+uv = interpolate_attributes(mesh.uvs, gbuffer, mesh.faces, derivatives=True)
+albedo = sample_texture(Texture(texels, Trilinear()), uv.value, uv.derivatives)
+```
+
 Buffers between stages are channels first, `(C, H, W)`; `render` returns `(H, W, 3)`. The
 camera's matrices follow OpenGL (`look_at`, `perspective`, `orthographic`, `viewport`).
 """
@@ -25,6 +32,8 @@ from ._antialias import SilhouetteWalk as SilhouetteWalk
 from ._antialias import antialias as antialias
 from ._antialias import count_crossings as count_crossings
 from ._capacities import capacities as capacities
+from ._interpolate_attributes import PixelAttributes as PixelAttributes
+from ._interpolate_attributes import interpolate_attributes as interpolate_attributes
 from ._pixel_colours import pixel_colours as pixel_colours
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities
@@ -43,6 +52,15 @@ from ._shade import Phong as Phong
 from ._shade import shade as shade
 from ._span_stats import SpanStatistics as SpanStatistics
 from ._span_stats import span_statistics as span_statistics
+from ._texture import AbstractBoundary as AbstractBoundary
+from ._texture import AbstractFilter as AbstractFilter
+from ._texture import Bilinear as Bilinear
+from ._texture import Clamp as Clamp
+from ._texture import Nearest as Nearest
+from ._texture import Texture as Texture
+from ._texture import Trilinear as Trilinear
+from ._texture import Wrap as Wrap
+from ._texture import sample_texture as sample_texture
 
 # One home per name: the primitives, their buffers and `render` (`rasterize`, `GBuffer`,
 # `pixel_normals`, `shade`, `antialias`, the shading models, `Capacities`, ...) are exported at
@@ -64,4 +82,7 @@ __all__ = [
     "RenderResult",
     "views_mesh",
     "AbstractShadingModel",
+    "PixelAttributes",
+    "AbstractFilter",
+    "AbstractBoundary",
 ]

@@ -23,11 +23,14 @@ JAXNORM = [
     "face_normals", "split_normals", "surface_normal", "vertex_normals", "BlinnPhong",
     "Capacities", "GBuffer", "Light", "Material", "Phong", "antialias", "capacities",
     "pixel_normals", "rasterize", "render", "render_views", "shade",
+    "interpolate_attributes", "sample_texture", "Texture", "Nearest", "Bilinear", "Trilinear",
+    "Wrap", "Clamp",
 ]
 RENDERER = [
     "look_at", "orthographic", "perspective", "viewport", "opposite_vertices",
     "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "count_crossings",
     "pixel_colours", "SpanTable", "RenderResult", "views_mesh", "AbstractShadingModel",
+    "PixelAttributes", "AbstractFilter", "AbstractBoundary",
 ]
 PAPER = [
     "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",
