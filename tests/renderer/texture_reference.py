@@ -108,6 +108,31 @@ def reference_lod(shape, d):
     return -math.inf if rho == 0 else math.log2(rho)
 
 
+def llvmpipe_lod(shape, d):
+    """The level of detail llvmpipe computes (Mesa's gallivm `lp_build_lod_selector`): half
+    the piecewise-linear `fast_log2` of `rho^2`, `log2(m 2^e) ~ e + m - 1` for `m` in
+    `[1, 2)`, exact at powers of two and up to 0.086 of a level low in between (the
+    specification allows lambda to be approximated)."""
+    h, w = shape
+    rho2 = max((d[0][0] * w) ** 2 + (d[0][1] * h) ** 2, (d[1][0] * w) ** 2 + (d[1][1] * h) ** 2)
+    if rho2 == 0:
+        return -math.inf
+    m, e = math.frexp(rho2)  # rho2 = m 2^e, m in [0.5, 1)
+    return 0.5 * ((e - 1) + (2 * m - 1))
+
+
+def as_llvmpipe_derivatives(shape, d):
+    """`d` `(2, 2, N)` scaled per point so that the exact level of detail equals
+    `llvmpipe_lod` (the scale changes lambda and nothing else): what to give jaxnorm to
+    compare its trilinear filter with llvmpipe's implicit level selection."""
+    d = np.array(d, np.float64)
+    for k in range(d.shape[-1]):
+        exact, approximate = reference_lod(shape, d[:, :, k]), llvmpipe_lod(shape, d[:, :, k])
+        if np.isfinite(exact):
+            d[:, :, k] *= 2.0 ** (approximate - exact)
+    return d
+
+
 def reference_sample(texels, filter_name, wrap, u, v, d=None):
     """One sample of OpenGL's `GL_NEAREST`, `GL_LINEAR` or `GL_LINEAR_MIPMAP_LINEAR` (the
     magnification filter `GL_LINEAR`) with `GL_REPEAT` (`wrap`) or `GL_CLAMP_TO_EDGE`."""
