@@ -47,6 +47,7 @@ from .renderer import GBuffer as GBuffer
 from .renderer import Light as Light
 from .renderer import Material as Material
 from .renderer import Nearest as Nearest
+from .renderer import NormalMap as NormalMap
 from .renderer import Phong as Phong
 from .renderer import Texture as Texture
 from .renderer import Trilinear as Trilinear
@@ -114,4 +115,5 @@ __all__ = [
     "Trilinear",
     "Wrap",
     "Clamp",
+    "NormalMap",
 ]

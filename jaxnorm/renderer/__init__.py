@@ -31,9 +31,14 @@ from ._antialias import CentreTriangle as CentreTriangle
 from ._antialias import SilhouetteWalk as SilhouetteWalk
 from ._antialias import antialias as antialias
 from ._antialias import count_crossings as count_crossings
+from ._appearance import SurfaceInputs as SurfaceInputs
+from ._appearance import surface_inputs as surface_inputs
 from ._capacities import capacities as capacities
 from ._interpolate_attributes import PixelAttributes as PixelAttributes
 from ._interpolate_attributes import interpolate_attributes as interpolate_attributes
+from ._normal_map import NormalMap as NormalMap
+from ._normal_map import corner_tangents as corner_tangents
+from ._normal_map import perturbed_normals as perturbed_normals
 from ._pixel_colours import pixel_colours as pixel_colours
 from ._pixel_normals import pixel_normals as pixel_normals
 from ._rasterize import Capacities as Capacities
@@ -85,4 +90,8 @@ __all__ = [
     "PixelAttributes",
     "AbstractFilter",
     "AbstractBoundary",
+    "corner_tangents",
+    "perturbed_normals",
+    "surface_inputs",
+    "SurfaceInputs",
 ]

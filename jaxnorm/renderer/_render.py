@@ -38,10 +38,10 @@ from ._antialias import (
     silhouette_pairs,
     walk_capacity,
 )
+from ._appearance import surface_inputs
 from ._buckets import padded_mesh, padded_triangle_method
 from ._capacities import capacities as automatic_capacities
 from ._flags import with_flag_errors
-from ._pixel_colours import pixel_colours
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
     Capacities,
@@ -150,10 +150,11 @@ def _render(
     normal = _raster.materialize(span_method_normals(gbuffer, methods, triangle_method))
     position = gbuffer.position.astype(dtype)
     covered = gbuffer.coverage
-    # The mesh's own colours, where it has them, replace the material's albedo.
-    albedo = None if mesh.colours is None else pixel_colours(gbuffer, mesh).astype(dtype)
+    # The mesh's own colours and the material's maps (albedo, specular, shininess, normal).
+    surface = surface_inputs(gbuffer, mesh, material, normal, dtype)
     colour = shade(
-        normal, position, camera.eye.astype(dtype), lights, material, shading, albedo=albedo
+        surface.normal, position, camera.eye.astype(dtype), lights, material, shading,
+        albedo=surface.albedo, specular=surface.specular, shininess=surface.shininess,
     )
     colour = jnp.where(covered[None], colour, 0).astype(dtype)
     if antialias is not None:

@@ -14,6 +14,8 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .._numerics import dot, normalize_exact
 from .._validation import as_host, check_at_least, check_coordinates, check_finite, is_traced
+from ._normal_map import NormalMap
+from ._texture import Texture
 
 
 class Light(eqx.Module):
@@ -108,15 +110,28 @@ class Material(eqx.Module):
 
     - `ka`, `kd`, `ks`: ambient, diffuse and specular coefficients (scalars, >= 0).
     - `shininess`: the specular exponent (> 0).
-    - `albedo`: RGB surface colour, shape `(3,)`.
+    - `albedo`: RGB surface colour, shape `(3,)`; default `(0.8, 0.8, 0.8)`, or `(1, 1, 1)`
+      when an `albedo_map` is given (so that the map's colours are used as they are).
 
-    All fields are array leaves (differentiable, vmap-able).
+    Optional texture maps (keyword-only; each needs the mesh's `uvs`, and multiplies the
+    matching factor as MTL's `map_Kd` multiplies `Kd` and glTF's textures their factors):
+
+    - `albedo_map`: a `jaxnorm.Texture` with 3 channels (RGB) or 1 (grey): the diffuse
+      colour is `albedo * map` (times the mesh's `colours` where it has them).
+    - `specular_map`: a `Texture` with 3 or 1 channels: the specular colour, `ks * map`
+      instead of white `ks`.
+    - `shininess_map`: a `Texture` with 1 channel: the exponent is `shininess * map`.
+    - `normal_map`: a `jaxnorm.NormalMap` (tangent space, MikkTSpace tangents from the UVs,
+      the perturbed normal normalized by the map's chosen method).
+
+    All fields are array leaves (differentiable, vmap-able), the maps' texels included.
 
     **Errors:** concrete values are checked: every field finite, `ka`, `kd`, `ks` and the
-    albedo `>= 0`, `shininess > 0`; otherwise `ValueError`. Under `jit`/`vmap`/`grad` (traced
-    values) nothing is checked: NaN or inf give NaN or inf pixels, negative coefficients
-    subtract light, and `shininess <= 0` gives a highlight that does not fall off (`s = 0`)
-    or grows towards grazing angles (`s < 0`); `0^s` is taken as 0 throughout.
+    albedo `>= 0`, `shininess > 0`; maps of the wrong type or channel count; otherwise
+    `ValueError`. Under `jit`/`vmap`/`grad` (traced values) nothing is checked: NaN or inf
+    give NaN or inf pixels, negative coefficients subtract light, and `shininess <= 0`
+    gives a highlight that does not fall off (`s = 0`) or grows towards grazing angles
+    (`s < 0`); `0^s` is taken as 0 throughout.
     """
 
     ka: Float[Array, ""]
@@ -124,6 +139,10 @@ class Material(eqx.Module):
     ks: Float[Array, ""]
     shininess: Float[Array, ""]
     albedo: Float[Array, "3"]
+    albedo_map: Texture | None
+    specular_map: Texture | None
+    shininess_map: Texture | None
+    normal_map: NormalMap | None
 
     def __init__(
         self,
@@ -131,8 +150,15 @@ class Material(eqx.Module):
         kd: Float[ArrayLike, ""] = 0.7,
         ks: Float[ArrayLike, ""] = 0.4,
         shininess: Float[ArrayLike, ""] = 32.0,
-        albedo: Float[ArrayLike, "3"] = (0.8, 0.8, 0.8),
+        albedo: Float[ArrayLike, "3"] | None = None,
+        *,
+        albedo_map: Texture | None = None,
+        specular_map: Texture | None = None,
+        shininess_map: Texture | None = None,
+        normal_map: NormalMap | None = None,
     ):
+        if albedo is None:
+            albedo = (0.8, 0.8, 0.8) if albedo_map is None else (1.0, 1.0, 1.0)
         raw = dict(ka=ka, kd=kd, ks=ks, shininess=shininess, albedo=albedo)
         raw = {name: as_host(value) for name, value in raw.items()}
         dtype = jnp.result_type(*raw.values(), float)
@@ -147,6 +173,36 @@ class Material(eqx.Module):
         )
         if self.albedo.shape[-1:] != (3,):
             raise ValueError(f"Material `albedo` must have shape (3,); got {self.albedo.shape}.")
+        for name, texture, channels in (
+            ("albedo_map", albedo_map, (1, 3)),
+            ("specular_map", specular_map, (1, 3)),
+            ("shininess_map", shininess_map, (1,)),
+        ):
+            if texture is None:
+                continue
+            if not isinstance(texture, Texture):
+                raise ValueError(
+                    f"Material `{name}` must be a jaxnorm.Texture; got {type(texture).__name__}."
+                )
+            if texture.texels.shape[-1] not in channels:
+                raise ValueError(
+                    f"Material `{name}` must have {' or '.join(map(str, channels))} "
+                    f"channel(s); got {texture.texels.shape[-1]}."
+                )
+        if normal_map is not None and not isinstance(normal_map, NormalMap):
+            raise ValueError(
+                "Material `normal_map` must be a jaxnorm.NormalMap (a 3-channel Texture "
+                f"wrapped with its normalizer); got {type(normal_map).__name__}."
+            )
+        self.albedo_map = albedo_map
+        self.specular_map = specular_map
+        self.shininess_map = shininess_map
+        self.normal_map = normal_map
+
+    @property
+    def maps(self) -> tuple[Texture | NormalMap | None, ...]:
+        """`(albedo_map, specular_map, shininess_map, normal_map)`."""
+        return (self.albedo_map, self.specular_map, self.shininess_map, self.normal_map)
 
 
 def _safe_power(base: Array, exponent: Array) -> Array:
@@ -205,6 +261,8 @@ def shade(
     model: AbstractShadingModel | None = None,
     *,
     albedo: Float[Array, "3 ..."] | None = None,
+    specular: Float[Array, "3 ..."] | None = None,
+    shininess: Float[Array, "..."] | None = None,
 ) -> Float[Array, "3 ..."]:
     """Phong-style colour of surface points (the shading stage of `jaxnorm.render`).
 
@@ -226,7 +284,12 @@ def shade(
     - `material`: a `Material`.
     - `model`: an `AbstractShadingModel`; default `Phong()`.
     - `albedo`: per-point RGB `(3, *batch)` used instead of `material.albedo` (the mesh's
-      vertex colours at the pixels, from `jaxnorm.renderer.pixel_colours`).
+      vertex colours at the pixels, from `jaxnorm.renderer.pixel_colours`, or an albedo
+      map sampled there).
+    - `specular`: per-point RGB specular colour `(3, *batch)`, multiplying the white
+      specular light (a specular map); default white.
+    - `shininess`: per-point exponent `(*batch)` used instead of `material.shininess` (a
+      shininess map).
 
     **Returns:**
 
@@ -266,13 +329,18 @@ def shade(
             n_dot_l = dot(normal, to_light)
             lit = n_dot_l > 0
             cosine = model.specular_cosine(normal, to_light, view, n_dot_l)
-            specular = jnp.where(lit, _safe_power(jnp.maximum(cosine, 0), material.shininess), 0)
+            exponent = material.shininess if shininess is None else shininess
+            lobe = jnp.where(lit, _safe_power(jnp.maximum(cosine, 0), exponent), 0)
             diffuse = jnp.maximum(n_dot_l, 0)
             diffuse = material.kd * diffuse
-            specular = material.ks * specular
+            lobe = material.ks * lobe
+            if specular is None:
+                channel_lobe = [lobe] * 3
+            else:
+                channel_lobe = [lobe * specular[i] for i in channels]
             colour = colour + jnp.stack(
                 [
-                    colours[k, i] * (diffuse * channel_albedo[i] + specular)
+                    colours[k, i] * (diffuse * channel_albedo[i] + channel_lobe[i])
                     for i in channels
                 ]
             )

@@ -24,13 +24,14 @@ JAXNORM = [
     "Capacities", "GBuffer", "Light", "Material", "Phong", "antialias", "capacities",
     "pixel_normals", "rasterize", "render", "render_views", "shade",
     "interpolate_attributes", "sample_texture", "Texture", "Nearest", "Bilinear", "Trilinear",
-    "Wrap", "Clamp",
+    "Wrap", "Clamp", "NormalMap",
 ]
 RENDERER = [
     "look_at", "orthographic", "perspective", "viewport", "opposite_vertices",
     "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "count_crossings",
     "pixel_colours", "SpanTable", "RenderResult", "views_mesh", "AbstractShadingModel",
-    "PixelAttributes", "AbstractFilter", "AbstractBoundary",
+    "PixelAttributes", "AbstractFilter", "AbstractBoundary", "corner_tangents",
+    "perturbed_normals", "surface_inputs", "SurfaceInputs",
 ]
 PAPER = [
     "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",
