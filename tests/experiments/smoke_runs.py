@@ -39,6 +39,8 @@ SCRIPTS = (
     "spans.py",
     "shape_pose.py",
     "bench_render.py",
+    "texture_recovery.py",
+    "normal_mapping.py",
 )
 SMOKE_ENV = {
     **os.environ,

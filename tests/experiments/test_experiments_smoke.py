@@ -190,6 +190,41 @@ def test_inverse_rendering(smoke):
     assert_png(tmp_path / "inverse_rendering.png")
 
 
+def test_texture_recovery(smoke):
+    tmp_path = smoke("texture_recovery.py")
+    data = load(tmp_path, "texture_recovery.json")
+    assert data["config"]["views"] >= 8
+    assert set(data["runs"]) == {"albedo", "normal map"}
+    for name, run in data["runs"].items():
+        history = run["history"]
+        assert [h["step"] for h in history] == list(range(data["config"]["steps"] + 1))
+        assert all(math.isfinite(h["loss"]) and h["loss"] >= 0 for h in history)
+        assert history[-1]["loss"] < history[0]["loss"], name  # Adam descends from step 0
+        assert history[-1]["image_psnr_db"] > history[0]["image_psnr_db"]
+        assert 0 < run["seen_texel_fraction"] <= 1
+        assert math.isfinite(run["held_out_psnr_db"])
+    albedo, normal = data["runs"]["albedo"]["history"], data["runs"]["normal map"]["history"]
+    assert albedo[-1]["texture_psnr_db"] > albedo[0]["texture_psnr_db"]
+    assert normal[-1]["normal_angle_error_deg"] < normal[0]["normal_angle_error_deg"]
+    assert_png(tmp_path / "texture_recovery.png")
+    assert_png(tmp_path / "texture_recovery_maps.png")
+
+
+def test_normal_mapping(smoke):
+    tmp_path = smoke("normal_mapping.py")
+    data = load(tmp_path, "normal_mapping.json")
+    rows = {(r["span method"], r["normalizer"]): r for r in data["rows"]}
+    assert len(rows) == 15
+    for row in rows.values():
+        assert all(math.isfinite(row[k]) for k in ("mean angle error (deg)", "max length error"))
+    exact = rows[("linear", "exact (eq. 2)")]
+    # float32 against float64 with the same methods: rounding only
+    assert exact["max length error"] < 1e-5 and exact["mean angle error (deg)"] < 1e-2
+    # the cheap normalizers leave a length error, which the exact one does not
+    assert rows[("linear", "newton (eq. 4)")]["max length error"] > exact["max length error"]
+    assert_png(tmp_path / "normal_mapping.png")
+
+
 def test_image_fit(smoke):
     tmp_path = smoke("image_fit.py")
     data = load(tmp_path, "image_fit.json")
