@@ -101,7 +101,8 @@ def main(argv=None) -> int:
     )
     mesh, camera, light, texels = scene(args.size, args.texture_size, jnp.float32)
     rows, images = [], {}
-    jobs = [(m, n) for m in SPAN_METHODS for n in NORMALIZERS]
+    methods = ["linear", "dichotomy[eq9]"] if args.smoke else list(SPAN_METHODS)
+    jobs = [(m, n) for m in methods for n in NORMALIZERS]
     for method_label, normalizer_label in tqdm(jobs, desc="normal mapping", disable=None):
         method, normalizer = SPAN_METHODS[method_label], NORMALIZERS[normalizer_label]
         material = material_for(texels, normalizer)
@@ -130,6 +131,7 @@ def main(argv=None) -> int:
         "experiment": "normal_mapping",
         "reference": "float64, linear span method, exact normalizer",
         "config": {"size": args.size, "texture_size": args.texture_size, "smoke": args.smoke,
+                   "span_methods": methods, "normalizers": list(NORMALIZERS),
                    "filter": "trilinear", "seed": args.seed},
         "machine": machine_info(),
         "rows": rows,

@@ -22,6 +22,8 @@ texture_recovery_maps.png.
 
 import math
 import os
+import sys
+import time
 
 import equinox as eqx
 import jax
@@ -102,6 +104,7 @@ def fit(name, make_material, truth, start, mesh, cameras, capacities, steps, lea
     texels = jnp.asarray(start)
     state = optimizer.init(texels)
     history = []
+    started = time.perf_counter()
     seen = seen_texels(mesh, cameras, capacities, truth.shape[:2])
     for step in tqdm(range(steps + 1), desc=name, disable=None):
         loss, grad = loss_and_grad(texels)
@@ -115,6 +118,8 @@ def fit(name, make_material, truth, start, mesh, cameras, capacities, steps, lea
             else:
                 entry["normal_angle_error_deg"] = mean_angle_deg(texels, truth, seen)
             history.append(entry)
+            print(f"{name} step {step}: image PSNR {entry['image_psnr_db']:.2f} dB, "
+                  f"{time.perf_counter() - started:.0f} s", file=sys.stderr, flush=True)
         if step < steps:
             texels, state = update(texels, state, grad)
     fitted = np.asarray(images(texels))
@@ -123,10 +128,10 @@ def fit(name, make_material, truth, start, mesh, cameras, capacities, steps, lea
 
 def main(argv=None) -> int:
     p = parser(__doc__.splitlines()[0])
-    p.add_argument("--size", type=int, default=128, help="image size of each view (pixels)")
+    p.add_argument("--size", type=int, default=256, help="image size of each view (pixels)")
     p.add_argument("--texture-size", type=int, default=128)
     p.add_argument("--views", type=int, default=8)
-    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--steps", type=int, default=250)
     p.add_argument("--learning-rate", type=float, default=0.02)
     args = p.parse_args(argv)
     if args.smoke:
@@ -233,9 +238,9 @@ def plot_history(runs, path):
     axes[1].plot([h["step"] for h in albedo], [h["texture_psnr_db"] for h in albedo], "C0")
     normal = runs["normal map"]["history"]
     axes[2].plot([h["step"] for h in normal], [h["normal_angle_error_deg"] for h in normal], "C1")
-    axes[0].set_title("image PSNR over the training views (dB)")
-    axes[1].set_title("albedo texture PSNR, seen texels (dB)")
-    axes[2].set_title("normal map mean angle error, seen texels (deg)")
+    axes[0].set_title("image PSNR, training views (dB)", fontsize=9)
+    axes[1].set_title("albedo: texture PSNR, seen texels (dB)", fontsize=9)
+    axes[2].set_title("normal map: mean angle error, seen (deg)", fontsize=9)
     axes[0].legend()
     for ax in axes:
         ax.set_xlabel("Adam step")

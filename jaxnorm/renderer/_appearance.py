@@ -12,7 +12,7 @@ from jaxtyping import Array, Float
 
 from .._io import Mesh
 from ._interpolate_attributes import interpolate_attributes
-from ._normal_map import corner_tangents, perturbed_normals
+from ._normal_map import NormalMap, corner_tangents, perturbed_normals
 from ._pixel_colours import pixel_colours
 from ._rasterize import GBuffer
 from ._shade import Material
@@ -74,7 +74,9 @@ def surface_inputs(
             "The material has texture maps but the mesh has no texture coordinates; give "
             "Mesh(..., uvs=...) or a Material without maps."
         )
-    textures = [m.texture if hasattr(m, "texture") else m for m in material.maps if m is not None]
+    textures = [
+        m.texture if isinstance(m, NormalMap) else m for m in material.maps if m is not None
+    ]
     derivatives = any(t.filter.needs_derivatives for t in textures)
     uv = interpolate_attributes(mesh.uvs, gbuffer, mesh.faces, derivatives=derivatives)
     uv_derivatives = uv.derivatives if derivatives else None

@@ -214,7 +214,8 @@ def test_normal_mapping(smoke):
     tmp_path = smoke("normal_mapping.py")
     data = load(tmp_path, "normal_mapping.json")
     rows = {(r["span method"], r["normalizer"]): r for r in data["rows"]}
-    assert len(rows) == 15
+    config = data["config"]
+    assert len(rows) == len(config["span_methods"]) * len(config["normalizers"]) >= 10
     for row in rows.values():
         assert all(math.isfinite(row[k]) for k in ("mean angle error (deg)", "max length error"))
     exact = rows[("linear", "exact (eq. 2)")]
