@@ -119,6 +119,13 @@ class NormalMap(eqx.Module):
     **Zero-length texels** (an encoded `(0.5, 0.5, 0.5)`, or a filter blending opposite
     normals to nothing) decode to the zero vector; such pixels keep the unperturbed surface
     normal `(0, 0, 1)` in tangent space, not a black or NaN pixel.
+
+    **Example:**
+
+    ```python
+    bumps = jaxnorm.NormalMap(jaxnorm.Texture(encoded, jaxnorm.Trilinear()), jaxnorm.Newton())
+    material = jaxnorm.Material(normal_map=bumps)
+    ```
     """
 
     texture: Texture

@@ -123,6 +123,13 @@ class Texture(eqx.Module):
 
     **Errors:** `ValueError` for a shape other than `(H, W, C)` with `H, W, C >= 1`, integer
     texels, unknown filter or boundary objects, and (concrete values) NaN or inf texels.
+
+    **Example:**
+
+    ```python
+    image = np.asarray(PIL.Image.open("albedo.png").convert("RGB")) / 255.0
+    texture = jaxnorm.Texture(image[::-1], jaxnorm.Trilinear(), jaxnorm.Wrap())
+    ```
     """
 
     texels: Float[Array, "H W C"]
