@@ -4,7 +4,6 @@ loops over one sample from the specification (sec. 8.14-8.15), and OpenGL itself
 llvmpipe through moderngl's headless EGL context) for both."""
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -162,10 +161,9 @@ def reference_sample(texels, filter_name, wrap, u, v, d=None):
 def gl_context():
     """A headless OpenGL 3.3+ context on llvmpipe, or the test skipped with the reason.
 
-    llvmpipe computes one level of detail per 2 x 2 pixel quad unless `GALLIVM_PERF`
-    includes `no_quad_lod`; set before the driver loads (the first context of the process),
-    so that the comparison is per pixel as the specification's."""
-    os.environ.setdefault("GALLIVM_PERF", "no_quad_lod")
+    (llvmpipe selects the level of detail per pixel from `textureGrad`'s explicit
+    derivatives with or without `GALLIVM_PERF=no_quad_lod`: checked, the comparisons agree
+    to the bit either way, so the driver's defaults are used.)"""
     try:
         import moderngl
     except ImportError as error:
