@@ -162,8 +162,8 @@ def gl_context():
     """A headless OpenGL 3.3+ context on llvmpipe, or the test skipped with the reason.
 
     (llvmpipe selects the level of detail per pixel from `textureGrad`'s explicit
-    derivatives with or without `GALLIVM_PERF=no_quad_lod`: checked, the comparisons agree
-    to the bit either way, so the driver's defaults are used.)"""
+    derivatives with or without `GALLIVM_PERF=no_quad_lod`: checked, the comparisons give
+    the same largest difference either way, so the driver's defaults are used.)"""
     try:
         import moderngl
     except ImportError as error:
