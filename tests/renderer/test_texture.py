@@ -3,6 +3,7 @@ specification (a loop per sample, numpy), on a textured quad, and against OpenGL
 (llvmpipe) pixel by pixel on textured meshes; texel and UV gradients against finite
 differences and against the exact image change over a texel of motion."""
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -306,3 +307,14 @@ def test_textured_mesh_matches_opengl(filter_name):
     assert same.sum() > 300
     difference = np.abs(ours - gl)[:, same].max(axis=0)
     assert difference.max() < 3e-5, difference.max()  # float32 rounding (see above)
+
+
+def test_new_texels_and_coordinates_do_not_recompile():
+    @eqx.debug.assert_max_traces(max_traces=1)
+    def sample(texels, uv, d):
+        return jaxnorm.sample_texture(jaxnorm.Texture(texels, jaxnorm.Trilinear()), uv, d)
+
+    sample = jax.jit(sample)
+    uv, d = _points(20)
+    for seed in range(3):
+        sample(jnp.asarray(_texels(8, 8, seed=seed)), jnp.asarray(uv + seed), jnp.asarray(d))
