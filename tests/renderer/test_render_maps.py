@@ -240,3 +240,36 @@ def test_maps_without_texture_coordinates_or_of_the_wrong_kind_are_refused():
         jaxnorm.NormalMap(_constant([0.5, 1]))
     with pytest.raises(ValueError, match="normalizer"):
         jaxnorm.NormalMap(_constant([0.5, 0.5, 1]), jaxnorm.Linear())
+
+
+def test_geometry_gradient_through_the_texture_matches_finite_differences():
+    """A tilted, textured plane larger than the view (every pixel covered whatever the small
+    motion): d(image)/d(vertices) through the interpolated UVs against central differences.
+    Bilinear: a trilinear image jumps where the level of detail does, at the edge between
+    the two triangles (their UV derivatives differ, as in OpenGL), which a finite
+    difference straddles."""
+    vertices = jnp.asarray([[-3, -3, 0.4], [3, -3, -0.6], [3, 3, -0.2], [-3, 3, 0.3]])
+    # Off-centre, so that no pixel centre lies on the edge between the two triangles (there
+    # the image has a kink: each triangle moves with its own vertices).
+    camera = jaxnorm.Camera([0.13, 0.07, 3], [0, 0, 0], [0, 1, 0], width=10, height=10,
+                            fov_y=40.0)
+    mesh = jaxnorm.Mesh(vertices, PLANE_FACES, uvs=PLANE_UVS * 3)
+    caps = jaxnorm.capacities(mesh, camera)
+    rng = np.random.default_rng(5)
+    material = jaxnorm.Material(ka=1.0, kd=0.0, ks=0.0, albedo_map=jaxnorm.Texture(
+        rng.random((16, 16, 3)), jaxnorm.Bilinear()))
+    weights = jnp.asarray(rng.normal(size=(10, 10, 3)))
+
+    def loss(v):
+        image = jaxnorm.render(mesh.with_vertices(v), camera, jaxnorm.Light([0, 0, 3]),
+                               material, capacities=caps, antialias=False).image
+        return jnp.sum(weights * image)
+
+    assert bool(jnp.all(jaxnorm.render(mesh, camera, jaxnorm.Light([0, 0, 3]), material,
+                                       capacities=caps).coverage))
+    direction = jnp.asarray(rng.normal(size=(4, 3)))
+    _, tangent = jax.jvp(loss, (vertices,), (direction,))
+    h = 1e-6
+    numeric = (loss(vertices + h * direction) - loss(vertices - h * direction)) / (2 * h)
+    assert abs(float(tangent)) > 1e-3, "the motion should change the image"
+    np.testing.assert_allclose(float(tangent), float(numeric), rtol=1e-5)
