@@ -130,7 +130,8 @@ def interpolate_attributes(
     - `faces`: `(F, 3)` int vertex indices of the rasterized mesh (`mesh.faces`).
     - `derivatives`: static; also return `d/dx` and `d/dy` in window units (pixels; `y`
       grows downwards with the row index). They are analytic, the derivatives of the
-      perspective-correct interpolant at the pixel centre, not differences between pixels.
+      perspective-correct interpolant at the pixel centre, not differences between pixels;
+      like every per-triangle derivative they jump across the edges between triangles.
 
     **Returns:**
 

@@ -301,7 +301,9 @@ def sample_texture(
 
     **Gradients** flow to `texture.texels` (with `Trilinear`, through the box-filtered mip
     levels) and to `uv` (bilinear weights; `Nearest` is piecewise constant and has none),
-    and with `Trilinear` to `uv_derivatives` through the level blend.
+    and with `Trilinear` to `uv_derivatives` through the level blend. (A trilinear image
+    is not continuous in the geometry where the UV derivatives jump, at triangle edges, as
+    in OpenGL: a finite difference that moves an edge across a pixel centre sees a step.)
 
     **Example:**
 
