@@ -40,6 +40,8 @@ SCRIPTS = (
     "shape_pose.py",
     "bench_render.py",
     "bench_native.py",
+    "texture_recovery.py",
+    "normal_mapping.py",
 )
 SMOKE_ENV = {
     **os.environ,

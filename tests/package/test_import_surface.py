@@ -23,12 +23,16 @@ JAXNORM = [
     "face_normals", "split_normals", "surface_normal", "vertex_normals", "BlinnPhong",
     "Capacities", "GBuffer", "Light", "Material", "Phong", "antialias", "capacities",
     "pixel_normals", "rasterize", "render", "render_views", "shade",
+    "interpolate_attributes", "sample_texture", "Texture", "Nearest", "Bilinear", "Trilinear",
+    "Wrap", "Clamp", "NormalMap",
 ]
 RENDERER = [
     "look_at", "orthographic", "perspective", "viewport", "opposite_vertices",
     "AbstractSilhouetteRule", "CentreTriangle", "SilhouetteWalk", "AbstractRasterizer",
     "NativeRasterizer", "ScanlineRasterizer", "native_status", "count_crossings",
     "pixel_colours", "RenderResult", "views_mesh", "AbstractShadingModel",
+    "PixelAttributes", "AbstractFilter", "AbstractBoundary", "corner_tangents",
+    "perturbed_normals", "surface_inputs", "SurfaceInputs",
 ]
 PAPER = [
     "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",
