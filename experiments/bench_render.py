@@ -21,9 +21,11 @@ forward and gradient, peak RSS; the machine, its load and every version; and how
 images agree (OpenGL pixel for pixel against jaxnorm without antialiasing; Mitsuba in
 coverage). A peer that cannot load is skipped with the reason in the output.
 
-Targets (issue 20; benchmark figures, not tests), at every scene: forward at least 1.0x
+Targets (issue 28; benchmark figures, not tests), at every scene: forward at least 1.5x
 Mitsuba's speed, forward + gradient at least 1.5x Mitsuba's speed, forward within 3x of
-OpenGL's time; and (issue 8) antialiasing adds at most 25 % to the forward time.
+OpenGL's time; and (issue 8) antialiasing adds at most 25 % to the forward time. jaxnorm
+runs with its default rasterizer (the native one where it can be built; recorded with the
+versions).
 
 Usage:
 
@@ -58,7 +60,7 @@ FULL_LEVELS = (3, 4, 5, 6)  # 1280, 5120, 20480, 81920 faces
 FULL_SIZES = (256, 512, 1024)
 SMOKE_LEVELS = (2,)
 SMOKE_SIZES = (32,)
-TARGET_MITSUBA_FORWARD = 1.0
+TARGET_MITSUBA_FORWARD = 1.5
 TARGET_MITSUBA_GRADIENT = 1.5
 TARGET_OPENGL_RATIO = 3.0
 TARGET_ANTIALIAS_OVERHEAD = 0.25
@@ -328,6 +330,10 @@ def load_average() -> list[float] | None:
 
 def versions(notes: dict[str, str]) -> dict[str, str]:
     out = {"jaxnorm": jaxnorm.__version__}
+    available, reason = jaxnorm.renderer.native_status()
+    out["jaxnorm rasterizer"] = (
+        "NativeRasterizer" if available else f"ScanlineRasterizer (native unavailable: {reason})"
+    )
     scene = make_scene(1, 8)
     for peer_class in PEERS:
         try:

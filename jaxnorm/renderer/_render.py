@@ -48,6 +48,7 @@ from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
 from ._rasterize import (
     Capacities,
     Visibility,
+    camera_views,
     check_cull,
     check_scene,
     checked_capacities,
@@ -484,9 +485,12 @@ def render_views(
       cameras of one image size with `jax.tree.map(lambda *v: jnp.stack(v), *cameras)`).
     - `devices`: devices to shard the views over (default `jax.devices()`); the batch is padded
       to a multiple of their number and the padding dropped.
-    - `capacities`: default: enough for every view (`jaxnorm.capacities` on the batch).
-    - `**options`: `shading`, `cull`, `triangle_method`, `fallback`, `antialias` as for
-      `render`.
+    - `capacities`: default: enough for every view (with `ScanlineRasterizer`,
+      `jaxnorm.capacities` on the batch; with the native rasterizer, which has no work
+      lists, only the silhouette crossings of every view, which size the blend list, and
+      near clipping, checked on the host).
+    - `**options`: `shading`, `cull`, `triangle_method`, `fallback`, `antialias`,
+      `rasterizer` as for `render`.
 
     **Returns:**
 
@@ -500,8 +504,11 @@ def render_views(
     grid = views_mesh(devices)
     batch = cameras.eye.shape[0]
     cull = options.get("cull", "none")
-    if capacities is None:
+    options["rasterizer"] = check_rasterizer(options.get("rasterizer"))
+    if capacities is None and options["rasterizer"].uses_work_lists:
         capacities = automatic_capacities(mesh, cameras, cull=cull)
+    elif capacities is None:
+        capacities = _views_capacities(mesh, cameras, options.get("antialias", True))
     padded = -(-batch // grid.size) * grid.size
 
     def pad(v):
@@ -513,6 +520,27 @@ def render_views(
     cameras = jax.device_put(cameras, sharding)
     result = _render_batch(mesh, cameras, lights, material, method, capacities, options)
     return jax.tree_util.tree_map(lambda v: v[:batch], result)
+
+
+def _views_capacities(mesh: Mesh, cameras: Camera, antialias) -> Capacities:
+    """What a batch of views needs from a rasterizer without work lists: near clipping
+    unless no vertex is in front of any view's near plane, and room in the blend list for
+    twice the silhouette crossings of the view with most (as `jaxnorm.capacities` counts
+    them), so that a vmapped render blends over that many slots, not one per pixel pair."""
+    padded = padded_mesh(mesh)
+    views = camera_views(cameras)
+    near_clipping = any(free_capacities(padded, view).near_clipping for view in views)
+    pairs = None
+    if antialias is not False and mesh.num_faces > 0 and mesh.opposite is not None:
+        with jax.ensure_compile_time_eval():
+            crossings = max(int(_count_crossings(padded, view)) for view in views)
+        pairs = crossing_bucket(_CROSSING_HEADROOM * crossings)
+    return Capacities(1, 1, cameras.width, near_clipping, pairs)
+
+
+# As `jaxnorm.capacities`: silhouettes that move in an optimisation change their crossings.
+_CROSSING_HEADROOM = 2
+_count_crossings = eqx.filter_jit(count_crossings)
 
 
 def views_mesh(devices: Sequence[jax.Device] | None = None) -> jax.sharding.Mesh:
