@@ -97,23 +97,6 @@ class RenderResult(eqx.Module):
     num_antialias_pairs: Int[Array, ""]
 
 
-def _empty_result(camera: Camera, dtype) -> RenderResult:
-    h, w = camera.height, camera.width
-    zero = jnp.zeros((), jnp.int32)
-    return RenderResult(
-        jnp.zeros((h, w, 3), dtype),
-        jnp.zeros((h, w), bool),
-        jnp.ones((h, w), dtype),
-        jnp.full((h, w), -1, jnp.int32),
-        jnp.zeros((h, w, 3), dtype),
-        zero,
-        zero,
-        zero,
-        zero,
-        zero,
-    )
-
-
 @eqx.filter_jit
 def _resolve(
     mesh: Mesh,
@@ -318,10 +301,10 @@ def render(
     (NaN/inf vertices, face indices out of range) raise `ValueError`. If the scene needs more
     than `capacities` (`ScanlineRasterizer`), a `ValueError` says how much it needs (under
     `jit`/`vmap`/`grad` of the mesh or camera, an equinox runtime error says so instead).
-    An empty mesh gives the
-    background. Zero-area triangles cover no pixel. Triangles crossing the near plane are
-    clipped; fragments beyond the far plane are discarded. Under `jit`/`vmap`/`grad` of the
-    mesh, non-finite vertices are not checked: their triangles are dropped.
+    A mesh without faces is refused (`ValueError`). Zero-area triangles cover no pixel.
+    Triangles crossing the near plane are clipped; fragments beyond the far plane are
+    discarded. Under `jit`/`vmap`/`grad` of the mesh, non-finite vertices are not checked:
+    their triangles are dropped.
 
     **Gradients:** `jax.grad` flows to lights, material, vertex normals, method coefficients,
     and to the camera and vertex positions through the shading of covered pixels (positions,
@@ -357,7 +340,10 @@ def render(
     rule = None if antialias is False else check_rule(antialias)
     methods, triangle_method = resolve_methods(method, triangle_method, fallback, mesh.num_faces)
     if mesh.num_faces == 0:
-        return _empty_result(camera, float_dtype(mesh, camera, lights, material))
+        raise ValueError(
+            "The mesh has no faces: there is nothing to render (a Mesh needs at least one "
+            "triangle; jaxnorm.rasterize of it gives an empty G-buffer)."
+        )
     if rule is not None:
         check_topology(mesh)
     rasterizer = check_rasterizer(rasterizer)

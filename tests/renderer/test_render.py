@@ -484,11 +484,13 @@ def test_traced_faces_out_of_range_raise():
         image(faces + 5)
 
 
-def test_empty_mesh_gives_the_background():
+def test_an_empty_mesh_is_refused_by_render_and_rasterizes_to_nothing():
     mesh = jaxnorm.Mesh(np.zeros((0, 3)), np.zeros((0, 3), int))
-    result = jaxnorm.render(mesh, camera(), lights())
-    assert result.image.shape == (HEIGHT, WIDTH, 3) and not np.asarray(result.image).any()
-    assert np.all(np.asarray(result.triangle) == -1) and np.all(np.asarray(result.depth) == 1)
+    with pytest.raises(ValueError, match="no faces: there is nothing to render"):
+        jaxnorm.render(mesh, camera(), lights())
+    gbuffer = jaxnorm.rasterize(mesh, camera())
+    assert gbuffer.triangle.shape == (HEIGHT, WIDTH) and not np.asarray(gbuffer.coverage).any()
+    assert np.all(np.asarray(gbuffer.depth) == 1)
 
 
 def test_vmap_over_lights_materials_and_cameras(smooth_sphere):
