@@ -4,8 +4,9 @@ Each measurement runs in a fresh Python process (nothing compiled yet), so that 
 user sees. Three kinds of process, each repeated `--repeats` times, medians reported:
 
 - `api`: `jaxnorm.render` of a smooth `icosphere:4` (5120 faces) at 512^2, then the first
-  gradient of the mean image with respect to the vertex positions (the capacities computed
-  once, as an optimisation loop does); the wall time of each, and the programs XLA compiled
+  gradient of the mean image with respect to the vertex positions (without capacities where
+  the native rasterizer is available; else the capacities computed once, as an optimisation
+  loop does); the wall time of each, and the programs XLA compiled
   during each with their compile seconds (from jax's compile log, `jax_log_compiles`);
 - `cli`: `jaxnorm render MESH -o out.png` (the command's own entry point, in-process) on a
   5120-face sphere's OBJ file at the command's default 256^2, timed from after `import jax`
@@ -149,7 +150,11 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
         mark, begin = log.mark(), time.perf_counter()
         jax.block_until_ready(jaxnorm.render(mesh, camera, light).image)
         out.update(render_s=time.perf_counter() - begin, **log.since(mark, "render"))
-        caps = jaxnorm.capacities(mesh, camera)
+        # A tree whose native rasterizer is available needs no capacities (the gradient of
+        # an optimisation loop as its user writes it); older trees compute them once.
+        native = getattr(jaxnorm.renderer, "native_status", lambda: (False, ""))()[0]
+        caps = None if native else jaxnorm.capacities(mesh, camera)
+        out["native"] = native
 
         def loss(vertices):
             moved = eqx.tree_at(lambda m: m.vertices, mesh, vertices)
