@@ -92,7 +92,7 @@ class NativeRasterizer(AbstractRasterizer):
         return False
 
     def visibility(self, mesh, camera, caps, cull):
-        available, reason = _native.native_status()
+        available, reason = native_status()
         if not available:
             raise ValueError(f"The native rasterizer is not available: {reason}.")
         dtype = float_dtype(mesh, camera)
