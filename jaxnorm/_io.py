@@ -5,6 +5,8 @@ vertex normals and crease-split normals (a vertex shading each side of a sharp e
 normal, the paper's point R) are the same data structure.
 """
 
+import dataclasses
+import functools
 import os
 import re
 
@@ -231,21 +233,6 @@ def _per_corner(
     return values
 
 
-def _flatten_scene(scene):
-    """A `trimesh.Scene` (glTF/GLB, ...) as one `trimesh.Trimesh` in world coordinates: every
-    mesh with its node's transform applied, concatenated. Where some meshes have vertex or
-    face colours and others none, those get `Material`'s default albedo 0.8 (trimesh would
-    give them its own default grey, 0.4)."""
-    meshes = [g for g in scene.geometry.values() if hasattr(g, "faces")]
-    coloured = [getattr(getattr(g, "visual", None), "kind", None) in ("vertex", "face")
-                for g in meshes]
-    if any(coloured) and not all(coloured):
-        for mesh, has in zip(meshes, coloured):
-            if not has and getattr(mesh.visual, "kind", None) is None:
-                mesh.visual.vertex_colors = np.tile([204, 204, 204, 255], (len(mesh.vertices), 1))
-    return scene.to_geometry()
-
-
 def _trimesh_colours(mesh) -> np.ndarray | None:
     """`(F, 3, 3)` float32 corner colours in `[0, 1]` from a trimesh mesh's vertex or face
     colours, or `None` when it has none (trimesh's `visual.kind` is then not "vertex" or
@@ -438,10 +425,98 @@ _FORMAT_PACKAGES = {".dae": "pycollada", ".zae": "pycollada", ".3mf": "networkx 
 _TEXT_FORMATS = (".obj", ".off")
 
 
-def read_mesh_file(path: str):
-    """`trimesh.load(path, force="mesh")`, each failure turned into a one-line `ValueError`
-    that names the file and the problem (see `load_mesh`). Returns a processed
-    `trimesh.Trimesh` (vertices merged, as `trimesh.load` does by default)."""
+@dataclasses.dataclass(frozen=True)
+class FileMesh:
+    """A mesh file's triangles and what the file stores with them, nothing merged or
+    recomputed (host numpy arrays; `read_mesh_file` makes it, `load_mesh` turns it into a
+    `Mesh`, `jaxnorm.load_materials` reads the materials it refers to).
+
+    - `vertices`: `(V, 3)` float64 in the file's order (glTF: each node's transform applied).
+    - `faces`: `(F, 3)` int64 indices into `vertices`.
+    - `normals`: `(F, 3, 3)` float64 corner normals stored in the file (OBJ `vn`, PLY
+      `nx ny nz`, OFF `NOFF`, glTF `NORMAL`), or `None`; `normal_given` `(F, 3)` bool marks the
+      corners that have one (an OBJ may give `vn` to some faces only).
+    - `colours`: `(F, 3, 3)` float64 corner colours in `[0, 1]`, or `None`.
+    - `uvs`: `(F, 3, 2)` float64 corner texture coordinates in `Mesh.uvs`'s convention, or
+      `None`; `uv_given` as for normals.
+    - `face_material`: `(F,)` int64 index into `material_names`, -1 for a face without one.
+    - `material_names`: one name per material the faces refer to.
+    - `material_source`: what `load_materials` needs to read them (format-specific, private).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    normals: np.ndarray | None = None
+    normal_given: np.ndarray | None = None
+    colours: np.ndarray | None = None
+    uvs: np.ndarray | None = None
+    uv_given: np.ndarray | None = None
+    face_material: np.ndarray | None = None
+    material_names: tuple[str, ...] = ()
+    material_source: object = None
+
+
+# What each extension's content looks like: a format is named by a signature in its first
+# bytes (GLB's magic, PLY's and OFF's first word, glTF's JSON, OBJ's `v`/`f` statements,
+# STL's ASCII keywords or binary size), so that a file named for another format is said to be
+# one (an OBJ renamed to .stl) rather than failing inside the wrong reader.
+_FORMAT_NAMES = {
+    ".obj": "OBJ", ".ply": "PLY", ".off": "OFF", ".stl": "STL", ".glb": "GLB",
+    ".gltf": "glTF",
+}
+_OBJ_STATEMENT = re.compile(rb"^[ \t]*(v|f)[ \t]+[-+.\d]", re.M)
+
+
+def sniff_format(data: bytes) -> str | None:
+    """The mesh format `data` looks like: one of `_FORMAT_NAMES`'s values, or `None` when no
+    signature matches. Only unambiguous signatures count (a binary STL's 80-byte header may
+    say anything, so its size decides)."""
+    if data[:4] == b"glTF":
+        return "GLB"
+    head = data[:4096].lstrip()
+    if re.match(rb"ply[ \t]*\r?\n", head):
+        return "PLY"
+    if len(data) >= 84 and len(data) == 84 + 50 * int.from_bytes(data[80:84], "little"):
+        return "STL"
+    if head[:1] == b"{" and b'"asset"' in data[:65536]:
+        return "glTF"
+    first = re.sub(rb"#[^\n]*", b"", head).split(None, 1)[:1]
+    if first and first[0] in (b"OFF", b"COFF", b"NOFF", b"CNOFF"):
+        return "OFF"
+    if head.startswith(b"solid") and b"facet" in data[:65536] and b"vertex" in data[:65536]:
+        return "STL"
+    sample = data[:65536]
+    if b"\x00" not in sample and _OBJ_STATEMENT.search(sample):
+        kinds = {m.group(1) for m in _OBJ_STATEMENT.finditer(data)}
+        if kinds == {b"v", b"f"}:
+            return "OBJ"
+    return None
+
+
+def _check_format(path: str, extension: str, data: bytes) -> None:
+    """Refuse a file whose content is plainly another mesh format than its extension says."""
+    expected = _FORMAT_NAMES.get(extension)
+    found = sniff_format(data)
+    if expected is None or found is None or found == expected:
+        return
+    if {expected, found} == {"GLB", "glTF"}:
+        return  # trimesh reads either under both names
+    suffix = {v: k for k, v in _FORMAT_NAMES.items()}[found]
+    raise ValueError(
+        f"Mesh file {path!r} is named {extension} but is not an {expected} file: its content "
+        f"is {'an' if found[0] in 'AEIOU' else 'a'} {found} file's (rename it to {suffix})."
+    )
+
+
+def read_mesh_file(path: str) -> FileMesh:
+    """The triangles of a mesh file and what it stores with them (see `FileMesh`), each failure
+    a one-line `ValueError` that names the file and the problem (see `load_mesh`).
+
+    OBJ is read here (`jaxnorm._obj`), keeping the file's `v`, `vt`, `vn` as written; the other
+    formats with trimesh's readers, without its processing (`process=False`: no vertex merging
+    and no normals recomputed). PLY normals (`nx ny nz`, which trimesh's reader drops) and
+    texture coordinates (`s t`, `u v`, `texture_u texture_v`, or a per-face `texcoord` list on
+    triangles) are taken from the file's own elements."""
     import trimesh
 
     if os.path.isdir(path):
@@ -456,6 +531,7 @@ def read_mesh_file(path: str):
     if not data.strip():
         raise ValueError(f"Mesh file {path!r} is empty.")
     extension = os.path.splitext(path)[1].lower()
+    _check_format(path, extension, data)
     if extension in _TEXT_FORMATS:
         try:
             data.decode("utf-8")
@@ -466,21 +542,49 @@ def read_mesh_file(path: str):
                 "encoding can be read once the optional package charset-normalizer is "
                 "installed (pip install charset-normalizer)."
             ) from None
-        if extension == ".obj" and _OBJ_ZERO_INDEX.search(data):
-            raise ValueError(
-                f"Mesh file {path!r}: a face uses vertex index 0; OBJ indices start at 1 "
-                "(negative indices count back from the last vertex)."
-            )
     strips = extension == ".ply" and _PLY_STRIPS.search(data[: data.find(b"end_header")])
     try:
-        if strips:
-            loaded = _ply_with_strips(data)
+        if extension == ".obj":
+            from ._obj import read_obj
+
+            try:
+                geometry = read_obj(data.decode("utf-8"))
+            except ValueError as error:
+                raise ValueError(f"Mesh file {path!r}: {error}.") from None
+            result = _obj_file_mesh(geometry, path)
+        elif strips:
+            result = _trimesh_file_mesh(_ply_with_strips(data), _ply_extras(data))
+        elif extension == ".ply":
+            import io
+
+            from trimesh.exchange.ply import load_ply
+
+            kwargs = load_ply(io.BytesIO(data), fix_texture=False, skip_materials=True)
+            extras = _ply_extras(data, kwargs.pop("metadata", {}), path)
+            kwargs.pop("visual", None)  # texture coordinates: from the file's own elements
+            result = _trimesh_file_mesh(trimesh.Trimesh(**kwargs, process=False), extras)
         elif extension == ".off":
-            loaded = _read_off(data)
+            result = _trimesh_file_mesh(_read_off(data))
         elif extension in (".glb", ".gltf"):
-            loaded = trimesh.load(path, force="scene", process=False)  # see _flatten_scene
+            scene = trimesh.load(path, force="scene", process=False)
+            result = _scene_file_mesh(scene, path)
         else:
             loaded = trimesh.load(path, force="mesh", process=False)
+            if not isinstance(loaded, trimesh.Trimesh):
+                raise ValueError(
+                    f"Mesh file {path!r} holds no triangle mesh (trimesh read a "
+                    f"{type(loaded).__name__})."
+                )
+            # STL facet normals are not kept: writers often leave them zero, and the facet's
+            # winding says the same.
+            result = _trimesh_file_mesh(loaded)
+    except ValueError as error:
+        if f"{path!r}" in str(error):
+            raise
+        reason = " ".join(str(error).split()) or type(error).__name__
+        raise ValueError(
+            f"Mesh file {path!r} cannot be read as a mesh (ValueError: {reason})."
+        ) from None
     except ImportError as error:  # ModuleNotFoundError included
         if error.name == "charset_normalizer" and extension not in _FORMAT_PACKAGES:
             raise ValueError(
@@ -497,23 +601,16 @@ def read_mesh_file(path: str):
             "file to OBJ, PLY, STL or GLB."
         ) from None
     except IndexError as error:
-        raise ValueError(
-            f"Mesh file {path!r}: a face refers to a vertex that does not exist ({error})."
-        ) from None
+        detail = str(error)
+        if "does not exist" not in detail:
+            detail = f"a face refers to a vertex that does not exist ({detail})"
+        raise ValueError(f"Mesh file {path!r}: {detail}.") from None
     except Exception as error:  # trimesh's parsers raise many types for malformed files
         reason = " ".join(str(error).split()) or type(error).__name__
         raise ValueError(
             f"Mesh file {path!r} cannot be read as a mesh ({type(error).__name__}: {reason})."
         ) from None
-    if isinstance(loaded, trimesh.Scene):
-        loaded = _flatten_scene(loaded)
-    if not isinstance(loaded, trimesh.Trimesh):
-        raise ValueError(
-            f"Mesh file {path!r} holds no triangle mesh (trimesh read a "
-            f"{type(loaded).__name__})."
-        )
-    vertices = np.asarray(loaded.vertices)
-    faces = np.asarray(loaded.faces)
+    vertices, faces = result.vertices, result.faces
     try:
         _check_vertices(vertices, np.float32)
         if faces.size:
@@ -523,17 +620,205 @@ def read_mesh_file(path: str):
     if len(faces) == 0:
         points = f" (only {len(vertices)} vertices)" if len(vertices) else ""
         raise ValueError(f"Mesh file {path!r} holds no triangles{points}.")
-    # trimesh merges vertices on a grid of absolute spacing 1e-8 (in int64): far from unit
-    # scale it overflows (above ~1e11) or merges every vertex into one (below ~1e-8).
-    # Process such a mesh at a power-of-two scale (exact) that brings it near 1.
-    largest = float(np.max(np.abs(vertices), initial=0.0))
-    if largest > 2.0**32 or 0 < largest < 2.0**-16:
-        scale = 2.0 ** -np.floor(np.log2(largest))
-        loaded.apply_scale(scale)
-        loaded.process()
-        loaded.apply_scale(1 / scale)
-        return loaded
-    return loaded.process()
+    return result
+
+
+def _obj_file_mesh(geometry, path: str) -> FileMesh:
+    colours = geometry.vertex_colours
+    return FileMesh(
+        vertices=geometry.vertices,
+        faces=geometry.faces,
+        normals=geometry.normals,
+        normal_given=geometry.normal_given,
+        colours=None if colours is None else colours[geometry.faces],
+        uvs=geometry.uvs,
+        uv_given=geometry.uv_given,
+        face_material=geometry.face_material,
+        material_names=geometry.material_names,
+        material_source=("obj", path, geometry.libraries),
+    )
+
+
+def _trimesh_file_mesh(mesh, extras: dict | None = None) -> FileMesh:
+    """A `FileMesh` of an unprocessed `trimesh.Trimesh`: its vertices, faces and colours, and
+    the per-vertex normals and texture coordinates in `extras` (`"normals"` `(V, 3)`,
+    `"uvs"` `(V, 2)` or `"corner_uvs"` `(F, 3, 2)`, `"texture"` a file name)."""
+    extras = extras or {}
+    vertices = np.asarray(mesh.vertices, np.float64)
+    faces = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    normals = extras.get("normals")
+    if normals is None and "vertex_normals" in mesh._cache:  # given to the constructor
+        normals = np.asarray(mesh.vertex_normals)
+    colours = _trimesh_colours(mesh)
+    uvs = extras.get("corner_uvs")
+    if uvs is None and extras.get("uvs") is not None:
+        uvs = np.asarray(extras["uvs"], np.float64)[faces]
+    texture = extras.get("texture")
+    return FileMesh(
+        vertices=vertices,
+        faces=faces,
+        normals=None if normals is None else np.asarray(normals, np.float64)[faces],
+        normal_given=None if normals is None else np.ones(faces.shape, bool),
+        colours=None if colours is None else colours.astype(np.float64),
+        uvs=uvs,
+        uv_given=None if uvs is None else np.ones(faces.shape, bool),
+        face_material=np.full(len(faces), 0 if texture else -1, np.int64),
+        material_names=("texture",) if texture else (),
+        material_source=("ply", extras.get("path"), texture) if texture else None,
+    )
+
+
+# PLY vertex properties that hold texture coordinates, in the order tried (trimesh's list).
+_PLY_UV_NAMES = (("texture_u", "texture_v"), ("u", "v"), ("s", "t"))
+
+
+def _ply_extras(data: bytes, metadata: dict | None = None, path: str | None = None) -> dict:
+    """Normals, texture coordinates and the texture file of a PLY file, from its raw elements
+    (trimesh's reader drops the normals and merges per-face texture coordinates)."""
+    import io
+
+    if metadata is None:
+        from trimesh.exchange.ply import load_ply
+
+        metadata = load_ply(io.BytesIO(data), fix_texture=False, skip_materials=True)[
+            "metadata"
+        ]
+    raw = metadata.get("_ply_raw", {})
+    extras: dict = {"path": path}
+    vertex = raw.get("vertex", {}).get("data")
+    names = _field_names(vertex)
+    if {"nx", "ny", "nz"} <= names:
+        extras["normals"] = np.stack(
+            [np.asarray(vertex[k], np.float64) for k in ("nx", "ny", "nz")], axis=-1
+        )
+    for u, v in _PLY_UV_NAMES:
+        if {u, v} <= names:
+            extras["uvs"] = np.stack(
+                [np.asarray(vertex[u], np.float64), np.asarray(vertex[v], np.float64)], axis=-1
+            )
+            break
+    face = raw.get("face", {}).get("data")
+    if "uvs" not in extras and "texcoord" in _field_names(face):
+        texcoord = face["texcoord"]
+        if texcoord.dtype.names:  # binary: (count, values) per face
+            texcoord = texcoord["f1"]
+        texcoord = np.asarray(texcoord, np.float64)
+        if texcoord.ndim == 2 and texcoord.shape[1] == 6:
+            extras["corner_uvs"] = texcoord.reshape(-1, 3, 2)
+    header = data[: data.find(b"end_header")].decode("latin-1")
+    found = re.search(r"^comment[ \t]+TextureFile[ \t]+(.+?)[ \t]*$", header, re.M | re.I)
+    if found:
+        extras["texture"] = found.group(1)
+    return extras
+
+
+def _field_names(element) -> set:
+    if element is None:
+        return set()
+    if isinstance(element, dict):
+        return set(element)
+    return set(getattr(getattr(element, "dtype", None), "names", None) or ())
+
+
+def _scene_file_mesh(scene, path: str) -> FileMesh:
+    """A glTF/GLB scene as one `FileMesh` in world coordinates: each node's geometry (one per
+    glTF primitive) with the node's transform applied to its vertices and, by the inverse
+    transpose, to its normals (each kept at its stored length); a mirroring transform
+    reverses the winding, as the glTF specification says. Each primitive's material is one
+    material (`face_material`). Where some primitives have vertex colours and others none,
+    those get `Material`'s default albedo 0.8."""
+    import trimesh
+
+    pieces = []
+    for node in scene.graph.nodes_geometry:
+        transform, name = scene.graph[node]
+        mesh = scene.geometry[name]
+        if isinstance(mesh, trimesh.Trimesh):
+            pieces.append((np.asarray(transform, np.float64), mesh))
+    if not pieces:
+        return FileMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64))
+    coloured = [_trimesh_colours(mesh) is not None for _, mesh in pieces]
+    with_normals = ["vertex_normals" in mesh._cache for _, mesh in pieces]
+    with_uvs = [_trimesh_uv(mesh) is not None for _, mesh in pieces]
+    materials: list = []
+    parts = {k: [] for k in ("vertices", "faces", "normals", "given", "colours", "uvs", "uvg",
+                             "material")}
+    offset = 0
+    for (transform, mesh), has_colours, has_normals, has_uvs in zip(
+        pieces, coloured, with_normals, with_uvs, strict=True
+    ):
+        linear = transform[:3, :3]
+        vertices = np.asarray(mesh.vertices, np.float64) @ linear.T + transform[:3, 3]
+        faces = np.asarray(mesh.faces, np.int64)
+        order = [0, 2, 1] if np.linalg.det(linear) < 0 else [0, 1, 2]
+        faces = faces[:, order]
+        parts["vertices"].append(vertices)
+        parts["faces"].append(faces + offset)
+        offset += len(vertices)
+        if has_normals:
+            stored = np.asarray(mesh.vertex_normals, np.float64)
+            turned = stored @ np.linalg.inv(linear)  # rows times the inverse transpose's T
+            length = np.linalg.norm(turned, axis=-1, keepdims=True)
+            scale = np.divide(np.linalg.norm(stored, axis=-1, keepdims=True), length,
+                              out=np.zeros_like(length), where=length > 0)
+            parts["normals"].append((turned * scale)[faces])
+        else:
+            parts["normals"].append(np.zeros(faces.shape + (3,)))
+        parts["given"].append(np.full(faces.shape, has_normals))
+        colours = _trimesh_colours(mesh)
+        parts["colours"].append(
+            np.full(faces.shape + (3,), 0.8) if colours is None else colours[:, order]
+        )
+        uv = _trimesh_uv(mesh)
+        parts["uvs"].append(np.zeros(faces.shape + (2,)) if uv is None else uv[faces])
+        parts["uvg"].append(np.full(faces.shape, uv is not None))
+        material = getattr(getattr(mesh, "visual", None), "material", None)
+        index = -1
+        if material is not None:
+            if not any(material is m for m in materials):
+                materials.append(material)
+            index = next(k for k, m in enumerate(materials) if m is material)
+        parts["material"].append(np.full(len(faces), index, np.int64))
+    given = np.concatenate(parts["given"])
+    uv_given = np.concatenate(parts["uvg"])
+    names = tuple(getattr(m, "name", None) or f"material {k}" for k, m in enumerate(materials))
+    return FileMesh(
+        vertices=np.concatenate(parts["vertices"]),
+        faces=np.concatenate(parts["faces"]),
+        normals=np.concatenate(parts["normals"]) if any(with_normals) else None,
+        normal_given=given if any(with_normals) else None,
+        colours=np.concatenate(parts["colours"]) if any(coloured) else None,
+        uvs=np.concatenate(parts["uvs"]) if any(with_uvs) else None,
+        uv_given=uv_given if any(with_uvs) else None,
+        face_material=np.concatenate(parts["material"]),
+        material_names=names,
+        material_source=("gltf", path, tuple(materials)),
+    )
+
+
+def _trimesh_uv(mesh) -> np.ndarray | None:
+    """`(V, 2)` texture coordinates of a trimesh mesh's `TextureVisuals` (its loaders have
+    already flipped glTF's `v` to OBJ's), or `None`."""
+    uv = getattr(getattr(mesh, "visual", None), "uv", None)
+    if uv is None or np.shape(uv) != (len(mesh.vertices), 2):
+        return None
+    return np.asarray(uv, np.float64)
+
+
+@functools.lru_cache(maxsize=2)
+def _read_cached(path: str, stamp: tuple) -> FileMesh:
+    del stamp  # part of the key only: a moved or changed file is read again
+    return read_mesh_file(path)
+
+
+def read_mesh_file_cached(path: str) -> FileMesh:
+    """`read_mesh_file`, the last two files kept while unchanged (same size and modification
+    time), so that `load_mesh` and `load_materials` of one file read it once."""
+    try:
+        info = os.stat(path)
+    except OSError:
+        return read_mesh_file(path)
+    return _read_cached(path, (os.path.realpath(path), info.st_size, info.st_mtime_ns))
 
 
 # A PLY header declaring triangle strips (`element tristrips N`), as some scanners write them.
@@ -682,32 +967,53 @@ def _colours_255(rows) -> np.ndarray:
     return rgba.astype(np.uint8)
 
 
-# An OBJ face line with a vertex index 0 (trimesh would silently read it as the last vertex).
-_OBJ_ZERO_INDEX = re.compile(rb"^[ \t]*f[ \t](?:[^\n]*?[ \t])?[-+]?0+(?=[/ \t\r\n]|$)", re.M)
-
-
 def load_mesh(source, normals: str | float | None = None, *, colours: bool = True) -> Mesh:
-    """A renderer `Mesh` from a path (anything `trimesh.load` reads: OBJ, PLY, STL, GLB, ...),
-    a built-in spec (`"icosphere:4"`, see `builtin_mesh`), a `trimesh.Trimesh`, or a `Mesh`.
+    """A renderer `Mesh` from a path (OBJ, PLY, STL, OFF, GLB/glTF, or another format trimesh
+    reads), a built-in spec (`"icosphere:4"`, see `builtin_mesh`), a `trimesh.Trimesh`, or a
+    `Mesh`.
 
     **Arguments:**
 
     - `source`: as above.
-    - `normals`: see `Mesh.from_trimesh`; default `"vertex"`, except `"face"` for `box`.
+    - `normals`: `"vertex"` (the default; `"face"` for `box`), `"uniform"`, `"area"`,
+      `"angle"`, `"face"` or a crease angle in degrees, as in `Mesh.from_trimesh`. For a
+      file, `"vertex"` means the normals **stored in the file**, per corner, exactly as
+      written (OBJ `vn`, PLY `nx ny nz`, OFF `NOFF`, glTF `NORMAL`; not normalized, not
+      merged); only corners the file gives no normal get the angle-weighted vertex normal
+      (`jaxnorm.vertex_normals`) of the vertices welded by position (so texture seams do
+      not crease). The other options recompute every normal that way (the user's choice);
+      the crease angle uses `jaxnorm.corner_normals`.
     - `colours`: use the file's per-vertex (PLY, OBJ `v x y z r g b`, glTF `COLOR_0`) or
       per-face colours as `Mesh.colours` when it has them; `False` ignores them.
 
+    A file's vertices, faces, colours and texture coordinates are kept as stored: no vertices
+    are merged or split (an OBJ's `v` lines are the vertices, its corners' `vt` and `vn` the
+    corner attributes). Texture coordinates go into `Mesh.uvs` (OpenGL's convention, see
+    `Mesh`: OBJ and PLY as stored; glTF's `v`, which counts from the image's top, as
+    `1 - v`); corners of faces the file gives none (an OBJ face without `vt`) get `(0, 0)`.
+    The materials and textures are read by `jaxnorm.load_materials`, whose
+    `face_material` follows these faces.
+
     Formats: polygons with more than three corners (OBJ, PLY, OFF) are split into triangles
-    fanned from their first corner (trimesh's rule: right for convex polygons); PLY triangle
-    strips (`element tristrips`, `-1` restarts) become triangles (`strips_to_triangles`);
-    glTF/GLB scenes of several meshes are flattened into one mesh, each node's transform
-    applied (world coordinates).
+    fanned from their first corner (right for convex polygons); PLY triangle strips
+    (`element tristrips`, `-1` restarts) become triangles (`strips_to_triangles`); glTF/GLB
+    scenes of several meshes are flattened into one mesh, each node's transform applied
+    (world coordinates; normals by its inverse transpose, at their stored length). STL
+    facet normals are not read (the facet's winding says the same).
 
     **Errors:** `ValueError`, one line naming the file and the problem, for every file that
     cannot become a mesh: missing, a directory, unreadable, empty, not the format its
-    extension says (or not UTF-8 text, for text formats), a format that needs an optional
-    package (the message names it), a face index out of range, NaN or inf vertices, no
-    triangles, coordinates beyond the renderer's range (see `Mesh`).
+    extension says (an OBJ named `.stl` is said to be an OBJ), not UTF-8 text (for text
+    formats), a format that needs an optional package (the message names it), a face index
+    out of range (OBJ: with its line), NaN or inf vertices, normals or texture coordinates,
+    no triangles, coordinates beyond the renderer's range (see `Mesh`).
+
+    **Example:**
+
+    ```python
+    mesh = jaxnorm.load_mesh("spot.obj")           # the file's normals and UVs
+    smooth = jaxnorm.load_mesh("spot.obj", normals="angle")  # recomputed, by choice
+    ```
     """
     if isinstance(source, Mesh):
         return source
@@ -715,11 +1021,9 @@ def load_mesh(source, normals: str | float | None = None, *, colours: bool = Tru
 
     if isinstance(source, str | os.PathLike) and os.path.lexists(source):
         path = os.fspath(source)
-        loaded = read_mesh_file(path)
+        stored = read_mesh_file_cached(path)
         try:
-            return Mesh.from_trimesh(
-                loaded, "vertex" if normals is None else normals, colours=colours
-            )
+            return _mesh_from_file(stored, "vertex" if normals is None else normals, colours)
         except ValueError as error:
             raise ValueError(f"Mesh file {path!r}: {error}") from None
     if isinstance(source, os.PathLike):
@@ -737,3 +1041,51 @@ def load_mesh(source, normals: str | float | None = None, *, colours: bool = Tru
             source, "vertex" if normals is None else normals, colours=colours
         )
     raise ValueError(f"Cannot make a mesh from {type(source).__name__}.")
+
+
+_NORMAL_OPTIONS = ("vertex", "uniform", "area", "angle", "face")
+
+
+def _mesh_from_file(stored: FileMesh, normals: str | float, colours: bool) -> Mesh:
+    """A `Mesh` of a file's `FileMesh` with the `normals` option of `load_mesh`."""
+    vertices = stored.vertices.astype(np.float32)
+    faces = stored.faces
+    if isinstance(normals, str) and normals not in _NORMAL_OPTIONS:
+        raise ValueError(
+            f"Unknown normals option {normals!r}; use 'vertex', 'uniform', 'area', 'angle', "
+            "'face' or a crease angle in degrees."
+        )
+    if normals == "face":
+        corner = None
+    elif normals == "vertex" and stored.normals is not None and stored.normal_given.all():
+        corner = stored.normals.astype(np.float32)
+    else:
+        computed = _welded_normals(vertices, faces, "angle" if normals == "vertex" else normals)
+        if normals == "vertex" and stored.normals is not None:
+            computed = np.where(stored.normal_given[..., None], stored.normals, computed)
+        corner = np.asarray(computed, np.float32)
+    uvs = None if stored.uvs is None else stored.uvs.astype(np.float32)
+    kept = stored.colours if colours and stored.colours is not None else None
+    return Mesh(
+        vertices,
+        faces,
+        corner,
+        colours=None if kept is None else kept.astype(np.float32),
+        uvs=uvs,
+    )
+
+
+def _welded_normals(vertices: np.ndarray, faces: np.ndarray, option) -> np.ndarray:
+    """`(F, 3, 3)` normals computed over the vertices welded by exact position: vertex normals
+    (`"uniform"`, `"area"`, `"angle"`) or, for a number, `corner_normals` at that crease
+    angle in degrees."""
+    from ._normals import corner_normals, vertex_normals
+
+    unique, inverse = np.unique(vertices, axis=0, return_inverse=True)
+    welded = inverse.reshape(-1)[faces]
+    if isinstance(option, str):
+        return np.asarray(vertex_normals(unique, welded, option))[welded]
+    angle = float(option)
+    if not np.isfinite(angle) or angle < 0:
+        raise ValueError(f"The crease angle must be a finite number of degrees >= 0; got {angle}.")
+    return np.asarray(corner_normals(unique, welded, angle))

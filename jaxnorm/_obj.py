@@ -1,0 +1,293 @@
+"""Wavefront OBJ and MTL text, read as the file stores it.
+
+An OBJ face corner `v/vt/vn` indexes three separate lists; the reader keeps them separate:
+the mesh's vertices are the file's `v` lines in order, each face's corners index them, and the
+corner's normal and texture coordinates are the `vn` and `vt` it names. Nothing is merged,
+split, renumbered or recomputed (trimesh's reader splits vertices by `(v, vt, vn)` and, in
+trimesh 5.2, does not keep the file's `vn`).
+
+Format reference: the Wavefront OBJ and MTL specifications (Alias|Wavefront, "Object Files
+(.obj)" and "Material Library File (.mtl)", Advanced Visualizer manual, appendix B).
+"""
+
+import dataclasses
+import os
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class ObjGeometry:
+    """An OBJ file's triangles, polygons fanned from their first corner.
+
+    - `vertices`: `(V, 3)` float64, the `v` lines in order.
+    - `faces`: `(F, 3)` int64 indices into `vertices`.
+    - `vertex_colours`: `(V, 3)` float64 in `[0, 1]` (the `v x y z r g b` extension), or `None`.
+    - `normals`: `(F, 3, 3)` float64 corner normals as stored (`vn`), or `None` when no face
+      names one; `normal_given` `(F, 3)` bool says which corners named one (the others hold 0).
+    - `uvs`: `(F, 3, 2)` float64 corner texture coordinates `(u, v)` as stored (`vt`, a third
+      `w` dropped), or `None`; `uv_given` `(F, 3)` bool as for normals.
+    - `face_material`: `(F,)` int64 index into `material_names` of the `usemtl` in force at
+      the face, -1 before any `usemtl`.
+    - `material_names`: the `usemtl` names in order of first use.
+    - `libraries`: the `mtllib` file names, as written (relative to the OBJ's folder).
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    vertex_colours: np.ndarray | None
+    normals: np.ndarray | None
+    normal_given: np.ndarray | None
+    uvs: np.ndarray | None
+    uv_given: np.ndarray | None
+    face_material: np.ndarray
+    material_names: tuple[str, ...]
+    libraries: tuple[str, ...]
+
+
+def _lines(text: str):
+    """(line number, keyword, rest) of each statement: comments and blank lines skipped, a
+    trailing backslash joining a line to the next (the specification's continuation)."""
+    pending, start = "", 0
+    for number, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0]
+        if line.rstrip().endswith("\\"):
+            pending += line.rstrip()[:-1] + " "
+            start = start or number
+            continue
+        line = (pending + line).strip()
+        first = start or number
+        pending, start = "", 0
+        if line:
+            keyword, *rest = line.split(None, 1)
+            yield first, keyword, rest[0].strip() if rest else ""
+
+
+def _index(token: str, count: int, kind: str, number: int) -> int:
+    """A 1-based (or negative, counting back) OBJ index into `count` items, as 0-based."""
+    try:
+        value = int(token)
+    except ValueError:
+        raise ValueError(f"line {number}: {kind} index {token!r} is not an integer") from None
+    if value == 0:
+        raise ValueError(
+            f"line {number}: a face uses {kind} index 0; OBJ indices start at 1 (negative "
+            "indices count back from the last one)"
+        )
+    resolved = value - 1 if value > 0 else count + value
+    if not 0 <= resolved < count:
+        raise IndexError(
+            f"line {number}: a face refers to a {kind} that does not exist (index {value}; "
+            f"the file has {count} before this line)"
+        )
+    return resolved
+
+
+def read_obj(text: str) -> ObjGeometry:
+    """Parse OBJ text (see `ObjGeometry`). `l` and `p` elements (lines, points) and free-form
+    geometry are skipped. Raises `ValueError` (malformed) or `IndexError` (an index beyond
+    what precedes it)."""
+    positions, colours, texcoords, normals = [], [], [], []
+    corners = []  # (v, vt or -1, vn or -1) per corner of every triangle, flat
+    face_material = []
+    material_names: list[str] = []
+    libraries: list[str] = []
+    current = -1
+    for number, keyword, rest in _lines(text):
+        if keyword == "v":
+            values = _numbers(rest, number, "v")
+            if len(values) < 3:
+                raise ValueError(f"line {number}: a vertex needs three coordinates")
+            positions.append(values[:3])
+            colours.append(values[3:6] if len(values) >= 6 else None)
+        elif keyword == "vt":
+            values = _numbers(rest, number, "vt")
+            if not values:
+                raise ValueError(f"line {number}: a texture coordinate needs a value")
+            texcoords.append((values + [0.0])[:2])
+        elif keyword == "vn":
+            values = _numbers(rest, number, "vn")
+            if len(values) != 3:
+                raise ValueError(f"line {number}: a normal needs three components")
+            normals.append(values)
+        elif keyword == "f":
+            refs = []
+            for token in rest.split():
+                parts = token.split("/")
+                if len(parts) > 3 or not parts[0]:
+                    raise ValueError(f"line {number}: face corner {token!r} is not v/vt/vn")
+                v = _index(parts[0], len(positions), "vertex", number)
+                vt = _index(parts[1], len(texcoords), "texture coordinate", number) if (
+                    len(parts) > 1 and parts[1]
+                ) else -1
+                vn = _index(parts[2], len(normals), "normal", number) if (
+                    len(parts) > 2 and parts[2]
+                ) else -1
+                refs.append((v, vt, vn))
+            if len(refs) < 3:
+                raise ValueError(f"line {number}: a face needs at least three corners")
+            for k in range(1, len(refs) - 1):  # a fan from the first corner
+                corners.extend((refs[0], refs[k], refs[k + 1]))
+                face_material.append(current)
+        elif keyword == "usemtl":
+            if rest not in material_names:
+                material_names.append(rest)
+            current = material_names.index(rest)
+        elif keyword == "mtllib":
+            libraries.append(rest)
+    vertices = np.asarray(positions, np.float64).reshape(-1, 3)
+    table = np.asarray(corners, np.int64).reshape(-1, 3, 3)  # (F, corner, [v, vt, vn])
+    faces = table[:, :, 0]
+    vertex_colours = None
+    if colours and all(c is not None for c in colours):
+        vertex_colours = np.asarray(colours, np.float64)
+        if vertex_colours.max(initial=0) > 1:  # some writers use 0-255
+            vertex_colours = vertex_colours / 255
+    corner_normals, normal_given = _gather(table[:, :, 2], normals, 3)
+    corner_uvs, uv_given = _gather(table[:, :, 1], texcoords, 2)
+    return ObjGeometry(
+        vertices=vertices,
+        faces=faces,
+        vertex_colours=vertex_colours,
+        normals=corner_normals,
+        normal_given=normal_given,
+        uvs=corner_uvs,
+        uv_given=uv_given,
+        face_material=np.asarray(face_material, np.int64),
+        material_names=tuple(material_names),
+        libraries=tuple(libraries),
+    )
+
+
+def _numbers(rest: str, number: int, keyword: str) -> list[float]:
+    try:
+        return [float(v) for v in rest.split()]
+    except ValueError:
+        raise ValueError(f"line {number}: `{keyword} {rest}` holds a value that is not a number")
+
+
+def _gather(index: np.ndarray, values: list, width: int):
+    """Corner values `(F, 3, width)` of `values[index]` (0 where `index` is -1) and the mask of
+    corners that named one; `(None, None)` when no corner did."""
+    given = index >= 0
+    if not given.any():
+        return None, None
+    table = np.asarray(values, np.float64).reshape(-1, width)
+    out = np.where(given[..., None], table[np.where(given, index, 0)], 0.0)
+    return out, given
+
+
+# MTL statements read, and what they set.
+_COLOURS = {"kd": "diffuse", "ks": "specular", "ka": "ambient"}
+_MAPS = {
+    "map_kd": "diffuse_map",
+    "map_ks": "specular_map",
+    "map_ns": "shininess_map",
+    "map_bump": "bump",
+    "bump": "bump",
+    "norm": "normal",
+}
+# Options of a map statement and how many values each takes (the MTL specification; -clamp,
+# -blendu/-blendv, -cc take on/off, -imfchan a letter, -texres a number).
+_MAP_OPTIONS = {
+    "-bm": 1, "-blendu": 1, "-blendv": 1, "-boost": 1, "-cc": 1, "-clamp": 1, "-imfchan": 1,
+    "-mm": 2, "-texres": 1, "-type": 1,
+}
+_MAP_VECTOR_OPTIONS = ("-o", "-s", "-t")  # one to three numbers
+
+
+@dataclasses.dataclass(frozen=True)
+class MtlMaterial:
+    """One `newmtl` block: colours `(3,)` (`Kd`, `Ks`, `Ka`), `Ns`, and the file names of its
+    maps as written (options such as `-bm 1.0` stripped; `bump_multiplier` keeps `-bm`)."""
+
+    name: str
+    diffuse: tuple[float, float, float] | None = None
+    specular: tuple[float, float, float] | None = None
+    ambient: tuple[float, float, float] | None = None
+    shininess: float | None = None
+    maps: tuple[tuple[str, str], ...] = ()  # (kind, file name)
+    bump_multiplier: float | None = None
+
+
+def _map_file(rest: str, number: int) -> tuple[str, float | None]:
+    """The file name of a map statement and its `-bm` value, options skipped."""
+    tokens = rest.split()
+    bm = None
+    k = 0
+    while k < len(tokens) and tokens[k].startswith("-") and len(tokens[k]) > 1:
+        option = tokens[k].lower()
+        if option in _MAP_VECTOR_OPTIONS:
+            k += 1
+            while k < len(tokens) and _is_number(tokens[k]) and k < len(tokens) - 1:
+                k += 1
+            continue
+        count = _MAP_OPTIONS.get(option)
+        if count is None:
+            break  # not an option: a file name that starts with "-"
+        if option == "-bm" and k + 1 < len(tokens) and _is_number(tokens[k + 1]):
+            bm = float(tokens[k + 1])
+        k += 1 + count
+    name = " ".join(tokens[k:])
+    if not name:
+        raise ValueError(f"line {number}: the map statement names no file")
+    return name, bm
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def read_mtl(text: str) -> dict[str, MtlMaterial]:
+    """Parse MTL text: `{name: MtlMaterial}` of its `newmtl` blocks. Unknown statements (`d`,
+    `illum`, `Ni`, `Tf`, reflection maps, PBR extensions other than `norm`) are skipped.
+    Raises `ValueError` for a colour or `Ns` that is not numbers, or a statement before any
+    `newmtl`."""
+    materials: dict[str, dict] = {}
+    current = None
+    for number, keyword, rest in _lines(text):
+        keyword = keyword.lower()
+        if keyword == "newmtl":
+            current = {"name": rest, "maps": []}
+            materials[rest] = current
+            continue
+        if keyword not in _COLOURS and keyword not in _MAPS and keyword != "ns":
+            continue
+        if current is None:
+            raise ValueError(f"line {number}: `{keyword}` comes before any `newmtl`")
+        if keyword in _COLOURS:
+            if rest.split()[:1] in (["spectral"], ["xyz"]):
+                continue  # other colour forms: not read
+            values = _numbers(rest, number, keyword)
+            if len(values) == 1:
+                values = values * 3  # "Kd r" means r r r
+            if len(values) != 3:
+                raise ValueError(f"line {number}: `{keyword}` needs one or three numbers")
+            current[_COLOURS[keyword]] = tuple(values)
+        elif keyword == "ns":
+            values = _numbers(rest, number, keyword)
+            if len(values) != 1:
+                raise ValueError(f"line {number}: `Ns` needs one number")
+            current["shininess"] = values[0]
+        else:
+            name, bm = _map_file(rest, number)
+            current["maps"].append((_MAPS[keyword], name))
+            if bm is not None:
+                current["bump_multiplier"] = bm
+    return {
+        name: MtlMaterial(**{**fields, "maps": tuple(fields["maps"])})
+        for name, fields in materials.items()
+    }
+
+
+def resolve(folder: str, name: str) -> str:
+    """A file named in an OBJ or MTL, relative to `folder` unless absolute; Windows
+    separators (`textures\\wood.png`, common in files from Windows tools) read as `/`."""
+    name = name.strip().strip('"')
+    if os.sep == "/" and "\\" in name and not os.path.exists(os.path.join(folder, name)):
+        name = name.replace("\\", "/")
+    return os.path.normpath(os.path.join(folder, name))
