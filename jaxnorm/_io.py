@@ -503,8 +503,8 @@ def _check_format(path: str, extension: str, data: bytes) -> None:
         return  # trimesh reads either under both names
     suffix = {v: k for k, v in _FORMAT_NAMES.items()}[found]
     raise ValueError(
-        f"Mesh file {path!r} is named {extension} but is not an {expected} file: its content "
-        f"is {'an' if found[0] in 'AEIOU' else 'a'} {found} file's (rename it to {suffix})."
+        f"Mesh file {path!r} is named {extension} but its content is {found}, not {expected} "
+        f"(rename it to {suffix})."
     )
 
 
@@ -689,12 +689,13 @@ def _ply_extras(data: bytes, metadata: dict | None = None, path: str | None = No
     names = _field_names(vertex)
     if {"nx", "ny", "nz"} <= names:
         extras["normals"] = np.stack(
-            [np.asarray(vertex[k], np.float64) for k in ("nx", "ny", "nz")], axis=-1
+            [np.asarray(vertex[k], np.float64).reshape(-1) for k in ("nx", "ny", "nz")],
+            axis=-1,
         )
     for u, v in _PLY_UV_NAMES:
         if {u, v} <= names:
             extras["uvs"] = np.stack(
-                [np.asarray(vertex[u], np.float64), np.asarray(vertex[v], np.float64)], axis=-1
+                [np.asarray(vertex[k], np.float64).reshape(-1) for k in (u, v)], axis=-1
             )
             break
     face = raw.get("face", {}).get("data")

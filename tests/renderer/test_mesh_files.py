@@ -12,6 +12,7 @@ from scipy.spatial import cKDTree
 
 import jaxnorm
 from jaxnorm._io import strips_to_triangles
+from jaxnorm.testing import assert_unit_normals
 
 # A 2 x 3 zigzag of vertices in the plane z = 0: 0 (0,0), 1 (1,0), 2 (0,1), 3 (1,1), ...
 ZIGZAG = np.array([[i % 2, i // 2, 0.0] for i in range(8)], np.float32)
@@ -195,3 +196,173 @@ def test_gltf_scenes_are_flattened_into_world_space(tmp_path, kind):
     on_ball = cKDTree(world["ball"]).query(corners)[0] < 1e-5
     np.testing.assert_allclose(colours[on_ball], [[1, 0, 0]] * on_ball.sum(), atol=1e-6)
     np.testing.assert_allclose(colours[~on_ball], 0.8, atol=1e-6)
+
+
+# --- what the file stores is kept: normals, texture coordinates, vertices ----------------
+
+SPOT = __import__("pathlib").Path(__file__).parents[1] / "data" / "meshes" / "spot.obj"
+
+
+def _corner_obj(rng, *, scale=1.0):
+    """A 4 x 4 grid of vertices in z = 0.3 x y, two triangles per cell, every corner with its
+    own `vt` and its own unit `vn` (times `scale`) leaning differently at each face, so that
+    no two faces at a vertex agree (a merge or a recomputation changes them)."""
+    grid = np.array([[x, y, 0.3 * x * y] for y in range(4) for x in range(4)], np.float64)
+    faces = []
+    for y in range(3):
+        for x in range(3):
+            a = 4 * y + x
+            faces += [[a, a + 1, a + 5], [a, a + 5, a + 4]]
+    faces = np.array(faces)
+    normals = rng.normal(size=faces.shape + (3,)) * [0.3, 0.3, 1] + [0, 0, 2]
+    normals = normals / np.linalg.norm(normals, axis=-1, keepdims=True) * scale
+    uvs = rng.uniform(-0.5, 1.5, size=faces.shape + (2,))
+    text = "".join(f"v {float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in grid)
+    text += "".join(f"vt {float(u)!r} {float(v)!r}\n" for u, v in uvs.reshape(-1, 2))
+    text += "".join(
+        f"vn {float(x)!r} {float(y)!r} {float(z)!r}\n" for x, y, z in normals.reshape(-1, 3)
+    )
+    for f, face in enumerate(faces):
+        text += "f " + " ".join(f"{v + 1}/{3 * f + k + 1}/{3 * f + k + 1}" for k, v in
+                                enumerate(face)) + "\n"
+    return text, grid, faces, normals, uvs
+
+
+@pytest.mark.parametrize("scale", [1.0, 2.5])
+def test_obj_corner_normals_and_uvs_are_the_files_own(tmp_path, scale):
+    text, grid, faces, normals, uvs = _corner_obj(np.random.default_rng(0), scale=scale)
+    path = tmp_path / "corners.obj"
+    path.write_text(text)
+    mesh = jaxnorm.load_mesh(str(path))
+    # The file's `v` lines are the vertices, in order; its faces index them unchanged.
+    np.testing.assert_array_equal(np.asarray(mesh.vertices), grid.astype(np.float32))
+    np.testing.assert_array_equal(np.asarray(mesh.faces), faces)
+    # Each corner's normal and texture coordinates are the ones written for it, not merged,
+    # normalized or recomputed (float32 rounding of the written float64 numbers only).
+    np.testing.assert_array_equal(np.asarray(mesh.normals), normals.astype(np.float32))
+    np.testing.assert_array_equal(np.asarray(mesh.uvs), uvs.astype(np.float32))
+    if scale == 1.0:
+        assert_unit_normals(mesh.normals)
+    # Recomputing is the user's choice: trimesh's angle-weighted vertex normals of the same
+    # surface (its own implementation, vertices merged) are what "angle" gives.
+    smooth = jaxnorm.load_mesh(str(path), normals="angle")
+    truth = trimesh.Trimesh(grid, faces).vertex_normals[faces]
+    np.testing.assert_allclose(np.asarray(smooth.normals), truth, atol=1e-6)
+    assert not np.allclose(np.asarray(smooth.normals), normals, atol=1e-2)
+    flat = jaxnorm.load_mesh(str(path), normals="face")
+    face_truth = trimesh.Trimesh(grid, faces).face_normals
+    np.testing.assert_allclose(np.asarray(flat.normals), np.repeat(face_truth[:, None], 3, 1),
+                               atol=1e-6)
+
+
+def test_obj_normals_given_to_some_faces_only(tmp_path):
+    # One face names its `vn`, the other none: the first keeps the file's, the second gets
+    # the vertex normal of the vertices welded by position (here: the plane's +z).
+    text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvn 0.6 0 0.8\nvn 0 0.6 0.8\nvn 0 0 1\n"
+    text += "f 1//1 2//2 3//3\nf 1 3 4\n"
+    path = tmp_path / "some.obj"
+    path.write_text(text)
+    mesh = jaxnorm.load_mesh(str(path))
+    np.testing.assert_array_equal(
+        np.asarray(mesh.normals), np.float32([[[0.6, 0, 0.8], [0, 0.6, 0.8], [0, 0, 1]],
+                                             [[0, 0, 1]] * 3])
+    )
+    assert mesh.uvs is None
+
+
+def _parse_obj_numbers(path):
+    """The `v`, `vt` and the `f v/vt` indices of an OBJ file, read with numpy alone (every face
+    of the file is a triangle with v/vt corners, as Spot's)."""
+    lines = [line.split() for line in path.read_text().splitlines() if line.strip()]
+    v = np.array([[float(t) for t in line[1:4]] for line in lines if line[0] == "v"])
+    vt = np.array([[float(t) for t in line[1:3]] for line in lines if line[0] == "vt"])
+    f = np.array([[[int(i) - 1 for i in corner.split("/")[:2]] for corner in line[1:]]
+                  for line in lines if line[0] == "f"])
+    return v, vt, f
+
+
+def test_spot_is_loaded_as_stored():
+    v, vt, f = _parse_obj_numbers(SPOT)
+    mesh = jaxnorm.load_mesh(str(SPOT))
+    np.testing.assert_array_equal(np.asarray(mesh.vertices), v.astype(np.float32))
+    np.testing.assert_array_equal(np.asarray(mesh.faces), f[:, :, 0])
+    np.testing.assert_array_equal(np.asarray(mesh.uvs), vt[f[:, :, 1]].astype(np.float32))
+    # Spot has no `vn`: its normals are computed (angle-weighted, the vertices welded by
+    # position), unit everywhere, and equal trimesh's of the merged mesh (1e-5: summed in
+    # float32 here, in float64 by trimesh, over up to 12 faces of a few-degree spread).
+    assert_unit_normals(mesh.normals)
+    merged = trimesh.Trimesh(v, f[:, :, 0])
+    np.testing.assert_allclose(
+        np.asarray(mesh.normals), merged.vertex_normals[f[:, :, 0]], atol=1e-5
+    )
+
+
+def test_ply_normals_and_texture_coordinates_are_kept(tmp_path):
+    # trimesh's PLY reader drops nx ny nz; they are read from the file's elements.
+    normals = np.array([[0, 0, 1], [0.6, 0, 0.8], [0, 0.6, 0.8], [0, -0.6, 0.8]])
+    uv = np.array([[0, 0], [1, 0], [1, 1], [0.25, 0.75]])
+    extra = "property float nx\nproperty float ny\nproperty float nz\nproperty float s\n"
+    extra += "property float t\nelement face 2\nproperty list uchar int vertex_indices\n"
+    text = _ply_header("ascii", 4, extra).decode()
+    text += "".join(" ".join(f"{x:g}" for x in [*p, *n, *t]) + "\n"
+                    for p, n, t in zip(SQUARE, normals, uv, strict=True))
+    text += "3 0 1 2\n3 0 2 3\n"
+    path = tmp_path / "normals.ply"
+    path.write_text(text)
+    mesh = jaxnorm.load_mesh(str(path))
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    np.testing.assert_array_equal(np.asarray(mesh.faces), faces)
+    np.testing.assert_allclose(np.asarray(mesh.normals), normals[faces], atol=1e-7)
+    np.testing.assert_allclose(np.asarray(mesh.uvs), uv[faces], atol=1e-7)
+    # Per-face `texcoord` lists (triangles): each corner its own.
+    corner_uv = np.array([[0, 0, 1, 0, 1, 1], [0.1, 0.2, 0.3, 0.4, 0.5, 0.6]])
+    extra = "element face 2\nproperty list uchar int vertex_indices\n"
+    extra += "property list uchar float texcoord\n"
+    text = _ply_header("ascii", 4, extra).decode()
+    text += "".join(" ".join(f"{x:g}" for x in p) + "\n" for p in SQUARE)
+    text += "".join("3 " + " ".join(map(str, f)) + " 6 " + " ".join(f"{x:g}" for x in t) + "\n"
+                    for f, t in zip(faces, corner_uv, strict=True))
+    path.write_text(text)
+    np.testing.assert_allclose(
+        np.asarray(jaxnorm.load_mesh(str(path)).uvs), corner_uv.reshape(2, 3, 2), atol=1e-7
+    )
+
+
+def test_gltf_normals_are_kept_and_turned_by_the_node(tmp_path):
+    ball = trimesh.creation.icosphere(subdivisions=1)
+    # Stored normals that are not the sphere's own (a recomputation would change them).
+    stored = ball.vertices * [1.0, 2.0, 0.5]
+    stored = stored / np.linalg.norm(stored, axis=-1, keepdims=True)
+    mesh = trimesh.Trimesh(ball.vertices, ball.faces, vertex_normals=stored, process=False)
+    turn = trimesh.transformations.compose_matrix(angles=(0.3, 0.2, 0.1), translate=(1, 2, 3))
+    scene = trimesh.Scene()
+    scene.add_geometry(mesh, node_name="ball", transform=turn)
+    path = tmp_path / "ball.glb"
+    scene.export(str(path))
+    loaded = jaxnorm.load_mesh(str(path))
+    np.testing.assert_array_equal(np.asarray(loaded.faces), ball.faces)
+    truth = stored @ turn[:3, :3].T  # a rotation: its own inverse transpose
+    np.testing.assert_allclose(np.asarray(loaded.normals), truth[ball.faces], atol=1e-6)
+    assert_unit_normals(loaded.normals)
+
+
+@pytest.mark.parametrize(
+    ("written", "named", "found"),
+    [("obj", "stl", "OBJ"), ("ply", "obj", "PLY"), ("off", "ply", "OFF"), ("stl", "obj", "STL"),
+     ("glb", "ply", "GLB")],
+)
+def test_a_file_named_for_another_format_is_said_to_be_one(tmp_path, written, named, found):
+    box = trimesh.creation.box()
+    data = box.export(file_type=written)
+    path = tmp_path / f"model.{named}"
+    path.write_bytes(data if isinstance(data, bytes) else data.encode())
+    with pytest.raises(ValueError) as error:
+        jaxnorm.load_mesh(str(path))
+    message = str(error.value)
+    assert "\n" not in message and repr(str(path)) in message
+    assert f"its content is {found}, not {named.upper()}" in message
+    assert f"rename it to .{written}" in message
+    # Under its own name the same bytes load.
+    right = tmp_path / f"model.{written}"
+    right.write_bytes(path.read_bytes())
+    assert jaxnorm.load_mesh(str(right)).num_faces == 12
