@@ -279,12 +279,15 @@ class Camera(eqx.Module):
           vertices that faces use are framed (stray unreferenced points are not).
         - `width`, `height`: image size in pixels.
         - `direction`: shape `(3,)`, from the mesh's centre towards the eye (any length but
-          zero). Default `None`: `+z` (the eye on the `+z` side looking down `-z`, OpenGL's
-          default camera), except for a flat mesh (thinner than 1 % of its size across)
-          whose plane `+z` sees edge-on (within 15 degrees): then its plane's normal, on the
-          side of `up` (a ground plane is seen from above). `framing_direction` says which.
-        - `up`: up direction; if it is (nearly) parallel to the direction, the world axis
-          `-z` or `+z` (whichever gives an upright top or bottom view) is used instead.
+          zero). Default `None`: `default_direction(up)`, which is `+z` for the default `up`
+          (the eye on the `+z` side looking down `-z`, OpenGL's default camera) and turns
+          with `up` (`-y` for a z-up world: its front view), except for a flat mesh (thinner
+          than 1 % of its size across) whose plane that direction sees edge-on (within 15
+          degrees): then its plane's normal, on the side of `up` (a ground plane is seen from
+          above). `framing_direction` says which.
+        - `up`: up direction; if it is (nearly) parallel to the direction (a view from above
+          or below), the picture's up is `default_direction(up)`'s opposite or itself
+          instead (for `+y` up: `-z` from above, `+z` from below, upright as a map).
         - `fov_y`: full vertical field of view in degrees, in `(0, 180)` (perspective).
         - `orthographic`: an orthographic camera whose `ortho_scale` fits the sphere.
         - `margin`: the sphere's radius is enlarged by this factor (`>= 1`) before fitting:
@@ -326,7 +329,7 @@ class Camera(eqx.Module):
         up = _unit_host(np.asarray(up, np.float64), "`up`")
         if abs(float(np.dot(forward, up))) > 0.999:
             # Straight down or up: keep the image upright as a map is (-z up seen from +y).
-            up = -np.sign(np.dot(forward, up)) * _perpendicular(up)
+            up = -np.sign(np.dot(forward, up)) * default_direction(up)
         aspect = width / height if width >= 1 and height >= 1 else 1.0  # else Camera refuses
         reach = margin * radius
         if orthographic:
@@ -462,25 +465,63 @@ def bounding_sphere(mesh: Mesh) -> tuple[np.ndarray, float]:
     return centre, radius
 
 
-def framing_direction(
-    mesh: Mesh, *, up: Float[ArrayLike, "3"] = (0.0, 1.0, 0.0)
-) -> np.ndarray:
-    """The default view direction of `Camera.framing` (from the mesh towards the eye), unit
-    `(3,)` float64: `+z`, unless the mesh is flat (its extent along its thinnest principal
-    axis below 1 % of its bounding sphere's diameter) and `+z` lies within 15 degrees of its
-    plane. Then it is the plane's normal, signed towards `up` (a ground plane is seen from
-    above), or, for a plane that holds `up`, towards the positive side of its largest
-    component (a wall in the `yz` plane is seen from `+x`)."""
+def default_direction(up: Float[ArrayLike, "3"] = (0.0, 1.0, 0.0)) -> np.ndarray:
+    """The default view direction (from the target towards the eye) for a world whose up is
+    `up`: OpenGL's `+z` for `+y` up, turned with `up` by the smallest rotation that takes `+y`
+    to it (so `-y`, the front view of a z-up world, for `up = +z`; `+z` for `up = +x`). For
+    `up = -y` (no smallest rotation) it stays `+z`. Unit `(3,)` float64, perpendicular to
+    `up`.
+
+    **Example:**
+
+    ```python
+    default_direction((0.0, 0.0, 1.0))  # array([ 0., -1.,  0.])
+    ```
+    """
+    up = _unit_host(np.asarray(up, np.float64), "`up`")
+    y, z = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    cosine = float(up @ y)
+    if cosine <= -1 + 1e-12:
+        return z
+    # Rodrigues' rotation taking y to up, applied to z: v + w x v + w x (w x v) / (1 + c).
+    w = np.cross(y, up)
+    turned = z + np.cross(w, z) + np.cross(w, np.cross(w, z)) / (1 + cosine)
+    return turned / np.linalg.norm(turned)
+
+
+def flat_normal(mesh: Mesh) -> np.ndarray | None:
+    """The unit normal `(3,)` of a flat mesh's plane (its extent along its thinnest principal
+    axis below 1 % of its bounding sphere's diameter), or `None` when the mesh is not flat.
+    The sign is arbitrary. **Errors:** as `Camera.framing`."""
     points = _framed_points(mesh)
-    default = np.array([0.0, 0.0, 1.0])
     centred = points - points.mean(axis=0)
     size = np.max(np.linalg.norm(centred, axis=-1))
     _, _, axes = np.linalg.svd(centred / size, full_matrices=False)
     normal = axes[-1]
     along = centred @ normal
     thickness = float(along.max() - along.min())
-    flat = thickness < _FLAT_THICKNESS * 2 * size
-    if not flat or abs(float(normal @ default)) >= np.sin(np.deg2rad(_EDGE_ON_DEGREES)):
+    return normal if thickness < _FLAT_THICKNESS * 2 * size else None
+
+
+def is_edge_on(normal: np.ndarray, direction: Float[ArrayLike, "3"]) -> bool:
+    """Whether `direction` (any length but zero) lies within 15 degrees of the plane whose unit
+    normal is `normal`: a flat mesh seen along it shows (nearly) nothing."""
+    direction = _unit_host(np.asarray(direction, np.float64), "`direction`")
+    return abs(float(normal @ direction)) < np.sin(np.deg2rad(_EDGE_ON_DEGREES))
+
+
+def framing_direction(
+    mesh: Mesh, *, up: Float[ArrayLike, "3"] = (0.0, 1.0, 0.0)
+) -> np.ndarray:
+    """The default view direction of `Camera.framing` (from the mesh towards the eye), unit
+    `(3,)` float64: `default_direction(up)` (`+z` for `+y` up), unless the mesh is flat
+    (`flat_normal`) and that direction lies within 15 degrees of its plane. Then it is the
+    plane's normal, signed towards `up` (a ground plane is seen from above), or, for a plane
+    that holds `up`, towards the positive side of its largest component (a wall in the `yz`
+    plane is seen from `+x`)."""
+    default = default_direction(up)
+    normal = flat_normal(mesh)
+    if normal is None or not is_edge_on(normal, default):
         return default
     up = _unit_host(np.asarray(up, np.float64), "`up`")
     lean = float(normal @ up)
@@ -494,14 +535,6 @@ def _unit_host(v: np.ndarray, name: str) -> np.ndarray:
     if v.shape != (3,) or not np.all(np.isfinite(v)) or not np.any(v):
         raise ValueError(f"{name} must be three finite numbers, not all zero; got {v.tolist()}.")
     v = v / np.max(np.abs(v))
-    return v / np.linalg.norm(v)
-
-
-def _perpendicular(up: np.ndarray) -> np.ndarray:
-    """A unit vector perpendicular to the unit `up`: world `+z` made perpendicular to it (for
-    `up = +y` that is `+z` itself), or `+x` when `up` is along `z`."""
-    reference = np.array([0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    v = reference - (reference @ up) * up
     return v / np.linalg.norm(v)
 
 

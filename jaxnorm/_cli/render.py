@@ -60,10 +60,18 @@ def add_parser(subparsers) -> None:
         type=_vector,
         default=None,
         metavar="X,Y,Z",
-        help="framed camera: direction from the mesh's centre to the eye (default 0,0,1, or "
-        "the normal of a flat mesh that 0,0,1 sees edge-on)",
+        help="framed camera: direction from the mesh's centre to the eye (default: 0,0,1 "
+        "turned with --up, i.e. 0,0,1 for up 0,1,0 and 0,-1,0 for up 0,0,1; or the normal "
+        "of a flat mesh that it sees edge-on)",
     )
-    parser.add_argument("--up", type=_vector, default=(0.0, 1.0, 0.0), metavar="X,Y,Z")
+    parser.add_argument(
+        "--up",
+        type=_vector,
+        default=(0.0, 1.0, 0.0),
+        metavar="X,Y,Z",
+        help="the world's up direction, up in the picture (default 0,1,0; the default view "
+        "direction and the --views turntable follow it)",
+    )
     parser.add_argument("--fov-y", type=float, default=45.0, metavar="DEG")
     parser.add_argument(
         "--near", type=float, default=None, help="default: from the mesh (framed), else 0.1"
@@ -219,6 +227,8 @@ def _scene(args):
             pass
     # --albedo replaces the file's own colours.
     mesh = jaxnorm.load_mesh(source, normals=normals, colours=args.albedo is None)
+    if mesh.num_faces == 0:  # the loaders refuse such files; a guard for what else may come
+        raise CommandError(f"{source}: the mesh has no faces; there is nothing to render.")
     if framed:
         camera = _framed_camera(args, mesh)
     if light is None:
@@ -240,7 +250,7 @@ def _framed_camera(args, mesh):
     import numpy as np
 
     import jaxnorm
-    from jaxnorm._camera import bounding_sphere, framing_direction
+    from jaxnorm._camera import bounding_sphere, default_direction, framing_direction
 
     framing = jaxnorm.Camera.framing(
         mesh,
@@ -291,16 +301,33 @@ def _framed_camera(args, mesh):
             "translate it towards the origin for a clean picture",
             file=sys.stderr,
         )
+    default = default_direction(args.up)
     if args.direction is None:
         direction = framing_direction(mesh, up=args.up)
-        if not np.array_equal(direction, [0.0, 0.0, 1.0]):
-            shown = ",".join(f"{v + 0.0:.4g}" for v in direction)
+        if not np.array_equal(direction, default):
             print(
-                "jaxnorm render: note: the mesh is flat and the default direction 0,0,1 sees "
-                f"it edge-on; looking along its normal {shown} instead (--direction chooses)",
+                f"jaxnorm render: note: the mesh is flat and the default direction "
+                f"{_shown(default)} sees it edge-on; looking along its normal "
+                f"{_shown(direction)} instead (--direction chooses)",
                 file=sys.stderr,
             )
+    else:
+        direction = np.asarray(args.direction, np.float64)
+    up = np.asarray(args.up, np.float64)
+    if np.linalg.norm(np.cross(up / np.linalg.norm(up), np.asarray(camera.up))) > 1e-6:
+        seen = _shown(direction / np.linalg.norm(direction))
+        print(
+            f"jaxnorm render: note: the view direction {seen} is along --up {_shown(up)}, "
+            "which therefore cannot be up in the picture (a view from above or below); its up "
+            f"is {_shown(np.asarray(camera.up))} instead (--direction or --up choose another)",
+            file=sys.stderr,
+        )
     return camera
+
+
+def _shown(vector) -> str:
+    """A direction as the command line writes it: `0,-1,0` (4 significant digits, no -0)."""
+    return ",".join(f"{float(v) + 0.0:.4g}" for v in vector)
 
 
 def _capacities(mesh, camera, cull: str):
@@ -479,14 +506,39 @@ def _views(args, mesh, camera, light, material, method, options) -> int:
         f"{mesh.num_faces} faces, pixels covered per view {covered.tolist()}, "
         f"method {args.method}"
     )
-    if not np.all(covered) and mesh.num_faces:
-        empty = np.flatnonzero(covered == 0).tolist()
+    edge_on = _edge_on_views(mesh, cameras)
+    if edge_on:
+        print(
+            f"jaxnorm render: note: views {edge_on} (counting from 0) see the flat mesh "
+            "edge-on (their view direction within 15 degrees of its plane), so little or none "
+            "of it shows (--up sets the turntable's axis)",
+            file=sys.stderr,
+        )
+    empty = [k for k in np.flatnonzero(covered == 0).tolist() if k not in edge_on]
+    if empty and mesh.num_faces:
         print(
             f"jaxnorm render: note: views {empty} (counting from 0) cover no pixel: the mesh "
             "lies outside them (check --eye, --target, --near, --far)",
             file=sys.stderr,
         )
     return 0
+
+
+def _edge_on_views(mesh, cameras) -> list[int]:
+    """The views (batched `cameras`) that see a flat mesh edge-on; none for a mesh that is
+    not flat."""
+    import numpy as np
+
+    from jaxnorm._camera import flat_normal, is_edge_on
+
+    try:
+        normal = flat_normal(mesh)
+    except ValueError:  # nothing to see at all (a point or a line): said elsewhere
+        return []
+    if normal is None:
+        return []
+    offsets = np.asarray(cameras.eye, np.float64) - np.asarray(cameras.target, np.float64)
+    return [k for k, offset in enumerate(offsets) if is_edge_on(normal, offset)]
 
 
 def _directional_following(camera):
