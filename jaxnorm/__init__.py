@@ -14,6 +14,9 @@ from importlib.metadata import version as _version
 from ._camera import Camera as Camera
 from ._io import Mesh as Mesh
 from ._io import load_mesh as load_mesh
+from ._materials import MeshMaterials as MeshMaterials
+from ._materials import SurfaceMaterial as SurfaceMaterial
+from ._materials import load_materials as load_materials
 from ._methods.api import domain_violation as domain_violation
 from ._methods.api import interpolate as interpolate
 from ._methods.api import normalize as normalize
@@ -60,6 +63,9 @@ __all__ = [
     "Camera",
     "Mesh",
     "load_mesh",
+    "load_materials",
+    "MeshMaterials",
+    "SurfaceMaterial",
     "domain_violation",
     "interpolate",
     "normalize",

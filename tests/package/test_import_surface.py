@@ -16,7 +16,8 @@ import jaxnorm.renderer
 HEAVY = ("resource", "tqdm", "matplotlib", "jaxnorm.paper", "PIL")
 
 JAXNORM = [
-    "__version__", "Camera", "Mesh", "load_mesh", "domain_violation", "interpolate",
+    "__version__", "Camera", "Mesh", "load_mesh", "load_materials", "MeshMaterials",
+    "SurfaceMaterial", "domain_violation", "interpolate",
     "normalize", "AbstractInterpolator", "AbstractNormalizer", "Dichotomy", "Quadratic", "EQ8",
     "EQ9", "Z_DOMAIN", "AbstractFactor", "ExactFactor", "PolynomialFactor", "Linear", "Exact",
     "Newton", "Taylor", "Slerp", "Spherical", "SphericalRecurrence", "corner_normals",
