@@ -125,6 +125,19 @@ def add_parser(subparsers) -> None:
         help="surface colour (default: the file's vertex colours if it has some, else "
         "0.8,0.8,0.8; given, it replaces them)",
     )
+    parser.add_argument(
+        "--texture",
+        default=None,
+        metavar="IMAGE",
+        help="albedo texture image (PNG, JPEG, ...), replacing the file's diffuse map; the "
+        "mesh file must have texture coordinates",
+    )
+    parser.add_argument(
+        "--no-materials",
+        action="store_true",
+        help="ignore the mesh file's materials and textures (MTL, glTF); by default they are "
+        "read",
+    )
     parser.add_argument("--shading", choices=("phong", "blinn-phong"), default="phong")
     parser.add_argument(
         "--no-antialias",
@@ -182,6 +195,17 @@ def _scene(args):
         raise CommandError(f"--views must be >= 0; got {args.views}.")
     if args.views and (args.bench or args.compare):
         raise CommandError("--views cannot be combined with --bench or --compare.")
+    if args.texture is not None and args.albedo is not None:
+        raise CommandError(
+            "--texture and --albedo both set the surface colour; give one of them."
+        )
+    if args.texture is not None and args.mesh is None:
+        raise CommandError(
+            "--texture needs a mesh file with texture coordinates; the built-in meshes have "
+            "none."
+        )
+    if args.texture is not None:
+        _check_texture_path(args.texture)
     # An explicit camera (OpenGL-like defaults for what is not given); for a framed one, a
     # stand-in that checks the image size and lens before the mesh is read.
     near = 0.1 if args.near is None else args.near
@@ -229,11 +253,81 @@ def _scene(args):
     mesh = jaxnorm.load_mesh(source, normals=normals, colours=args.albedo is None)
     if mesh.num_faces == 0:  # the loaders refuse such files; a guard for what else may come
         raise CommandError(f"{source}: the mesh has no faces; there is nothing to render.")
+    mesh = _appearance(args, mesh)
     if framed:
         camera = _framed_camera(args, mesh)
     if light is None:
         light = jaxnorm.Light.following(camera, directional=args.directional)
     return mesh, camera, light, material
+
+
+def _check_texture_path(path: str) -> None:
+    """--texture names an existing file (checked before any work; its content when read)."""
+    if os.path.isdir(path):
+        raise CommandError(f"--texture {path!r} is a directory, not an image.")
+    if not os.path.exists(path):
+        raise CommandError(f"--texture {path!r} does not exist.")
+
+
+def _appearance(args, mesh):
+    """The mesh file's materials and the --texture image, as far as the renderer takes them.
+
+    The file's materials are read (`jaxnorm.load_materials`) unless --no-materials or
+    --albedo; their notes (a missing MTL or texture file, a dropped alpha channel) are
+    printed. --texture is read as the albedo map (`read_texture`: flipped so that its bottom
+    row is at v = 0, as OBJ's and glTF's texture coordinates expect).
+
+    Until `render` takes texture maps, the mesh gets each face's material diffuse colour
+    (`Kd`, glTF's base colour factor) as `Mesh.colours` where the file has no vertex colours,
+    and a note says that the texture maps (the file's or --texture) are read but not applied.
+    The hook for the textured shading: `albedo_map` (an `(H, W, 3)` float32 array) and
+    `materials` below, with `mesh.uvs`."""
+    import jaxnorm
+    from jaxnorm._materials import read_texture
+
+    materials = None
+    if args.mesh is not None and not args.no_materials and args.albedo is None:
+        try:
+            materials = jaxnorm.load_materials(args.mesh)
+        except ValueError as error:
+            raise CommandError(
+                f"{error} (--no-materials renders without the file's materials)"
+            ) from None
+        for note in materials.notes:
+            print(f"jaxnorm render: note: {note}", file=sys.stderr)
+    albedo_map = None
+    if args.texture is not None:
+        if mesh.uvs is None:
+            raise CommandError(
+                f"--texture {args.texture!r}: the mesh {args.mesh!r} has no texture "
+                "coordinates (OBJ vt, PLY s t, glTF TEXCOORD_0) to map it with."
+            )
+        try:
+            albedo_map = read_texture(args.texture, channels=3)
+        except ValueError as error:
+            raise CommandError(f"--texture: {error}") from None
+    elif materials is not None:
+        maps = [m.diffuse_map for m in materials.materials if m.diffuse_map is not None]
+        albedo_map = maps[0] if maps else None
+    if materials is not None and materials.materials and mesh.colours is None:
+        if any(m.diffuse is not None for m in materials.materials):
+            mesh = jaxnorm.Mesh(
+                mesh.vertices,
+                mesh.faces,
+                mesh.normals,
+                mesh.opposite,
+                colours=materials.face_colours(),
+                uvs=mesh.uvs,
+            )
+    textured = albedo_map is not None or (materials is not None and materials.textured)
+    if textured:
+        print(
+            "jaxnorm render: note: texture maps are read but this renderer does not apply "
+            "them yet; the surface has its materials' colours (MTL Kd, glTF base colour "
+            "factor) or the default albedo",
+            file=sys.stderr,
+        )
+    return mesh
 
 
 def _number(value) -> str:

@@ -1,0 +1,125 @@
+"""`jaxnorm render MESH` reads the file's materials with no flags (an OBJ's MTL colours
+here), prints their notes (a missing texture), refuses unusable ones in one line (with the
+way round: --no-materials), and reads --texture, checked before any work."""
+
+import os
+
+import numpy as np
+import pytest
+from cli_contract import error, run
+from PIL import Image
+
+SIZE = ["--width", "32", "--height", "32"]
+# A unit square in z = 0 seen face-on by an orthographic camera; no specular highlight, so
+# each pixel's colour is its albedo times one grey factor.
+CAMERA = ["--eye", "0.5,0.5,3", "--target", "0.5,0.5,0", "--ortho", "0.6", "--ks", "0"]
+OBJ = """mtllib square.mtl
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+vt 0 0
+vt 1 0
+vt 1 1
+vt 0 1
+usemtl red
+f 1/1 2/2 3/3
+usemtl green
+f 1/1 3/3 4/4
+"""
+MTL = "newmtl red\nKd 1 0 0\n{red}newmtl green\nKd 0 1 0\n"
+
+
+def _square(tmp_path, red_extra: str = "", obj: str = OBJ) -> str:
+    (tmp_path / "square.obj").write_text(obj)
+    (tmp_path / "square.mtl").write_text(MTL.format(red=red_extra))
+    return str(tmp_path / "square.obj")
+
+
+def _render(capsys, *argv):
+    code, out, err = run(capsys, "render", *argv)
+    assert code == 0, err
+    assert "Traceback" not in err
+    return out, err
+
+
+def _image(capsys, tmp_path, *argv):
+    npy = str(tmp_path / "image.npy")
+    _, err = _render(capsys, *argv, *SIZE, *CAMERA, "-o", str(tmp_path / "i.png"), "--npy", npy)
+    return np.load(npy), err
+
+
+def test_the_files_material_colours_are_used_with_no_flags(tmp_path, capsys):
+    image, err = _image(capsys, tmp_path, _square(tmp_path))
+    assert "note" not in err
+    lit = image.max(axis=-1) > 0.05
+    # Below the diagonal the red face (x > y in the picture's lower right), above it green.
+    rows, columns = np.nonzero(lit)
+    x, y = columns, 31 - rows
+    red = lit.copy()
+    red[rows, columns] = x > y + 2
+    green = lit.copy()
+    green[rows, columns] = y > x + 2
+    assert red.sum() > 50 and green.sum() > 50
+    np.testing.assert_array_equal(image[red][:, 1:], 0)
+    assert np.all(image[red][:, 0] > 0.05)
+    np.testing.assert_array_equal(image[green][:, [0, 2]], 0)
+    # --no-materials: the default grey albedo everywhere (channels equal to float32
+    # rounding: each is shaded on its own).
+    plain, _ = _image(capsys, tmp_path, _square(tmp_path), "--no-materials")
+    np.testing.assert_allclose(plain[lit], plain[lit][:, :1].repeat(3, axis=1), atol=1e-6)
+    assert plain[lit].min() > 0.05
+
+
+def test_a_missing_texture_is_a_note_and_the_render_goes_on(tmp_path, capsys):
+    path = _square(tmp_path, "map_Kd gone.png\n")
+    image, err = _image(capsys, tmp_path, path)
+    assert "gone.png" in err and "does not exist" in err
+    assert image.max() > 0
+
+
+def test_an_unusable_texture_is_one_line_naming_the_way_round(tmp_path, capsys):
+    (tmp_path / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\n truncated")
+    path = _square(tmp_path, "map_Kd broken.png\n")
+    output = str(tmp_path / "out.png")
+    line = error(capsys, "render", path, *SIZE, "-o", output, output=output)
+    assert "broken.png" in line and "--no-materials" in line
+    _render(capsys, path, *SIZE, "--no-materials", "-o", output)
+
+
+def test_a_textured_file_and_texture_flag_are_read(tmp_path, capsys):
+    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(tmp_path / "skin.png")
+    path = _square(tmp_path, "map_Kd skin.png\n")
+    _, err = _image(capsys, tmp_path, path)
+    # The maps are read; until the renderer applies them it says so (not a silent picture).
+    assert "texture maps are read" in err
+    _, err = _image(capsys, tmp_path, path, "--texture", str(tmp_path / "skin.png"))
+    assert "texture maps are read" in err
+
+
+@pytest.mark.parametrize(
+    ("flags", "fragment"),
+    [
+        (["--texture", "{tmp}/none.png"], "does not exist"),
+        (["--texture", "{tmp}"], "is a directory"),
+        (["--texture", "{tmp}/skin.png", "--albedo", "1,0,0"], "give one of them"),
+        (["--texture", "{tmp}/text.png"], "is not an image"),
+    ],
+)
+def test_texture_flag_errors(tmp_path, capsys, flags, fragment):
+    Image.fromarray(np.zeros((2, 2, 3), np.uint8)).save(tmp_path / "skin.png")
+    (tmp_path / "text.png").write_text("hello")
+    path = _square(tmp_path)
+    output = str(tmp_path / "out.png")
+    flags = [f.replace("{tmp}", str(tmp_path)) for f in flags]
+    line = error(capsys, "render", path, *SIZE, *flags, "-o", output, output=output)
+    assert fragment in line, line
+    # A built-in mesh, or a file without texture coordinates, cannot take a texture.
+    line = error(capsys, "render", "--builtin", "box", "--texture", str(tmp_path / "skin.png"),
+                 *SIZE, "-o", output, output=output)
+    assert "built-in meshes have none" in line
+    bare = tmp_path / "bare.obj"
+    bare.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    line = error(capsys, "render", str(bare), "--texture", str(tmp_path / "skin.png"), *SIZE,
+                 "-o", output, output=output)
+    assert "no texture coordinates" in line and os.path.basename(str(bare)) in line
