@@ -49,10 +49,14 @@ class Mesh(eqx.Module):
       written to images as they are).
 
     - `uvs`: optional texture coordinates per face corner, `(F, 3, 2)` (face, corner, `(u, v)`),
-      or `(V, 2)` per vertex (gathered per corner); OpenGL's convention: `(0, 0)` is the
-      first texel of the texture's first stored row, `v` grows along the rows (an image
-      file's bottom row, as OBJ and glTF-after-flip store them; the loaders handle the
-      flip). Finite when concrete; any range (the texture's wrap mode decides what lies
+      or `(V, 2)` per vertex (gathered per corner); OpenGL's convention: `u` runs along a
+      texture array's columns and `v` along its rows, `texels[0]` (the first row) being the
+      row at `v = 0`, so texel `(floor(v H), floor(u W))` is sampled at `(u, v)`. An image
+      file stores its top row first, and OBJ's (and PLY's) `v = 0` is the picture's
+      bottom: its array is flipped, `image[::-1]`, as OpenGL's `glTexImage2D` receives an
+      OBJ texture (`jaxnorm.load_materials` does it). glTF counts `v` from the top: its
+      `v` is stored here as `1 - v` (`load_mesh` does it), so the same flipped array
+      applies. Finite when concrete; any range (the texture's wrap mode decides what lies
       outside `[0, 1]`).
 
     `vertices`, `normals`, `colours` and `uvs` are array leaves (differentiable); `faces` and
@@ -464,7 +468,8 @@ _FORMAT_NAMES = {
     ".obj": "OBJ", ".ply": "PLY", ".off": "OFF", ".stl": "STL", ".glb": "GLB",
     ".gltf": "glTF",
 }
-_OBJ_STATEMENT = re.compile(rb"^[ \t]*(v|f)[ \t]+[-+.\d]", re.M)
+_OBJ_VERTEX = re.compile(rb"^[ \t]*v[ \t]+[-+.\d]", re.M)
+_OBJ_FACE = re.compile(rb"^[ \t]*f[ \t]+[-+\d]", re.M)
 
 
 def sniff_format(data: bytes) -> str | None:
@@ -486,10 +491,8 @@ def sniff_format(data: bytes) -> str | None:
     if head.startswith(b"solid") and b"facet" in data[:65536] and b"vertex" in data[:65536]:
         return "STL"
     sample = data[:65536]
-    if b"\x00" not in sample and _OBJ_STATEMENT.search(sample):
-        kinds = {m.group(1) for m in _OBJ_STATEMENT.finditer(data)}
-        if kinds == {b"v", b"f"}:
-            return "OBJ"
+    if b"\x00" not in sample and _OBJ_VERTEX.search(sample) and _OBJ_FACE.search(data):
+        return "OBJ"
     return None
 
 

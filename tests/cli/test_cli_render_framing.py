@@ -48,9 +48,12 @@ def test_spot_is_framed_at_its_own_and_at_far_scales_and_positions(tmp_path, cap
     moved.apply_translation((1e4, -3e3, 7e2))
     far = str(tmp_path / "spot_far.obj")
     moved.export(far)
-    for name, path in (("own", SPOT), ("far", far)):
+    # trimesh's export writes an MTL beside the copy (its default material: Kd 0.4 and a
+    # placeholder texture), which the command would read; the copy is compared without it.
+    for name, path, flags in (("own", SPOT, []), ("far", far, ["--no-materials"])):
         npy = str(tmp_path / f"{name}.npy")
-        out, _ = _render(capsys, path, *SIZE, "-o", str(tmp_path / f"{name}.png"), "--npy", npy)
+        out, _ = _render(capsys, path, *SIZE, *flags, "-o", str(tmp_path / f"{name}.png"),
+                         "--npy", npy)
         images[name] = np.load(npy)
         covered = images[name].max(axis=-1) > 0
         _check_framed(covered)
