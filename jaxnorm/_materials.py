@@ -151,8 +151,9 @@ def load_materials(path: str | os.PathLike) -> MeshMaterials:
     elif source[0] == "obj":
         materials = _obj_materials(path, source[2], stored.material_names, notes)
     elif source[0] == "gltf":
+        by_uri = _gltf_uri_images(path, notes)
         materials = tuple(
-            _gltf_material(path, m, k, notes) for k, m in enumerate(source[2])
+            _gltf_material(path, m, k, notes, by_uri) for k, m in enumerate(source[2])
         )
     else:  # ("ply", path, texture file)
         materials = (_ply_material(path, source[2], notes),)
@@ -267,9 +268,12 @@ def _from_mtl(material, folder: str, notes: list[str]) -> SurfaceMaterial:
     return SurfaceMaterial(**fields)
 
 
-def _gltf_material(path: str, material, index: int, notes: list[str]) -> SurfaceMaterial:
+def _gltf_material(
+    path: str, material, index: int, notes: list[str], by_uri: dict
+) -> SurfaceMaterial:
     """A trimesh glTF material (`PBRMaterial`, images decoded by trimesh) as a
-    `SurfaceMaterial`: `baseColorFactor`'s RGB, `baseColorTexture`, `normalTexture`."""
+    `SurfaceMaterial`: `baseColorFactor`'s RGB, `baseColorTexture`, `normalTexture`; images
+    named by `uri` come from `by_uri` (`_gltf_uri_images`)."""
     name = getattr(material, "name", None) or f"material {index}"
     fields: dict = {"name": name}
     factor = getattr(material, "baseColorFactor", None)
@@ -279,7 +283,12 @@ def _gltf_material(path: str, material, index: int, notes: list[str]) -> Surface
             factor = factor / 255
         fields["diffuse"] = factor.astype(np.float32)
     sources = []
+    files = by_uri.get(name, {})
     for attribute, field in (("baseColorTexture", "diffuse_map"), ("normalTexture", "normal_map")):
+        if field in files:
+            fields[field], file = files[field]
+            sources.append((field, file))
+            continue
         image = getattr(material, attribute, None)
         if image is None:
             continue
@@ -288,6 +297,58 @@ def _gltf_material(path: str, material, index: int, notes: list[str]) -> Surface
         sources.append((field, label))
     fields["sources"] = tuple(sources)
     return SurfaceMaterial(**fields)
+
+
+def _gltf_header(path: str) -> dict:
+    """The JSON of a `.gltf` file, or of a GLB's first chunk (`{}` where it cannot be read:
+    trimesh has read the file already, and its errors were reported)."""
+    import json
+
+    try:
+        with open(path, "rb") as file:
+            data = file.read()
+        if data[:4] == b"glTF":
+            length = int.from_bytes(data[12:16], "little")
+            return json.loads(data[20 : 20 + length])
+        return json.loads(data)
+    except (OSError, ValueError):
+        return {}
+
+
+def _gltf_uri_images(path: str, notes: list[str]) -> dict:
+    """The image files a glTF's materials name by `uri`, read here: trimesh leaves out,
+    without a word, those it cannot read (and does not undo a URI's percent escapes, as in
+    `skin%20one.png`). A missing one is a note, one that is there but not an image a one-line
+    error, as for OBJ textures; embedded images are trimesh's. Returns `{material name:
+    {field: (texels, file)}}` for the materials whose name is unique in the file."""
+    import urllib.parse
+
+    from ._obj import resolve
+
+    header = _gltf_header(path)
+    images, textures = header.get("images", []), header.get("textures", [])
+    names = [m.get("name") for m in header.get("materials", [])]
+    found: dict = {}
+    read: dict = {}
+    for material in header.get("materials", []):
+        pbr = material.get("pbrMetallicRoughness", {})
+        references = (("diffuse_map", pbr.get("baseColorTexture")),
+                      ("normal_map", material.get("normalTexture")))
+        for field, reference in references:
+            try:
+                image = images[textures[reference["index"]]["source"]]
+            except (TypeError, KeyError, IndexError):
+                continue
+            uri = image.get("uri")
+            if not uri or uri.startswith("data:"):
+                continue
+            file = resolve(os.path.dirname(path), urllib.parse.unquote(uri))
+            if file not in read:
+                read[file] = read_texture(file, notes=notes)
+            name = material.get("name")
+            if read[file] is not None and name and names.count(name) == 1:
+                found.setdefault(name, {})[field] = (read[file], file)
+    return found
 
 
 def _ply_material(path: str, texture: str, notes: list[str]) -> SurfaceMaterial:

@@ -362,3 +362,35 @@ def test_undefined_material_is_a_note(tmp_path):
     (note,) = materials.notes
     assert "'plain'" in note and "default material" in note
     np.testing.assert_array_equal(materials.face_material, [0, -1])
+
+
+def test_gltf_image_files_missing_or_broken(tmp_path):
+    # A .gltf naming its texture by file name: trimesh leaves out, without a word, an image
+    # it cannot read; here a missing one is a note and a broken one a one-line error.
+    square = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0]], [[0, 1, 2]], process=False)
+    square.visual = trimesh.visual.TextureVisuals(
+        uv=np.array([[0, 0], [1, 0], [1, 1.0]]),
+        material=trimesh.visual.material.PBRMaterial(
+            name="m", baseColorTexture=Image.fromarray(_picture())
+        ),
+    )
+    files = trimesh.Scene(square).export(file_type="gltf")
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    header = json.loads(files["model.gltf"])
+    header["images"] = [{"uri": "skin%20one.png"}]  # a URI: the space escaped
+    path = tmp_path / "model.gltf"
+    path.write_text(json.dumps(header))
+    materials = jaxnorm.load_materials(str(path))
+    (note,) = materials.notes
+    assert "skin one.png" in note and "does not exist" in note
+    assert materials.materials[0].diffuse_map is None
+    (tmp_path / "skin one.png").write_text("not a picture")
+    with pytest.raises(ValueError) as error:
+        jaxnorm.load_materials(str(path))
+    assert "skin one.png' is not an image" in _one_line(error)
+    Image.fromarray(_picture(seed=9)).save(tmp_path / "skin one.png")
+    materials = jaxnorm.load_materials(str(path))
+    assert materials.notes == ()
+    np.testing.assert_array_equal(materials.materials[0].diffuse_map,
+                                  (_picture(seed=9)[::-1] / 255).astype(np.float32))
