@@ -16,6 +16,7 @@ import trimesh
 from PIL import Image
 
 import jaxnorm
+import jaxnorm._memory as memory
 
 SPOT = os.path.join(os.path.dirname(__file__), "..", "data", "meshes", "spot.obj")
 
@@ -394,3 +395,18 @@ def test_gltf_image_files_missing_or_broken(tmp_path):
     assert materials.notes == ()
     np.testing.assert_array_equal(materials.materials[0].diffuse_map,
                                   (_picture(seed=9)[::-1] / 255).astype(np.float32))
+
+
+def test_one_texel_and_too_large_textures(tmp_path, monkeypatch):
+    Image.fromarray(np.array([[[10, 20, 30]]], np.uint8)).save(tmp_path / "one.png")
+    path = _write_square(tmp_path, PAINTED.format(name="one.png"))
+    texels = jaxnorm.load_materials(path).materials[0].diffuse_map
+    np.testing.assert_array_equal(texels, np.float32([[[10, 20, 30]]]) / np.float32(255))
+    # A texture beyond the memory the machine has is refused before it is decoded.
+    monkeypatch.setattr(memory, "available_memory", lambda: 1000)
+    Image.fromarray(_picture(16, 16)).save(tmp_path / "big.png")
+    path = _write_square(tmp_path, PAINTED.format(name="big.png"))
+    with pytest.raises(ValueError) as error:
+        jaxnorm.load_materials(path)
+    message = _one_line(error)
+    assert "big.png" in message and "16x16" in message and "smaller texture" in message
