@@ -148,8 +148,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--normals",
         default=None,
-        help="vertex normals: vertex (from the file), uniform, area, angle, face, or a crease "
-        "angle in degrees",
+        help="normals: vertex (the default: the file's own, as stored; computed only where "
+        "it has none), or recomputed: uniform, area, angle, face, or a crease angle in "
+        "degrees",
     )
     parser.add_argument("-o", "--output", default="render.png", help="PNG path")
     parser.add_argument("--npy", default=None, help="also save the raw float image (H, W, 3)")
