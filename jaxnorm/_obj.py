@@ -64,32 +64,48 @@ def _lines(text: str):
 
 
 def _index(token: str, count: int, kind: str, number: int) -> int:
-    """A 1-based (or negative, counting back) OBJ index into `count` items, as 0-based."""
+    """A 1-based (or negative, counting back from the `count` items so far) OBJ index, as
+    0-based. Positive indices may refer to items defined further on (checked at the end)."""
     try:
         value = int(token)
     except ValueError:
         raise ValueError(f"line {number}: {kind} index {token!r} is not an integer") from None
+    if value > 0:
+        return value - 1
     if value == 0:
         raise ValueError(
             f"line {number}: a face uses {kind} index 0; OBJ indices start at 1 (negative "
             "indices count back from the last one)"
         )
-    resolved = value - 1 if value > 0 else count + value
-    if not 0 <= resolved < count:
+    if count + value < 0:
         raise IndexError(
             f"line {number}: a face refers to a {kind} that does not exist (index {value}; "
             f"the file has {count} before this line)"
         )
-    return resolved
+    return count + value
+
+
+def _check_indices(table, lines, counts) -> None:
+    """Every index of `table` `(F, 3, 3)` (-1: none) within its list's length `counts`, else
+    an `IndexError` naming the first face's line `lines[f]`."""
+    for column, (kind, count) in enumerate(counts):
+        bad = table[:, :, column] >= count
+        if bad.any():
+            face = int(np.flatnonzero(bad.any(axis=1))[0])
+            value = int(table[face, :, column][bad[face]][0]) + 1
+            raise IndexError(
+                f"line {lines[face]}: a face refers to a {kind} that does not exist (index "
+                f"{value}; the file has {count})"
+            )
 
 
 def read_obj(text: str) -> ObjGeometry:
     """Parse OBJ text (see `ObjGeometry`). `l` and `p` elements (lines, points) and free-form
     geometry are skipped. Raises `ValueError` (malformed) or `IndexError` (an index beyond
-    what precedes it)."""
+    the file's items)."""
     positions, colours, texcoords, normals = [], [], [], []
     corners = []  # (v, vt or -1, vn or -1) per corner of every triangle, flat
-    face_material = []
+    face_material, face_lines = [], []
     material_names: list[str] = []
     libraries: list[str] = []
     current = -1
@@ -129,6 +145,7 @@ def read_obj(text: str) -> ObjGeometry:
             for k in range(1, len(refs) - 1):  # a fan from the first corner
                 corners.extend((refs[0], refs[k], refs[k + 1]))
                 face_material.append(current)
+                face_lines.append(number)
         elif keyword == "usemtl":
             if rest not in material_names:
                 material_names.append(rest)
@@ -137,6 +154,9 @@ def read_obj(text: str) -> ObjGeometry:
             libraries.append(rest)
     vertices = np.asarray(positions, np.float64).reshape(-1, 3)
     table = np.asarray(corners, np.int64).reshape(-1, 3, 3)  # (F, corner, [v, vt, vn])
+    _check_indices(table, face_lines, (("vertex", len(positions)),
+                                       ("texture coordinate", len(texcoords)),
+                                       ("normal", len(normals))))
     faces = table[:, :, 0]
     vertex_colours = None
     if colours and all(c is not None for c in colours):

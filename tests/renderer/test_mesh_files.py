@@ -366,3 +366,18 @@ def test_a_file_named_for_another_format_is_said_to_be_one(tmp_path, written, na
     right = tmp_path / f"model.{written}"
     right.write_bytes(path.read_bytes())
     assert jaxnorm.load_mesh(str(right)).num_faces == 12
+
+
+def test_obj_forward_references_and_index_errors(tmp_path):
+    # Faces may name vertices written after them (as several exporters do); an index past
+    # the file's end is refused with its line.
+    path = tmp_path / "forward.obj"
+    path.write_text("f 1 2 3\nv 0 0 0\nv 1 0 0\nv 0 1 0\n")
+    mesh = jaxnorm.load_mesh(str(path))
+    np.testing.assert_array_equal(np.asarray(mesh.faces), [[0, 1, 2]])
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1 2 3\nf 1/1 2/1 3/2\n")
+    with pytest.raises(ValueError) as error:
+        jaxnorm.load_mesh(str(path))
+    message = str(error.value)
+    assert "line 6" in message and "texture coordinate that does not exist" in message
+    assert "index 2; the file has 1" in message
