@@ -102,7 +102,42 @@ def _check_indices(table, lines, counts) -> None:
 def read_obj(text: str) -> ObjGeometry:
     """Parse OBJ text (see `ObjGeometry`). `l` and `p` elements (lines, points) and free-form
     geometry are skipped. Raises `ValueError` (malformed) or `IndexError` (an index beyond
-    the file's items)."""
+    the file's items).
+
+    Files of the common shape (one statement per line, every face corner written alike, no
+    negative indices) are parsed with numpy (`_parse_regular`); any other file, and any
+    file that is not well formed, line by line (`_parse_lines`, whose errors name the line).
+    Both give the same result."""
+    raw = _parse_regular(text)
+    if raw is None:
+        raw = _parse_lines(text)
+    positions, colours, texcoords, normals, table, face_material, names, libraries = raw
+    faces = table[:, :, 0]
+    vertex_colours = None
+    if colours is not None:
+        vertex_colours = np.asarray(colours, np.float64)
+        if vertex_colours.max(initial=0) > 1:  # some writers use 0-255
+            vertex_colours = vertex_colours / 255
+    corner_normals, normal_given = _gather(table[:, :, 2], normals, 3)
+    corner_uvs, uv_given = _gather(table[:, :, 1], texcoords, 2)
+    return ObjGeometry(
+        vertices=np.asarray(positions, np.float64).reshape(-1, 3),
+        faces=faces,
+        vertex_colours=vertex_colours,
+        normals=corner_normals,
+        normal_given=normal_given,
+        uvs=corner_uvs,
+        uv_given=uv_given,
+        face_material=np.asarray(face_material, np.int64),
+        material_names=tuple(names),
+        libraries=tuple(libraries),
+    )
+
+
+def _parse_lines(text: str):
+    """`read_obj`'s parse, statement by statement: `(positions, colours or None, texcoords,
+    normals, table (F, 3, 3) of [v, vt, vn] per corner (-1: none), face_material,
+    material_names, libraries)`."""
     positions, colours, texcoords, normals = [], [], [], []
     corners = []  # (v, vt or -1, vn or -1) per corner of every triangle, flat
     face_material, face_lines = [], []
@@ -152,31 +187,116 @@ def read_obj(text: str) -> ObjGeometry:
             current = material_names.index(rest)
         elif keyword == "mtllib":
             libraries.append(rest)
-    vertices = np.asarray(positions, np.float64).reshape(-1, 3)
     table = np.asarray(corners, np.int64).reshape(-1, 3, 3)  # (F, corner, [v, vt, vn])
     _check_indices(table, face_lines, (("vertex", len(positions)),
                                        ("texture coordinate", len(texcoords)),
                                        ("normal", len(normals))))
-    faces = table[:, :, 0]
-    vertex_colours = None
-    if colours and all(c is not None for c in colours):
-        vertex_colours = np.asarray(colours, np.float64)
-        if vertex_colours.max(initial=0) > 1:  # some writers use 0-255
-            vertex_colours = vertex_colours / 255
-    corner_normals, normal_given = _gather(table[:, :, 2], normals, 3)
-    corner_uvs, uv_given = _gather(table[:, :, 1], texcoords, 2)
-    return ObjGeometry(
-        vertices=vertices,
-        faces=faces,
-        vertex_colours=vertex_colours,
-        normals=corner_normals,
-        normal_given=normal_given,
-        uvs=corner_uvs,
-        uv_given=uv_given,
-        face_material=np.asarray(face_material, np.int64),
-        material_names=tuple(material_names),
-        libraries=tuple(libraries),
-    )
+    every = colours and all(c is not None for c in colours)
+    return (positions, colours if every else None, texcoords, normals, table,
+            face_material, material_names, libraries)
+
+
+def _parse_regular(text: str):
+    """`_parse_lines`'s result by numpy for a file of the common shape, or `None` for any
+    other (then `_parse_lines` reads it and names what is wrong)."""
+    if "\\" in text or "\t" in text:  # line continuations, tab separators
+        return None
+    v, vt, vn, f, f_material = [], [], [], [], []
+    names: list[str] = []
+    libraries: list[str] = []
+    current = -1
+    for line in text.splitlines():
+        keyword, _, rest = line.strip().partition(" ")
+        if keyword == "v":
+            v.append(rest)
+        elif keyword == "f":
+            f.append(rest)
+            f_material.append(current)
+        elif keyword == "vt":
+            vt.append(rest)
+        elif keyword == "vn":
+            vn.append(rest)
+        elif keyword == "usemtl" or keyword == "mtllib":
+            rest = rest.split("#", 1)[0].strip()
+            if keyword == "mtllib":
+                libraries.append(rest)
+                continue
+            if rest not in names:
+                names.append(rest)
+            current = names.index(rest)
+    # Any other statement is skipped, as `_parse_lines` skips it.
+    if any("#" in rest for rest in (*v, *vt, *vn, *f)):
+        return None
+    try:
+        positions = _rows(v, (3, 4, 6, 7))
+        texcoords = _rows(vt, (2, 3))
+        normals = _rows(vn, (3,))
+    except ValueError:
+        return None
+    if positions is None or texcoords is None or normals is None:
+        return None
+    colours = positions[:, 3:6] if positions.shape[1] >= 6 else None
+    positions, texcoords = positions[:, :3], texcoords[:, :2]
+    table = _regular_faces(f, f_material)
+    if table is None:
+        return None
+    table, face_material = table
+    counts = (len(positions), len(texcoords), len(normals))
+    if any((table[:, :, k] >= counts[k]).any() for k in range(3)):
+        return None
+    return (positions, colours, texcoords, normals, table, face_material, names, libraries)
+
+
+def _rows(lines: list[str], widths: tuple[int, ...]) -> np.ndarray | None:
+    """`(N, width)` float64 of `N` lines of numbers that all hold `width` of them (one of
+    `widths`), or `None`."""
+    if not lines:
+        return np.zeros((0, widths[0]))
+    sizes = {len(line.split()) for line in lines}
+    if len(sizes) != 1 or (width := sizes.pop()) not in widths:
+        return None
+    return np.array(" ".join(lines).split(), np.float64).reshape(-1, width)
+
+
+def _regular_faces(lines: list[str], materials: list[int]):
+    """`(table (F, 3, 3), face_material (F,))` of face lines whose corners are all written
+    alike (`a`, `a/b`, `a//c` or `a/b/c`, positive indices), polygons fanned from their first
+    corner; `None` for any other."""
+    if not lines:
+        return np.zeros((0, 3, 3), np.int64), np.zeros(0, np.int64)
+    sizes = np.array([len(line.split()) for line in lines])
+    if sizes.min() < 3:
+        return None
+    joined = " ".join(" ".join(line.split()) for line in lines)
+    first = joined.split(" ", 1)[0]
+    slashes, double = first.count("/"), "//" in first
+    tokens = int(sizes.sum())
+    if slashes > 2 or joined.count("/") != slashes * tokens:
+        return None
+    if joined.count("//") != (tokens if double else 0) or "/ " in joined or joined[-1] == "/":
+        return None
+    if " /" in joined or joined[0] == "/":
+        return None
+    values = np.array(joined.replace("//", " ").replace("/", " ").split(), np.int64)
+    width = slashes + 1 - int(double)
+    if values.size != width * tokens or (values.size and values.min() < 1):
+        return None
+    values = values.reshape(tokens, width) - 1
+    corners = np.full((tokens, 3), -1, np.int64)
+    corners[:, 0] = values[:, 0]
+    if width == 3:
+        corners[:, 1:] = values[:, 1:]
+    elif width == 2:
+        corners[:, 2 if double else 1] = values[:, 1]
+    # The fan of each polygon: (0, k, k + 1) for k = 1 .. n - 2.
+    starts = np.r_[0, np.cumsum(sizes)[:-1]]
+    triangles = sizes - 2
+    owner = np.repeat(np.arange(len(lines)), triangles)
+    k = np.arange(int(triangles.sum())) - np.repeat(np.r_[0, np.cumsum(triangles)[:-1]],
+                                                    triangles) + 1
+    base = starts[owner]
+    index = np.stack([base, base + k, base + k + 1], axis=1)
+    return corners[index], np.asarray(materials, np.int64)[owner]
 
 
 def _numbers(rest: str, number: int, keyword: str) -> list[float]:

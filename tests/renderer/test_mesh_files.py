@@ -381,3 +381,47 @@ def test_obj_forward_references_and_index_errors(tmp_path):
     message = str(error.value)
     assert "line 6" in message and "texture coordinate that does not exist" in message
     assert "index 2; the file has 1" in message
+
+
+def _same_parse(a, b):
+    for x, y in zip(a, b, strict=True):
+        if x is None or y is None:
+            assert x is None and y is None
+        elif isinstance(x, list | tuple) and x and isinstance(x[0], str):
+            assert list(x) == list(y)
+        else:
+            np.testing.assert_array_equal(np.asarray(x, np.float64).reshape(-1),
+                                          np.asarray(y, np.float64).reshape(-1))
+
+
+def test_the_numpy_obj_parse_agrees_with_the_line_by_line_one(tmp_path):
+    from jaxnorm._obj import _parse_lines, _parse_regular
+
+    corners, *_ = _corner_obj(np.random.default_rng(1))
+    with open(SPOT) as file:
+        spot = file.read()
+    regular = {
+        "spot": spot,
+        "corners": corners,
+        "quads and materials": "mtllib a.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 2 0 0\n"
+        "usemtl x\nf 1 2 3 4\ng part\ns off\nusemtl y\nf 2 5 3\nusemtl x\nf 1 3 4\n",
+        "colours and vt w": "v 0 0 0 1 0 0\nv 1 0 0 0 1 0\nv 0 1 0 0 0 1\nvt 0 0 0\nvt 1 0 0\n"
+        "vt 0 1 0\nf 1/1 2/2 3/3\n",
+        "v//vn": "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nf 1//1 2//1 3//1\n",
+    }
+    for name, text in regular.items():
+        fast = _parse_regular(text)
+        assert fast is not None, name
+        _same_parse(fast, _parse_lines(text))
+    # Anything else is left to the line-by-line parse (which names the line of an error).
+    irregular = [
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf -3 -2 -1\n",  # negative indices
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf\t1 2 3\n",  # tabs
+        "v 0 0 0\nv 1 0 0\nv 0 1 0 # a comment\nf 1 2 3\n",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3\n",  # corners written differently
+        "v 0 0 0\nv 1 0 0\nv 0 1 0 0.5 0.5 0.5\nf 1 2 3\n",  # some vertices with colours
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",  # an index past the end
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 0\n",
+    ]
+    for text in irregular:
+        assert _parse_regular(text) is None, text
