@@ -123,3 +123,31 @@ def test_texture_flag_errors(tmp_path, capsys, flags, fragment):
     line = error(capsys, "render", str(bare), "--texture", str(tmp_path / "skin.png"), *SIZE,
                  "-o", output, output=output)
     assert "no texture coordinates" in line and os.path.basename(str(bare)) in line
+
+
+def test_a_glb_with_per_primitive_materials(tmp_path, capsys):
+    import trimesh
+
+    scene = trimesh.Scene()
+    triangles = {"red": ([[0, 0, 0], [1, 0, 0], [1, 1, 0]], [1.0, 0, 0, 1]),
+                 "green": ([[0, 0, 0], [1, 1, 0], [0, 1, 0]], [0, 1.0, 0, 1])}
+    for name, (corners, factor) in triangles.items():
+        mesh = trimesh.Trimesh(corners, [[0, 1, 2]], process=False)
+        mesh.visual = trimesh.visual.TextureVisuals(
+            uv=np.zeros((3, 2)),
+            material=trimesh.visual.material.PBRMaterial(name=name, baseColorFactor=factor),
+        )
+        scene.add_geometry(mesh, node_name=name)
+    path = str(tmp_path / "square.glb")
+    scene.export(path)
+    image, err = _image(capsys, tmp_path, path)
+    assert "note" not in err
+    lit = image.max(axis=-1) > 0.05
+    rows, columns = np.nonzero(lit)
+    x, y = columns, 31 - rows
+    red, green = lit.copy(), lit.copy()
+    red[rows, columns] = x > y + 2
+    green[rows, columns] = y > x + 2
+    assert red.sum() > 50 and green.sum() > 50
+    np.testing.assert_array_equal(image[red][:, 1:], 0)
+    np.testing.assert_array_equal(image[green][:, [0, 2]], 0)
