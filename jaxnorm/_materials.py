@@ -116,7 +116,9 @@ def load_materials(path: str | os.PathLike) -> MeshMaterials:
 
     A `MeshMaterials`. OBJ: the `mtllib` files (relative to the OBJ's folder) are read for
     the materials that `usemtl` names, with `Kd`, `Ks`, `Ns`, `map_Kd`, `map_Ks`, `map_Ns`,
-    `map_Bump` / `bump`, `norm` (map options such as `-bm` are read or skipped); glTF: each
+    `map_Bump` / `bump`, `norm` (`-bm` is read; options that would change the picture,
+    `-o`, `-s`, `-t`, `-mm`, `-cc`, `-imfchan`, `-clamp on`, `-texres`, are not applied and
+    said in `notes`); glTF: each
     primitive's material, its `baseColorFactor` and `baseColorTexture`, `normalTexture`.
     Texture coordinates are in `load_mesh(path).uvs`; images are flipped so that
     `texels[0]` is the row at `v = 0` (see `SurfaceMaterial`).
@@ -247,6 +249,10 @@ def _from_mtl(material, folder: str, notes: list[str]) -> SurfaceMaterial:
         if value is not None:
             fields[key] = np.asarray(value, np.float32)
     fields["shininess"] = material.shininess
+    if material.ignored:
+        shown = ", ".join(f"{keyword} {option}" for keyword, option in material.ignored)
+        notes.append(f"material {material.name!r}: map options not applied: {shown} (the "
+                     "maps are used as stored, wrapped)")
     sources = []
     for kind, name in material.maps:
         file = resolve(folder, name)

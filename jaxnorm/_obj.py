@@ -348,15 +348,26 @@ class MtlMaterial:
     shininess: float | None = None
     maps: tuple[tuple[str, str], ...] = ()  # (kind, file name)
     bump_multiplier: float | None = None
+    ignored: tuple[tuple[str, str], ...] = ()  # (kind, option) of options not applied
 
 
-def _map_file(rest: str, number: int) -> tuple[str, float | None]:
-    """The file name of a map statement and its `-bm` value, options skipped."""
+# Map options that change which texel a point gets or its value; not applied (noted).
+_CHANGING_OPTIONS = ("-o", "-s", "-t", "-mm", "-cc", "-imfchan", "-clamp", "-texres")
+
+
+def _map_file(rest: str, number: int) -> tuple[str, float | None, list[str]]:
+    """The file name of a map statement, its `-bm` value, and the options it gives that change
+    the picture (`_CHANGING_OPTIONS`), the options skipped."""
     tokens = rest.split()
     bm = None
+    seen = []
     k = 0
     while k < len(tokens) and tokens[k].startswith("-") and len(tokens[k]) > 1:
         option = tokens[k].lower()
+        if option in _CHANGING_OPTIONS and not (
+            option == "-clamp" and k + 1 < len(tokens) and tokens[k + 1].lower() == "off"
+        ):
+            seen.append(option)
         if option in _MAP_VECTOR_OPTIONS:
             k += 1
             while k < len(tokens) and _is_number(tokens[k]) and k < len(tokens) - 1:
@@ -371,7 +382,7 @@ def _map_file(rest: str, number: int) -> tuple[str, float | None]:
     name = " ".join(tokens[k:])
     if not name:
         raise ValueError(f"line {number}: the map statement names no file")
-    return name, bm
+    return name, bm, seen
 
 
 def _is_number(token: str) -> bool:
@@ -414,12 +425,16 @@ def read_mtl(text: str) -> dict[str, MtlMaterial]:
                 raise ValueError(f"line {number}: `Ns` needs one number")
             current["shininess"] = values[0]
         else:
-            name, bm = _map_file(rest, number)
+            name, bm, seen = _map_file(rest, number)
             current["maps"].append((_MAPS[keyword], name))
+            current.setdefault("ignored", []).extend((keyword, o) for o in seen)
             if bm is not None:
                 current["bump_multiplier"] = bm
     return {
-        name: MtlMaterial(**{**fields, "maps": tuple(fields["maps"])})
+        name: MtlMaterial(
+            **{**fields, "maps": tuple(fields["maps"]),
+               "ignored": tuple(fields.get("ignored", ()))}
+        )
         for name, fields in materials.items()
     }
 

@@ -85,7 +85,9 @@ map_Bump -bm 0.5 maps\\height.png
 """
     path = _write_square(tmp_path, mtl)
     materials = jaxnorm.load_materials(path)
-    assert materials.notes == ()
+    # -clamp on changes the picture outside [0, 1] and is not applied: said; -bm is read.
+    (note,) = materials.notes
+    assert "'painted'" in note and "map_ks -clamp" in note
     np.testing.assert_array_equal(materials.face_material, [0, 1])
     painted, plain = materials.materials
     assert (painted.name, plain.name) == ("painted", "plain")
