@@ -425,3 +425,30 @@ def test_the_numpy_obj_parse_agrees_with_the_line_by_line_one(tmp_path):
     ]
     for text in irregular:
         assert _parse_regular(text) is None, text
+
+
+def test_a_mirroring_gltf_node_keeps_the_surface_facing_out(tmp_path):
+    # A mirror (x -> -x) reverses the winding (the glTF specification: the faces are flipped
+    # where the determinant is negative); the normals follow by the inverse transpose. The
+    # mirrored sphere's faces and normals still point outwards, away from its centre.
+    ball = trimesh.creation.icosphere(subdivisions=1)
+    mesh = trimesh.Trimesh(ball.vertices, ball.faces, vertex_normals=ball.vertex_normals,
+                           process=False)
+    mirror = np.diag([-2.0, 1.0, 1.0, 1.0])
+    mirror[:3, 3] = (5, 0, 0)
+    scene = trimesh.Scene()
+    scene.add_geometry(mesh, node_name="ball", transform=mirror)
+    path = tmp_path / "mirrored.glb"
+    scene.export(str(path))
+    loaded = jaxnorm.load_mesh(str(path))
+    vertices = np.asarray(loaded.vertices, np.float64)
+    faces = np.asarray(loaded.faces)
+    corners = vertices[faces]
+    outward = corners.mean(axis=1) - [5, 0, 0]
+    winding = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])
+    assert np.all(np.sum(winding * outward, axis=-1) > 0)
+    normals = np.asarray(loaded.normals, np.float64)
+    truth = ball.vertex_normals * [-0.5, 1, 1]
+    truth /= np.linalg.norm(truth, axis=-1, keepdims=True)
+    np.testing.assert_allclose(normals, truth[ball.faces[:, [0, 2, 1]]], atol=1e-6)
+    assert np.all(np.sum(normals * (corners - [5, 0, 0]), axis=-1) > 0)
