@@ -428,7 +428,9 @@ def image_array(
     keep_grey: bool = False,
 ) -> np.ndarray:
     """A decoded Pillow image as `read_texture` returns it (see there); `label` names it in
-    errors and notes."""
+    errors and notes. Computed in float32 (`x / 255` and `x / 65535` are then the correctly
+    rounded quotients, as float64 rounded to float32 gives them for every 8- and 16-bit
+    value), so a 4096 x 4096 texture needs no float64 copy."""
     mode = image.mode
     if mode in ("P", "PA"):
         image = image.convert("RGBA" if mode == "PA" or "transparency" in image.info else "RGB")
@@ -440,7 +442,7 @@ def image_array(
         image = image.convert("RGBA" if mode == "RGBa" else "LA")
     mode = image.mode
     if mode.startswith("I;16"):
-        values = np.asarray(image, np.float64) / 65535
+        values = np.asarray(image, np.float32) / np.float32(65535)
     elif mode == "I":
         raw = np.asarray(image, np.int64)
         if raw.min(initial=0) < 0 or raw.max(initial=0) > 65535:
@@ -448,16 +450,16 @@ def image_array(
                 f"Texture {label!r} holds 32-bit integers beyond 16-bit range; save it as an "
                 "8- or 16-bit image."
             )
-        values = raw / 65535
+        values = raw.astype(np.float32) / np.float32(65535)
     elif mode == "F":
-        values = np.asarray(image, np.float64)
+        values = np.asarray(image, np.float32)
         if not np.all(np.isfinite(values)) or values.min() < 0 or values.max() > 1:
             raise ValueError(
                 f"Texture {label!r} holds floating-point values outside [0, 1] (or NaN); a "
                 "texture's values are reflectances in [0, 1]."
             )
     elif mode in ("L", "LA", "RGB", "RGBA"):
-        values = np.asarray(image, np.float64) / 255
+        values = np.asarray(image, np.float32) / np.float32(255)
     else:
         raise ValueError(
             f"Texture {label!r} has the pixel mode {mode!r}, which is not read (use an 8- or "
@@ -471,7 +473,7 @@ def image_array(
                          "has no transparency)")
         values = values[..., :-1]
     if channels == 1 and values.shape[-1] == 3:
-        values = values @ np.array([0.299, 0.587, 0.114])[:, None]
+        values = values @ np.array([0.299, 0.587, 0.114], np.float32)[:, None]
     elif channels == 3 and values.shape[-1] == 1 and not keep_grey:
         values = np.repeat(values, 3, axis=-1)
     return np.ascontiguousarray(values[::-1], dtype=np.float32)

@@ -441,8 +441,19 @@ def read_mtl(text: str) -> dict[str, MtlMaterial]:
 
 def resolve(folder: str, name: str) -> str:
     """A file named in an OBJ or MTL, relative to `folder` unless absolute; Windows
-    separators (`textures\\wood.png`, common in files from Windows tools) read as `/`."""
+    separators (`textures\\wood.png`, common in files from Windows tools) read as `/`, and
+    where no file has the name exactly, one whose name differs only in letter case (a file
+    made on a case-insensitive file system: `Wood.PNG` for `wood.png`) is taken."""
     name = name.strip().strip('"')
     if os.sep == "/" and "\\" in name and not os.path.exists(os.path.join(folder, name)):
         name = name.replace("\\", "/")
-    return os.path.normpath(os.path.join(folder, name))
+    path = os.path.normpath(os.path.join(folder, name))
+    if not os.path.exists(path):
+        parent, base = os.path.split(path)
+        try:
+            matches = [e for e in os.listdir(parent or ".") if e.lower() == base.lower()]
+        except OSError:
+            matches = []
+        if len(matches) == 1:
+            path = os.path.join(parent, matches[0])
+    return path

@@ -412,3 +412,17 @@ def test_one_texel_and_too_large_textures(tmp_path, monkeypatch):
         jaxnorm.load_materials(path)
     message = _one_line(error)
     assert "big.png" in message and "16x16" in message and "smaller texture" in message
+
+
+def test_texture_names_from_windows_tools(tmp_path):
+    # Backslash folders and a name that differs from the file's only in letter case.
+    (tmp_path / "Maps").mkdir()
+    picture = _picture()
+    Image.fromarray(picture).save(tmp_path / "Maps" / "Skin.PNG")
+    path = _write_square(tmp_path, PAINTED.format(name="Maps\\skin.png"))
+    materials = jaxnorm.load_materials(path)
+    assert materials.notes == ()
+    np.testing.assert_array_equal(materials.materials[0].diffuse_map,
+                                  (picture[::-1] / 255).astype(np.float32))
+    assert dict(materials.materials[0].sources)["diffuse_map"] == str(
+        tmp_path / "Maps" / "Skin.PNG")
