@@ -231,9 +231,12 @@ def _obj_materials(path: str, libraries, names, notes: list[str]):
     for name in names:
         material = defined.get(name)
         if material is None:
-            where = "no mtllib" if not libraries else "no MTL file read"
-            notes.append(f"material {name!r} of {path!r} is defined in {where}; its faces use "
-                         "the default material")
+            where = (
+                "the file names no MTL file (mtllib)" if not libraries
+                else f"none of its MTL files ({', '.join(libraries)}) defines it"
+            )
+            notes.append(f"material {name!r} of {path!r}: {where}; its faces use the default "
+                         "material")
             result.append(None)
             continue
         result.append(_from_mtl(material, os.path.dirname(origin[name]), notes))
