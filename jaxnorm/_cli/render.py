@@ -254,7 +254,12 @@ def _scene(args):
     mesh = jaxnorm.load_mesh(source, normals=normals, colours=args.albedo is None)
     if mesh.num_faces == 0:  # the loaders refuse such files; a guard for what else may come
         raise CommandError(f"{source}: the mesh has no faces; there is nothing to render.")
-    mesh = _appearance(args, mesh)
+    mesh, maps = _appearance(args, mesh)
+    if maps:
+        albedo = None if args.albedo is None else args.albedo  # white under an albedo map
+        material = jaxnorm.Material(
+            args.ka, args.kd, args.ks, args.shininess, albedo, **maps
+        )
     if framed:
         camera = _framed_camera(args, mesh)
     if light is None:
@@ -271,18 +276,20 @@ def _check_texture_path(path: str) -> None:
 
 
 def _appearance(args, mesh):
-    """The mesh file's materials and the --texture image, as far as the renderer takes them.
+    """The mesh file's materials and the --texture image, as `(mesh, maps)`: `maps` the
+    keyword arguments of `jaxnorm.Material`'s texture maps (`albedo_map`, `specular_map`,
+    `shininess_map`, `normal_map`, each a trilinear, wrapping `jaxnorm.Texture`).
 
     The file's materials are read (`jaxnorm.load_materials`) unless --no-materials or
     --albedo; their notes (a missing MTL or texture file, a dropped alpha channel) are
-    printed. --texture is read as the albedo map (`read_texture`: flipped so that its bottom
-    row is at v = 0, as OBJ's and glTF's texture coordinates expect).
+    printed. Each face gets its material's diffuse colour (`Kd`, glTF's base colour factor)
+    as `Mesh.colours` where the file has no vertex colours: the albedo map multiplies it, as
+    MTL's `map_Kd` multiplies `Kd`. The renderer takes one set of maps per picture: a map is
+    applied when every face shares it (one textured material, as most files have), else a
+    note says it is not. --texture (read by `read_texture`, flipped so that its bottom row
+    is at v = 0, as OBJ's and glTF's texture coordinates expect) replaces the albedo map."""
+    import numpy as np
 
-    Until `render` takes texture maps, the mesh gets each face's material diffuse colour
-    (`Kd`, glTF's base colour factor) as `Mesh.colours` where the file has no vertex colours,
-    and a note says that the texture maps (the file's or --texture) are read but not applied.
-    The hook for the textured shading: `albedo_map` (an `(H, W, 3)` float32 array) and
-    `materials` below, with `mesh.uvs`."""
     import jaxnorm
     from jaxnorm._materials import read_texture
 
@@ -296,7 +303,7 @@ def _appearance(args, mesh):
             ) from None
         for note in materials.notes:
             print(f"jaxnorm render: note: {note}", file=sys.stderr)
-    albedo_map = None
+    texels = {}
     if args.texture is not None:
         if mesh.uvs is None:
             raise CommandError(
@@ -304,14 +311,31 @@ def _appearance(args, mesh):
                 "coordinates (OBJ vt, PLY s t, glTF TEXCOORD_0) to map it with."
             )
         try:
-            albedo_map = read_texture(args.texture, channels=3)
+            texels["albedo_map"] = read_texture(args.texture, channels=3)
         except ValueError as error:
             raise CommandError(f"--texture: {error}") from None
-    elif materials is not None:
-        maps = [m.diffuse_map for m in materials.materials if m.diffuse_map is not None]
-        albedo_map = maps[0] if maps else None
-    if materials is not None and materials.materials and mesh.colours is None:
-        if any(m.diffuse is not None for m in materials.materials):
+    if materials is not None and materials.materials:
+        used = sorted(set(materials.face_material.tolist()) - {-1})
+        unassigned = bool(np.any(materials.face_material < 0))
+        for field, name in _MAP_FIELDS.items():
+            arrays = [getattr(materials.materials[k], name) for k in used]
+            present = [a for a in arrays if a is not None]
+            if not present or field in texels:
+                continue
+            if mesh.uvs is None:  # load_materials' note says so
+                continue
+            shared = all(a is not None and a.shape == present[0].shape
+                         and np.array_equal(a, present[0]) for a in arrays)
+            if shared and not unassigned:
+                texels[field] = present[0]
+            else:
+                print(
+                    f"jaxnorm render: note: the file's {name}s differ between its materials "
+                    "(or some faces have none); the renderer takes one per picture, so they "
+                    "are not applied",
+                    file=sys.stderr,
+                )
+        if mesh.colours is None and any(m.diffuse is not None for m in materials.materials):
             mesh = jaxnorm.Mesh(
                 mesh.vertices,
                 mesh.faces,
@@ -320,15 +344,20 @@ def _appearance(args, mesh):
                 colours=materials.face_colours(),
                 uvs=mesh.uvs,
             )
-    textured = albedo_map is not None or (materials is not None and materials.textured)
-    if textured:
-        print(
-            "jaxnorm render: note: texture maps are read but this renderer does not apply "
-            "them yet; the surface has its materials' colours (MTL Kd, glTF base colour "
-            "factor) or the default albedo",
-            file=sys.stderr,
-        )
-    return mesh
+    maps = {}
+    for field, values in texels.items():
+        texture = jaxnorm.Texture(values, jaxnorm.Trilinear(), jaxnorm.Wrap())
+        maps[field] = jaxnorm.NormalMap(texture) if field == "normal_map" else texture
+    return mesh, maps
+
+
+# `jaxnorm.Material`'s map arguments and the `SurfaceMaterial` fields they come from.
+_MAP_FIELDS = {
+    "albedo_map": "diffuse_map",
+    "specular_map": "specular_map",
+    "shininess_map": "shininess_map",
+    "normal_map": "normal_map",
+}
 
 
 def _number(value) -> str:

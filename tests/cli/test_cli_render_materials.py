@@ -87,14 +87,28 @@ def test_an_unusable_texture_is_one_line_naming_the_way_round(tmp_path, capsys):
     _render(capsys, path, *SIZE, "--no-materials", "-o", output)
 
 
-def test_a_textured_file_and_texture_flag_are_read(tmp_path, capsys):
-    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(tmp_path / "skin.png")
-    path = _square(tmp_path, "map_Kd skin.png\n")
-    _, err = _image(capsys, tmp_path, path)
-    # The maps are read; until the renderer applies them it says so (not a silent picture).
-    assert "texture maps are read" in err
-    _, err = _image(capsys, tmp_path, path, "--texture", str(tmp_path / "skin.png"))
-    assert "texture maps are read" in err
+def test_a_textured_file_and_the_texture_flag_colour_the_surface(tmp_path, capsys):
+    # A one-colour texture under Kd 1 1 1, no highlight: every lit pixel is the texture's
+    # colour times one grey shading factor (MTL: map_Kd multiplies Kd), so its channels
+    # stand as the texture's do; --texture replaces the file's map.
+    Image.fromarray(np.full((4, 4, 3), (200, 100, 50), np.uint8)).save(tmp_path / "skin.png")
+    Image.fromarray(np.full((4, 4, 3), (40, 80, 160), np.uint8)).save(tmp_path / "sky.png")
+    obj = OBJ.replace("usemtl green\n", "")
+    (tmp_path / "square.obj").write_text(obj)
+    (tmp_path / "square.mtl").write_text("newmtl red\nKd 1 1 1\nmap_Kd skin.png\n")
+    path = str(tmp_path / "square.obj")
+    for flags, colour in (([], (200, 100, 50)), (["--texture", str(tmp_path / "sky.png")],
+                                                 (40, 80, 160))):
+        image, err = _image(capsys, tmp_path, path, *flags)
+        assert "note" not in err, err
+        lit = image.max(axis=-1) > 0.05
+        assert lit.mean() > 0.3
+        # The antialiased outline blends with the background: inside pixels only.
+        inner = lit & np.roll(lit, 1, 0) & np.roll(lit, -1, 0) & np.roll(lit, 1, 1) & np.roll(
+            lit, -1, 1)
+        ratio = image[inner] / image[inner][:, :1]
+        expected = np.array(colour, np.float64) / colour[0]
+        np.testing.assert_allclose(ratio, np.broadcast_to(expected, ratio.shape), rtol=1e-5)
 
 
 @pytest.mark.parametrize(
