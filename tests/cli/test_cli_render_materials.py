@@ -165,3 +165,27 @@ def test_a_glb_with_per_primitive_materials(tmp_path, capsys):
     assert red.sum() > 50 and green.sum() > 50
     np.testing.assert_array_equal(image[red][:, 1:], 0)
     np.testing.assert_array_equal(image[green][:, [0, 2]], 0)
+
+
+def test_a_textured_glb_colours_the_surface(tmp_path, capsys):
+    import trimesh
+
+    square = trimesh.Trimesh([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]],
+                             [[0, 1, 2], [0, 2, 3]], process=False)
+    square.visual = trimesh.visual.TextureVisuals(
+        uv=np.array([[0, 0], [1, 0], [1, 1], [0, 1.0]]),
+        material=trimesh.visual.material.PBRMaterial(
+            name="skin", baseColorFactor=[1.0, 1.0, 1.0, 1.0],
+            baseColorTexture=Image.fromarray(np.full((4, 4, 3), (60, 180, 120), np.uint8)),
+        ),
+    )
+    path = str(tmp_path / "square.glb")
+    trimesh.Scene(square).export(path)
+    image, err = _image(capsys, tmp_path, path)
+    assert "note" not in err, err
+    lit = image.max(axis=-1) > 0.05
+    inner = lit & np.roll(lit, 1, 0) & np.roll(lit, -1, 0) & np.roll(lit, 1, 1) & np.roll(
+        lit, -1, 1)
+    assert inner.mean() > 0.3
+    ratio = image[inner] / image[inner][:, :1]
+    np.testing.assert_allclose(ratio, np.broadcast_to([1, 3, 2], ratio.shape), rtol=1e-5)
