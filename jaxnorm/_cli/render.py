@@ -60,10 +60,18 @@ def add_parser(subparsers) -> None:
         type=_vector,
         default=None,
         metavar="X,Y,Z",
-        help="framed camera: direction from the mesh's centre to the eye (default 0,0,1, or "
-        "the normal of a flat mesh that 0,0,1 sees edge-on)",
+        help="framed camera: direction from the mesh's centre to the eye (default: 0,0,1 "
+        "turned with --up, i.e. 0,0,1 for up 0,1,0 and 0,-1,0 for up 0,0,1; or the normal "
+        "of a flat mesh that it sees edge-on)",
     )
-    parser.add_argument("--up", type=_vector, default=(0.0, 1.0, 0.0), metavar="X,Y,Z")
+    parser.add_argument(
+        "--up",
+        type=_vector,
+        default=(0.0, 1.0, 0.0),
+        metavar="X,Y,Z",
+        help="the world's up direction, up in the picture (default 0,1,0; the default view "
+        "direction and the --views turntable follow it)",
+    )
     parser.add_argument("--fov-y", type=float, default=45.0, metavar="DEG")
     parser.add_argument(
         "--near", type=float, default=None, help="default: from the mesh (framed), else 0.1"
@@ -117,6 +125,19 @@ def add_parser(subparsers) -> None:
         help="surface colour (default: the file's vertex colours if it has some, else "
         "0.8,0.8,0.8; given, it replaces them)",
     )
+    parser.add_argument(
+        "--texture",
+        default=None,
+        metavar="IMAGE",
+        help="albedo texture image (PNG, JPEG, ...), replacing the file's diffuse map; the "
+        "mesh file must have texture coordinates",
+    )
+    parser.add_argument(
+        "--no-materials",
+        action="store_true",
+        help="ignore the mesh file's materials and textures (MTL, glTF); by default they are "
+        "read",
+    )
     parser.add_argument("--shading", choices=("phong", "blinn-phong"), default="phong")
     parser.add_argument(
         "--no-antialias",
@@ -127,8 +148,9 @@ def add_parser(subparsers) -> None:
     parser.add_argument(
         "--normals",
         default=None,
-        help="vertex normals: vertex (from the file), uniform, area, angle, face, or a crease "
-        "angle in degrees",
+        help="normals: vertex (the default: the file's own, as stored; computed only where "
+        "it has none), or recomputed: uniform, area, angle, face, or a crease angle in "
+        "degrees",
     )
     parser.add_argument("-o", "--output", default="render.png", help="PNG path")
     parser.add_argument("--npy", default=None, help="also save the raw float image (H, W, 3)")
@@ -174,6 +196,17 @@ def _scene(args):
         raise CommandError(f"--views must be >= 0; got {args.views}.")
     if args.views and (args.bench or args.compare):
         raise CommandError("--views cannot be combined with --bench or --compare.")
+    if args.texture is not None and args.albedo is not None:
+        raise CommandError(
+            "--texture and --albedo both set the surface colour; give one of them."
+        )
+    if args.texture is not None and args.mesh is None:
+        raise CommandError(
+            "--texture needs a mesh file with texture coordinates; the built-in meshes have "
+            "none."
+        )
+    if args.texture is not None:
+        _check_texture_path(args.texture)
     # An explicit camera (OpenGL-like defaults for what is not given); for a framed one, a
     # stand-in that checks the image size and lens before the mesh is read.
     near = 0.1 if args.near is None else args.near
@@ -219,11 +252,112 @@ def _scene(args):
             pass
     # --albedo replaces the file's own colours.
     mesh = jaxnorm.load_mesh(source, normals=normals, colours=args.albedo is None)
+    if mesh.num_faces == 0:  # the loaders refuse such files; a guard for what else may come
+        raise CommandError(f"{source}: the mesh has no faces; there is nothing to render.")
+    mesh, maps = _appearance(args, mesh)
+    if maps:
+        albedo = None if args.albedo is None else args.albedo  # white under an albedo map
+        material = jaxnorm.Material(
+            args.ka, args.kd, args.ks, args.shininess, albedo, **maps
+        )
     if framed:
         camera = _framed_camera(args, mesh)
     if light is None:
         light = jaxnorm.Light.following(camera, directional=args.directional)
     return mesh, camera, light, material
+
+
+def _check_texture_path(path: str) -> None:
+    """--texture names an existing file (checked before any work; its content when read)."""
+    if os.path.isdir(path):
+        raise CommandError(f"--texture {path!r} is a directory, not an image.")
+    if not os.path.exists(path):
+        raise CommandError(f"--texture {path!r} does not exist.")
+
+
+def _appearance(args, mesh):
+    """The mesh file's materials and the --texture image, as `(mesh, maps)`: `maps` the
+    keyword arguments of `jaxnorm.Material`'s texture maps (`albedo_map`, `specular_map`,
+    `shininess_map`, `normal_map`, each a trilinear, wrapping `jaxnorm.Texture`).
+
+    The file's materials are read (`jaxnorm.load_materials`) unless --no-materials or
+    --albedo; their notes (a missing MTL or texture file, a dropped alpha channel) are
+    printed. Each face gets its material's diffuse colour (`Kd`, glTF's base colour factor)
+    as `Mesh.colours` where the file has no vertex colours: the albedo map multiplies it, as
+    MTL's `map_Kd` multiplies `Kd`. The renderer takes one set of maps per picture: a map is
+    applied when every face shares it (one textured material, as most files have), else a
+    note says it is not. --texture (read by `read_texture`, flipped so that its bottom row
+    is at v = 0, as OBJ's and glTF's texture coordinates expect) replaces the albedo map."""
+    import numpy as np
+
+    import jaxnorm
+    from jaxnorm._materials import read_texture
+
+    materials = None
+    if args.mesh is not None and not args.no_materials and args.albedo is None:
+        try:
+            materials = jaxnorm.load_materials(args.mesh)
+        except ValueError as error:
+            raise CommandError(
+                f"{error} (--no-materials renders without the file's materials)"
+            ) from None
+        for note in materials.notes:
+            print(f"jaxnorm render: note: {note}", file=sys.stderr)
+    texels = {}
+    if args.texture is not None:
+        if mesh.uvs is None:
+            raise CommandError(
+                f"--texture {args.texture!r}: the mesh {args.mesh!r} has no texture "
+                "coordinates (OBJ vt, PLY s t, glTF TEXCOORD_0) to map it with."
+            )
+        try:
+            texels["albedo_map"] = read_texture(args.texture, channels=3)
+        except ValueError as error:
+            raise CommandError(f"--texture: {error}") from None
+    if materials is not None and materials.materials:
+        used = sorted(set(materials.face_material.tolist()) - {-1})
+        unassigned = bool(np.any(materials.face_material < 0))
+        for field, name in _MAP_FIELDS.items():
+            arrays = [getattr(materials.materials[k], name) for k in used]
+            present = [a for a in arrays if a is not None]
+            if not present or field in texels:
+                continue
+            if mesh.uvs is None:  # load_materials' note says so
+                continue
+            shared = all(a is not None and a.shape == present[0].shape
+                         and np.array_equal(a, present[0]) for a in arrays)
+            if shared and not unassigned:
+                texels[field] = present[0]
+            else:
+                print(
+                    f"jaxnorm render: note: the file's {name}s differ between its materials "
+                    "(or some faces have none); the renderer takes one per picture, so they "
+                    "are not applied",
+                    file=sys.stderr,
+                )
+        if mesh.colours is None and any(m.diffuse is not None for m in materials.materials):
+            mesh = jaxnorm.Mesh(
+                mesh.vertices,
+                mesh.faces,
+                mesh.normals,
+                mesh.opposite,
+                colours=materials.face_colours(),
+                uvs=mesh.uvs,
+            )
+    maps = {}
+    for field, values in texels.items():
+        texture = jaxnorm.Texture(values, jaxnorm.Trilinear(), jaxnorm.Wrap())
+        maps[field] = jaxnorm.NormalMap(texture) if field == "normal_map" else texture
+    return mesh, maps
+
+
+# `jaxnorm.Material`'s map arguments and the `SurfaceMaterial` fields they come from.
+_MAP_FIELDS = {
+    "albedo_map": "diffuse_map",
+    "specular_map": "specular_map",
+    "shininess_map": "shininess_map",
+    "normal_map": "normal_map",
+}
 
 
 def _number(value) -> str:
@@ -240,7 +374,7 @@ def _framed_camera(args, mesh):
     import numpy as np
 
     import jaxnorm
-    from jaxnorm._camera import bounding_sphere, framing_direction
+    from jaxnorm._camera import bounding_sphere, default_direction, framing_direction
 
     framing = jaxnorm.Camera.framing(
         mesh,
@@ -291,16 +425,33 @@ def _framed_camera(args, mesh):
             "translate it towards the origin for a clean picture",
             file=sys.stderr,
         )
+    default = default_direction(args.up)
     if args.direction is None:
         direction = framing_direction(mesh, up=args.up)
-        if not np.array_equal(direction, [0.0, 0.0, 1.0]):
-            shown = ",".join(f"{v + 0.0:.4g}" for v in direction)
+        if not np.array_equal(direction, default):
             print(
-                "jaxnorm render: note: the mesh is flat and the default direction 0,0,1 sees "
-                f"it edge-on; looking along its normal {shown} instead (--direction chooses)",
+                f"jaxnorm render: note: the mesh is flat and the default direction "
+                f"{_shown(default)} sees it edge-on; looking along its normal "
+                f"{_shown(direction)} instead (--direction chooses)",
                 file=sys.stderr,
             )
+    else:
+        direction = np.asarray(args.direction, np.float64)
+    up = np.asarray(args.up, np.float64)
+    if np.linalg.norm(np.cross(up / np.linalg.norm(up), np.asarray(camera.up))) > 1e-6:
+        seen = _shown(direction / np.linalg.norm(direction))
+        print(
+            f"jaxnorm render: note: the view direction {seen} is along --up {_shown(up)}, "
+            "which therefore cannot be up in the picture (a view from above or below); its up "
+            f"is {_shown(np.asarray(camera.up))} instead (--direction or --up choose another)",
+            file=sys.stderr,
+        )
     return camera
+
+
+def _shown(vector) -> str:
+    """A direction as the command line writes it: `0,-1,0` (4 significant digits, no -0)."""
+    return ",".join(f"{float(v) + 0.0:.4g}" for v in vector)
 
 
 def _capacities(mesh, camera, cull: str):
@@ -479,14 +630,39 @@ def _views(args, mesh, camera, light, material, method, options) -> int:
         f"{mesh.num_faces} faces, pixels covered per view {covered.tolist()}, "
         f"method {args.method}"
     )
-    if not np.all(covered) and mesh.num_faces:
-        empty = np.flatnonzero(covered == 0).tolist()
+    edge_on = _edge_on_views(mesh, cameras)
+    if edge_on:
+        print(
+            f"jaxnorm render: note: views {edge_on} (counting from 0) see the flat mesh "
+            "edge-on (their view direction within 15 degrees of its plane), so little or none "
+            "of it shows (--up sets the turntable's axis)",
+            file=sys.stderr,
+        )
+    empty = [k for k in np.flatnonzero(covered == 0).tolist() if k not in edge_on]
+    if empty and mesh.num_faces:
         print(
             f"jaxnorm render: note: views {empty} (counting from 0) cover no pixel: the mesh "
             "lies outside them (check --eye, --target, --near, --far)",
             file=sys.stderr,
         )
     return 0
+
+
+def _edge_on_views(mesh, cameras) -> list[int]:
+    """The views (batched `cameras`) that see a flat mesh edge-on; none for a mesh that is
+    not flat."""
+    import numpy as np
+
+    from jaxnorm._camera import flat_normal, is_edge_on
+
+    try:
+        normal = flat_normal(mesh)
+    except ValueError:  # nothing to see at all (a point or a line): said elsewhere
+        return []
+    if normal is None:
+        return []
+    offsets = np.asarray(cameras.eye, np.float64) - np.asarray(cameras.target, np.float64)
+    return [k for k, offset in enumerate(offsets) if is_edge_on(normal, offset)]
 
 
 def _directional_following(camera):
