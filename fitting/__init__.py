@@ -22,9 +22,7 @@ from ._domain import recover_domain as recover_domain
 from ._expr import Expr as Expr
 from ._expr import parse_constant as parse_constant
 from ._format_error import FormatEvaluation as FormatEvaluation
-from ._format_error import clenshaw_in_format as clenshaw_in_format
 from ._format_error import format_error as format_error
-from ._format_error import horner_in_format as horner_in_format
 from ._format_error import horner_rounding_bound as horner_rounding_bound
 from ._formats import AbstractFloatingFormat as AbstractFloatingFormat
 from ._formats import AbstractFormat as AbstractFormat
@@ -46,7 +44,11 @@ from ._linear_minimax import LinearMinimax as LinearMinimax
 from ._linear_minimax import MonomialBasis as MonomialBasis
 from ._linear_minimax import found_error as found_error
 from ._linear_minimax import linear_minimax as linear_minimax
+from ._polynomial import clenshaw_in_format as clenshaw_in_format
 from ._polynomial import horner as horner
+from ._polynomial import horner_in_format as horner_in_format
+from ._polynomial import pointwise_errors as pointwise_errors
+from ._polynomial import polynomial_values as polynomial_values
 from ._quantize import QuantizedFit as QuantizedFit
 from ._quantize import best_quantized as best_quantized
 from ._rational import RationalMinimax as RationalMinimax
@@ -111,6 +113,8 @@ __all__ = [
     "to_json",
     "to_python",
     "horner",
+    "pointwise_errors",
+    "polynomial_values",
     "QuantizedFit",
     "best_quantized",
     "MinimaxResult",

@@ -29,7 +29,7 @@ from ._expr import Expr
 from ._format_error import FormatEvaluation, format_error
 from ._formats import Float32
 from ._interval import Interval, Taylor1
-from ._polynomial import horner
+from ._polynomial import horner, polynomial_values
 from ._refine import (
     Brackets,
     MonomialError,
@@ -235,7 +235,7 @@ def _shared_zeros(fn, c, a, b, t, f):
     if not np.any(zero):
         return t, f, []
     x0 = from_unit(t[zero], a, b)
-    p0 = np.polynomial.polynomial.polyval(x0, c)
+    p0 = polynomial_values(c, x0)
     if np.any(p0 != 0):
         return t, f, []
     error = _relative_error(fn, c)

@@ -50,25 +50,6 @@ def from_unit(t: Float[ArrayLike, "..."], a, b) -> Float[Array, "..."]:
     return xp.where(t < 0, a + half * (t + 1), b - half * (1 - t))
 
 
-def clenshaw(q: Float[ArrayLike, " n"], t: Float[ArrayLike, "..."]) -> Float[Array, "..."]:
-    """`sum_k q_k T_k(t)` by Clenshaw's recurrence (stable for `|t| <= 1`); shape of `t`."""
-    q = jnp.asarray(q)
-    t = jnp.asarray(t)
-    b1 = jnp.zeros_like(t * q[0])
-    b2 = jnp.zeros_like(b1)
-    if q.shape[0] <= _UNROLL:
-        for k in range(q.shape[0] - 1, 0, -1):
-            b1, b2 = 2 * t * b1 - b2 + q[k], b1
-    else:
-        # A loop, not an unrolled trace: compile time stays flat in the degree.
-        def step(carry, qk):
-            c1, c2 = carry
-            return (2 * t * c1 - c2 + qk, c1), None
-
-        (b1, b2), _ = jax.lax.scan(step, (b1, b2), q[:0:-1])
-    return t * b1 - b2 + q[0]
-
-
 def _two_sum(a, b):
     """`a + b = s + e` exactly (Knuth's TwoSum)."""
     s = a + b

@@ -1,16 +1,8 @@
 """The error of a polynomial as a shader computes it: Horner's rule in a binary floating format
 (`fitting.Float32()`, `Float16()`, `BFloat16()`), every multiply and add rounded to the format
 (or each multiply-add fused into one rounding, as GPUs contract them), over every value of the
-format in `[a, b]`.
-
-**Exactness.** `horner_in_format` computes in float64 and rounds each result to the format.
-For formats of `p <= 25` significand bits this gives exactly the format's IEEE result: the
-product of two `p`-bit numbers is exact in float64 (`2p <= 53` bits), and a float64 sum rounded
-again to `p` bits is the correctly rounded sum because `53 >= 2p + 2` (double rounding is
-innocuous, Figueroa 1995). A fused multiply-add `c x + y` is rounded once: the float64 sum is
-rounded *to odd* (from its exact error term, TwoSum), which makes the second rounding to
-`p <= 51` bits correct (Boldo & Melquiond 2008). Float32 without contraction takes a numpy
-float32 fast path (the same IEEE operations).
+format in `[a, b]`. The evaluation itself and the pointwise error are `fitting._polynomial`'s
+(`polynomial_values`, `pointwise_errors`; its docstring says why the format arithmetic is exact).
 """
 
 import math
@@ -24,101 +16,11 @@ import numpy as np
 from jaxtyping import ArrayLike
 
 from ._checks import check_coefficients, float64_dtype
-from ._formats import AbstractFloatingFormat, Float32, Float64
-from ._polynomial import horner
+from ._formats import AbstractFloatingFormat, Float64
+from ._polynomial import horner, pointwise_errors, polynomial_values
 from ._result import AbstractResult
-from ._schemes import AbstractScheme, check_format, evaluate_in_format, fused_sum
+from ._schemes import AbstractScheme, check_format
 from ._singularity import as_callable, on_domain
-
-
-def horner_in_format(
-    coefficients: ArrayLike,
-    x: ArrayLike,
-    format: AbstractFloatingFormat,
-    *,
-    fma: bool = False,
-) -> np.ndarray:
-    """`c0 + c1 x + ... + c_n x^n` by Horner's rule, `((c_n x + c_{n-1}) x + ...) x + c0`,
-    computed in `format` as a shader does: the coefficients and `x` are first rounded to the
-    format (a compiler stores a literal that way), then every multiply and every add is
-    rounded to it (`fma=False`), or each `p x + c` is one fused multiply-add, rounded once
-    (`fma=True`, what GPU compilers usually emit). Exact (see the module docstring).
-
-    **Arguments:**
-
-    - `coefficients`: ascending powers, shape `(n + 1,)`.
-    - `x`: points, any shape.
-    - `format`: a binary floating format (`fitting.Float32()`, `Float16()`, `BFloat16()`).
-    - `fma`: contract multiply-adds.
-
-    **Returns:**
-
-    A float64 numpy array of the shape of `x` holding values of the format (overflow: `inf`).
-    """
-    format = check_format(format)
-    c = format.round(check_coefficients(coefficients))
-    x = format.round(np.asarray(x, np.float64))
-    if fma and format.precision > 26:
-        raise ValueError(f"fma=True is implemented for formats of <= 26 bits, not {format.label}.")
-    with np.errstate(over="ignore", invalid="ignore"):
-        if isinstance(format, Float32) and not fma:
-            x32 = x.astype(np.float32)
-            p = np.full_like(x32, np.float32(c[-1]))
-            for coefficient in c[-2::-1]:
-                p = p * x32 + np.float32(coefficient)
-            return p.astype(np.float64)
-        p = np.full_like(x, c[-1])
-        for coefficient in c[-2::-1]:
-            if fma:
-                p = format.round(fused_sum(p * x, coefficient))
-            else:
-                p = format.round(format.round(p * x) + coefficient)
-        return p
-
-
-def clenshaw_in_format(
-    coefficients: ArrayLike,
-    x: ArrayLike,
-    a: float,
-    b: float,
-    format: AbstractFloatingFormat,
-    *,
-    fma: bool = False,
-) -> np.ndarray:
-    """`sum_k q_k T_k(t)` computed in `format` as a shader would: `t = alpha x + beta` with
-    `alpha = 2 / (b - a)` and `beta = -(a + b) / (b - a)` rounded to the format, then
-    Clenshaw's recurrence `b_k = (2t) b_{k+1} - b_{k+2} + q_k`, `p = t b_1 - b_2 + q_0`,
-    every operation rounded to the format (`2t` is exact), or `alpha x + beta` and each
-    `(2t) b_{k+1} - b_{k+2}` fused into one rounding (`fma=True`).
-
-    **Arguments:** `coefficients` (`q_0 .. q_n`, rounded to the format), points `x` (any
-    shape, rounded to the format), the interval `[a, b]` the Chebyshev basis lives on, the
-    floating `format` and `fma`.
-
-    **Returns:** float64 numpy array of the shape of `x` holding values of the format.
-    """
-    format = check_format(format)
-    q = format.round(check_coefficients(coefficients))
-    x = format.round(np.asarray(x, np.float64))
-    if fma and format.precision > 26:
-        raise ValueError(f"fma=True is implemented for formats of <= 26 bits, not {format.label}.")
-    alpha = float(format.round(2.0 / (b - a)))
-    beta = float(format.round(-(a + b) / (b - a)))
-
-    def multiply_add(u, v, w):
-        # u * v + w in the format: one rounding if fused, two otherwise.
-        if fma:
-            return format.round(fused_sum(u * v, w))
-        return format.round(format.round(u * v) + w)
-
-    with np.errstate(over="ignore", invalid="ignore"):
-        t = multiply_add(np.full_like(x, alpha), x, np.full_like(x, beta))
-        two_t = 2 * t
-        b1 = np.zeros_like(x)
-        b2 = np.zeros_like(x)
-        for coefficient in q[:0:-1]:
-            b1, b2 = format.round(multiply_add(two_t, b1, -b2) + coefficient), b1
-        return format.round(multiply_add(t, b1, -b2) + q[0])
 
 
 class FormatEvaluation(AbstractResult):
@@ -207,10 +109,7 @@ class _Worst:
         self.scores: list[tuple[np.ndarray, np.ndarray]] = []
 
     def add(self, x, p, f, keep_keys=None):
-        with np.errstate(invalid="ignore", divide="ignore"):
-            err = np.abs(p - f)
-            err = np.where(np.isnan(err), np.inf, err)
-            rel = np.where(f == 0, np.where(err == 0, 0.0, np.inf), err / np.abs(f))
+        err, rel = pointwise_errors(f, p)
         k = int(np.argmax(err))
         if err[k] > self.abs[0]:
             self.abs = (float(err[k]), float(x[k]), float(p[k]))
@@ -321,23 +220,13 @@ def format_error(
                 "`scheme` must be fitting.Horner() or fitting.Estrin(), for the monomial basis; "
                 f"got {scheme!r}."
             )
-        program = scheme.program(c, fma)
-
-        def evaluate(x):
-            return evaluate_in_format(program, format, x)
-
-    elif monomial:
-
-        def evaluate(x):
-            return horner_in_format(c, x, format, fma=fma)
-
-    elif basis.label == "chebyshev":
-
-        def evaluate(x):
-            return clenshaw_in_format(c, x, a, b, format, fma=fma)
-
-    else:
+    elif not monomial and basis.label != "chebyshev":
         raise ValueError(f"`basis` must be a monomial or Chebyshev basis; got {basis!r}.")
+
+    def evaluate(x):
+        return polynomial_values(
+            c, x, basis=basis, domain=(a, b), format=format, fma=fma, scheme=scheme
+        )
 
     def check(keys, keep=False):
         for start in range(0, keys.shape[0], chunk):

@@ -42,6 +42,7 @@ from ._chebyshev import from_unit, to_monomial
 from ._checks import check_domain, float64_dtype
 from ._compile import evaluate
 from ._format_error import format_error
+from ._polynomial import clenshaw
 from ._remez import remez
 from ._result import AbstractResult
 from ._schemes import Horner, Quotient, ShaderCode, shader_code
@@ -117,16 +118,7 @@ class RationalMinimax(AbstractResult):
         """`p(x) / q(x)` (float64, the Chebyshev form)."""
         a, b = (float(v) for v in self.domain)
         t = (2 * jnp.asarray(x, jnp.float64) - a - b) / (b - a)
-        return _chebval(self.chebyshev_numerator, t) / _chebval(self.chebyshev_denominator, t)
-
-
-def _chebval(c, t):
-    """`sum_k c_k T_k(t)` by Clenshaw's recurrence."""
-    b1 = jnp.zeros_like(t)
-    b2 = jnp.zeros_like(t)
-    for coefficient in c[:0:-1]:
-        b1, b2 = 2 * t * b1 - b2 + coefficient, b1
-    return t * b1 - b2 + c[0]
+        return clenshaw(self.chebyshev_numerator, t) / clenshaw(self.chebyshev_denominator, t)
 
 
 def _basis(t, count):

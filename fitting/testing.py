@@ -29,11 +29,11 @@ from jaxtyping import ArrayLike, Float
 
 from ._bounds import certified_bound, error_bounds
 from ._expr import Expr, parse_constant
-from ._format_error import format_error, horner_in_format
+from ._format_error import format_error
 from ._formats import AbstractFloatingFormat, Float32
-from ._polynomial import horner
+from ._polynomial import polynomial_values
 from ._result import AbstractResult
-from ._schemes import AbstractScheme, evaluate_in_format
+from ._schemes import AbstractScheme
 from ._singularity import as_callable
 
 Mode = Literal["sampled", "certified", "exhaustive"]
@@ -337,15 +337,12 @@ def _failure_line(
     kind, bound, measured, where, found_value, mode, function, c, format, fma, scheme
 ):
     f = float(function(jnp.asarray(where, jnp.float64)))
+    p = float(polynomial_values(c, where, format=format, fma=fma, scheme=scheme))
     if format is not None and scheme is not None:
-        program = scheme.program(c, fma)
-        p = float(evaluate_in_format(program, format, np.asarray([where]))[0])
         evaluated = f"{format.label} {_scheme_text(scheme)}" + (" with fma" if fma else "")
     elif format is not None:
-        p = float(horner_in_format(c, np.asarray([where]), format, fma=fma)[0])
         evaluated = f"{format.label} Horner" + (" with fma" if fma else "")
     else:
-        p = float(horner(jnp.asarray(c, jnp.float64), jnp.asarray(where, jnp.float64)))
         evaluated = "float64"
     line = (
         f"{kind} error {measured:.6g} exceeds the bound {bound:.6g}: margin "

@@ -133,12 +133,11 @@ def _chebyshev_errors(expr, q, a, b):
     """Found max abs and rel error of the Chebyshev form `sum q_k T_k(t)` (dense check)."""
     import numpy as np
 
+    import fitting
+
     z = np.linspace(a, b, 65537)
-    t = (2 * z - a - b) / (b - a)
-    f = np.asarray(expr(z), np.float64)
-    e = np.abs(f - np.polynomial.chebyshev.chebval(t, np.asarray(q, np.float64)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(f != 0, e / np.abs(f), np.inf)
+    p = fitting.polynomial_values(q, z, basis=fitting.ChebyshevBasis(), domain=(a, b))
+    e, rel = fitting.pointwise_errors(np.asarray(expr(z), np.float64), p)
     return float(e.max()), float(rel.max())
 
 
@@ -150,11 +149,8 @@ def _dense_monomial_errors(expr, c, a, b):
 
     z = np.linspace(a, b, 2**20 + 1)
     # Horner's rule in float64, each multiply and add rounded (fitting's one home for it).
-    p = fitting.horner_in_format(c, z, fitting.Float64())
-    f = np.asarray(expr(z), np.float64)
-    e = np.abs(f - p)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.where(f != 0, e / np.abs(f), np.inf)
+    p = fitting.polynomial_values(c, z, format=fitting.Float64())
+    e, rel = fitting.pointwise_errors(np.asarray(expr(z), np.float64), p)
     return float(e.max()), float(rel.max())
 
 

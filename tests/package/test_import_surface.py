@@ -56,6 +56,7 @@ FITTING = [
     "AbstractFormat", "BFloat16", "Decimal", "Fixed", "Float16", "Float32", "Float64",
     "FormatFit", "fpminimax", "AbstractBasis", "ChebyshevBasis", "LinearMinimax",
     "MonomialBasis", "found_error", "linear_minimax", "to_json", "to_python", "horner",
+    "pointwise_errors", "polynomial_values",
     "QuantizedFit", "best_quantized", "MinimaxResult", "RationalMinimax", "rational_minimax",
     "remez", "remez_batch", "AbstractResult", "AbstractScheme", "Estrin", "Horner", "Quotient",
     "evaluate_in_format", "ShaderCode", "shader_code", "Singularity", "find_singularity",
