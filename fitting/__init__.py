@@ -16,6 +16,8 @@ from ._chebyshev import chebyshev_interpolant as chebyshev_interpolant
 from ._chebyshev import chebyshev_series as chebyshev_series
 from ._chebyshev import from_monomial as from_monomial
 from ._chebyshev import to_monomial as to_monomial
+from ._degree_search import DegreeSearch as DegreeSearch
+from ._degree_search import search_degree as search_degree
 from ._domain import RECOVERY_METHODS as RECOVERY_METHODS
 from ._domain import DomainRecovery as DomainRecovery
 from ._domain import recover_domain as recover_domain
@@ -85,6 +87,8 @@ __all__ = [
     "from_monomial",
     "to_monomial",
     "RECOVERY_METHODS",
+    "DegreeSearch",
+    "search_degree",
     "DomainRecovery",
     "recover_domain",
     "Expr",

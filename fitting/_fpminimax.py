@@ -36,6 +36,7 @@ from collections.abc import Callable, Mapping, Sequence
 import equinox as eqx
 import numpy as np
 
+from ._degree_search import search_degree
 from ._formats import (
     AbstractFloatingFormat,
     AbstractFormat,
@@ -385,17 +386,20 @@ def _degree_search(fn, a, b, monomials, formats, fixed, weight, basis, max_error
     if not isinstance(formats, AbstractFormat):
         raise ValueError("The degree search needs one format for every coefficient.")
     free = sorted(j for j in monomials if j not in (fixed or {}))
-    rows: list[tuple[int, float]] = []
-    best = None
-    for count in range(1, len(free) + 1):
-        fit = fpminimax(fn, a, b, free[:count], formats, fixed=fixed, weight=weight, basis=basis)
-        rows.append((max(fit.indices), fit.max_error))
-        if progress is not None:
-            progress(*rows[-1])
-        if best is None or fit.max_error < best.max_error:
-            best = fit
-        if fit.max_error <= max_error:
-            return dataclasses.replace(fit, search=tuple(rows))
+    search = search_degree(
+        [free[:count] for count in range(1, len(free) + 1)],
+        lambda allowed: fpminimax(
+            fn, a, b, allowed, formats, fixed=fixed, weight=weight, basis=basis
+        ),
+        error=lambda fit: fit.max_error,
+        degree=lambda _, fit: max(fit.indices),
+        max_error=max_error,
+        progress=None if progress is None else lambda d, e, how, _: progress(d, e),
+    )
+    if search.met is not None:
+        rows = tuple((d, e) for d, e, _ in search.rows)
+        return dataclasses.replace(search.met, search=rows)
+    best = search.best
     raise ValueError(
         f"No degree up to {max(free)} meets max_error = {max_error:.3g} with coefficients in "
         f"{formats.label}: the best is {best.max_error:.3g} at degree {max(best.indices)} (the "

@@ -51,6 +51,7 @@ from ._compile import (
     read_only,
     state_jit,
 )
+from ._degree_search import search_degree
 from ._exchange import (
     ROUNDING_ULPS,
     SampledGrid,
@@ -564,20 +565,9 @@ def _degree_search(fn, a, b, top, weight, max_error, progress, rtol, max_steps, 
             f"evaluating w (f - p) in float64 has rounding noise up to {level:.3g} "
             f"({ROUNDING_ULPS} eps max |w f|); ask for at least that."
         )
-    rows: list[tuple[int, float, str]] = []
 
-    def record(row):
-        rows.append(row)
-        if progress is not None:
-            progress(*row)
-
-    best = None
-    for degree in range(top + 1):
-        bound = _search_lower_bound(fn, weight_fn, a, b, degree)
-        if bound > max_error:
-            record((degree, bound, "lower bound"))
-            continue
-        fit = remez(
+    def fit_at(degree):
+        return remez(
             fn,
             a,
             b,
@@ -588,14 +578,20 @@ def _degree_search(fn, a, b, top, weight, max_error, progress, rtol, max_steps, 
             num_samples=samples,
             throw=throw,
         )
-        error = float(fit.max_error)
-        record((degree, error, "fit"))
-        if best is None or error < float(best.max_error):
-            best = fit
-        if error <= max_error:
-            return dataclasses.replace(fit, search=tuple(rows))
-        if fit.at_rounding_level:
-            break
+
+    search = search_degree(
+        range(top + 1),
+        fit_at,
+        error=lambda fit: fit.max_error,
+        degree=lambda degree, _: degree,
+        max_error=max_error,
+        lower_bound=lambda degree: _search_lower_bound(fn, weight_fn, a, b, degree),
+        stop=lambda fit: fit.at_rounding_level,
+        progress=None if progress is None else lambda d, e, how, _: progress(d, e, how),
+    )
+    if search.met is not None:
+        return dataclasses.replace(search.met, search=search.rows)
+    best, rows = search.best, search.rows
     found = (
         f"the best is {float(best.max_error):.3g} at degree {best.degree}"
         if best is not None

@@ -405,11 +405,16 @@ def _headline(errors: dict, fmt, kind: str, reals: float) -> dict:
 def _best_degree_in_format(monomials, fixed, fit_of, in_format) -> dict:
     """Refit with each shorter prefix of the allowed monomials; the degree whose error in the
     shader's format is lowest."""
+    import fitting
+
     free = [j for j in monomials if j not in fixed]
-    rows = []
-    for count in range(1, len(free) + 1):
-        candidate = fit_of(free[:count])
-        rows.append((max(candidate.indices), in_format(candidate)))
+    search = fitting.search_degree(
+        [free[:count] for count in range(1, len(free) + 1)],
+        fit_of,
+        error=in_format,
+        degree=lambda _, candidate: max(candidate.indices),
+    )
+    rows = [(d, e) for d, e, _ in search.rows]
     degree, error = min(rows, key=lambda row: (row[1], row[0]))
     return {"best_degree": degree, "best_degree_error": error, "by_degree": rows}
 
@@ -417,25 +422,33 @@ def _best_degree_in_format(monomials, fixed, fit_of, in_format) -> dict:
 def _format_degree_search(args, monomials, fixed, fit_of, in_format, search: list):
     """`--max-error` with `--format`: the fewest allowed monomials (lowest degree) whose
     error in the shader's format meets it; the table goes to stderr as it goes."""
+    import fitting
+
     free = [j for j in monomials if j not in fixed]
     progress = DegreeTable(args.max_error, "error in the format")
-    best = None
-    for count in range(1, len(free) + 1):
-        candidate = fit_of(free[:count])
-        error = in_format(candidate)
-        search.append({"degree": max(candidate.indices), "error": error, "how": "fit"})
-        progress.row(max(candidate.indices), error, "fit", count / len(free))
-        if best is None or error < best[1]:
-            best = (candidate, error)
-        if error <= args.max_error:
-            progress.close()
-            return candidate
-    progress.close()
+
+    def row(degree, error, how, done):
+        search.append({"degree": degree, "error": error, "how": how})
+        progress.row(degree, error, how, done)
+
+    try:
+        found = fitting.search_degree(
+            [free[:count] for count in range(1, len(free) + 1)],
+            fit_of,
+            error=in_format,
+            degree=lambda _, candidate: max(candidate.indices),
+            max_error=args.max_error,
+            progress=row,
+        )
+    finally:
+        progress.close()
+    if found.met is not None:
+        return found.met
     raise CommandError(
         f"no degree up to {max(monomials)} meets --max-error {args.max_error:g} in the shader's "
-        f"format: the best is {best[1]:.4g} at degree {max(best[0].indices)}; the format's "
-        "rounding limits what any degree can reach: use a wider --format or --evaluate, or a "
-        "larger --max-error."
+        f"format: the best is {found.best_error:.4g} at degree {max(found.best.indices)}; the "
+        "format's rounding limits what any degree can reach: use a wider --format or "
+        "--evaluate, or a larger --max-error."
     )
 
 

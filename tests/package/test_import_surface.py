@@ -50,7 +50,8 @@ PAPER = [
 FITTING = [
     "CertifiedBound", "ErrorBounds", "Float32Error", "certified_bound", "error_bounds",
     "float32_error", "float32_grid", "ChebyshevFit", "chebyshev_interpolant",
-    "chebyshev_series", "from_monomial", "to_monomial", "RECOVERY_METHODS", "DomainRecovery",
+    "chebyshev_series", "from_monomial", "to_monomial", "RECOVERY_METHODS",
+    "DegreeSearch", "search_degree", "DomainRecovery",
     "recover_domain", "Expr", "parse_constant", "FormatEvaluation", "clenshaw_in_format",
     "format_error", "horner_in_format", "horner_rounding_bound", "AbstractFloatingFormat",
     "AbstractFormat", "BFloat16", "Decimal", "Fixed", "Float16", "Float32", "Float64",
