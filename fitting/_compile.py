@@ -3,9 +3,7 @@ options, since compiling is most of the time of a first fit (the programs run in
 milliseconds); and `evaluate`, a user's function at many points in one small program of its
 own (the only program of a fit that depends on the function)."""
 
-import dataclasses
 import functools
-import logging
 import os
 from collections.abc import Callable
 
@@ -26,9 +24,13 @@ _COMPILER_OPTIONS = {
 
 @functools.cache
 def _cpu_options() -> dict:
-    """The options of `_COMPILER_OPTIONS` this XLA knows (newer XLAs dropped the classic
-    emitters' switch, and an unknown option fails the compilation), probed once on a tiny
-    program."""
+    """The options of `_COMPILER_OPTIONS` this XLA knows, probed once on a tiny program.
+
+    The one workaround left here: XLA's debug options are not a stable API (openxla/xla#17103,
+    where XLA's maintainers say so of its performance flags); newer XLAs dropped the classic
+    emitters' switch (jaxlib 0.12), and `jax.jit(..., compiler_options=)` with an option this
+    XLA does not know fails the compilation rather than ignoring it, with an error type that
+    varies by version. No public API lists the options an XLA knows, hence the probe."""
     known = {}
     for name, value in _COMPILER_OPTIONS.items():
         try:
@@ -37,6 +39,11 @@ def _cpu_options() -> dict:
             continue
         known[name] = value
     return known
+
+
+def _backend() -> str:
+    """`"cpu"` where the default backend is the CPU (the quick options apply), else `"other"`."""
+    return "cpu" if jax.default_backend() == "cpu" else "other"
 
 
 def _options(backend: str) -> dict:
@@ -61,7 +68,7 @@ def function_values(fn: Callable, x: np.ndarray) -> np.ndarray:
     as it is on each chunk. Raises `ValueError` unless `fn` maps the chunk elementwise."""
     x = np.asarray(x, np.float64)
     n = x.shape[0]
-    backend = "cpu" if jax.default_backend() == "cpu" else "other"
+    backend = _backend()
     try:
         compiled = _compiled_function(fn, backend)
     except TypeError:  # unhashable callable
@@ -98,7 +105,7 @@ def quick_jit(fn: Callable, **jit_options) -> Callable:
     programs = {}
 
     def call(*args, **kwargs):
-        backend = "cpu" if jax.default_backend() == "cpu" else "other"
+        backend = _backend()
         program = programs.get(backend)
         if program is None:
             program = programs[backend] = jax.jit(fn, **jit_options, **_options(backend))
@@ -157,7 +164,7 @@ def state_jit(fn: Callable) -> Callable:
         folder = _exports_folder()
         if folder is None:
             return traced(state, *arrays)
-        backend = "cpu" if jax.default_backend() == "cpu" else "other"
+        backend = _backend()
         leaves, treedef = jax.tree.flatten((state, arrays))
         state_tree = jax.tree.structure(state)
         avals = tuple((np.shape(leaf), str(_dtype(leaf))) for leaf in leaves)
@@ -227,65 +234,20 @@ def read_only(values: np.ndarray) -> np.ndarray:
     return values
 
 
-def _quiet_callback(record: logging.LogRecord) -> bool:
-    return record.getMessage() != "jax.pure_callback failed"
-
-
 def fast_compiling(body: Callable) -> Callable:
-    """`eqx.filter_jit(body)` with `_COMPILER_OPTIONS` on the CPU: array leaves of every
-    argument are traced (a new domain, tolerance or random function of the same structure
-    does not recompile), everything else is static."""
-
-    def split(args):
-        return eqx.partition(args, eqx.is_array)
-
-    def run(dynamic, static):
-        return body(*eqx.combine(dynamic, static.tree))
-
+    """`eqx.filter_jit(body)` with `_COMPILER_OPTIONS` on the CPU (equinox passes
+    `compiler_options` on to `jax.jit`): array leaves of every argument are traced (a new
+    domain, tolerance or random function of the same structure does not recompile),
+    everything else is static, and an `eqx.error_if` inside raises an
+    `equinox.EquinoxRuntimeError` carrying its message, as under any `eqx.filter_jit`."""
     compiled = {}
 
-    def program(backend: str):
-        if backend not in compiled:
-            compiled[backend] = jax.jit(run, static_argnums=1, **_options(backend))
-        return compiled[backend]
-
     def call(*args):
-        dynamic, static = split(args)
-        backend = "cpu" if jax.default_backend() == "cpu" else "other"
-        # What `eqx.filter_jit` does for `error_if` under a plain `jax.jit`: the failed
-        # callback is not logged, and the error is raised as an `EquinoxRuntimeError` with
-        # the status's message only.
-        logger = logging.getLogger("jax._src.callback")
-        logger.addFilter(_quiet_callback)
-        try:
-            return program(backend)(dynamic, _Static(static))
-        except jax.errors.JaxRuntimeError as error:
-            text = str(error)
-            marker = "_EquinoxRuntimeError: "
-            if marker not in text:
-                raise
-            message = text.split(marker, 1)[1].split("\n\n", 1)[0].strip()
-            raise eqx.EquinoxRuntimeError(message) from None
-        finally:
-            logger.removeFilter(_quiet_callback)
+        backend = _backend()
+        program = compiled.get(backend)
+        if program is None:
+            program = compiled[backend] = eqx.filter_jit(body, **_options(backend))
+        return program(*args)
 
     call.compiled = compiled
     return call
-
-
-@dataclasses.dataclass(frozen=True)
-class _Static:
-    """The non-array part of the arguments as a hashable static argument (compared by the
-    pytree's structure and leaves; functions by identity or their own equality)."""
-
-    tree: object
-
-    def _key(self):
-        leaves, treedef = jax.tree_util.tree_flatten(self.tree, is_leaf=lambda x: x is None)
-        return treedef, tuple(leaves)
-
-    def __hash__(self):
-        return hash(self._key())
-
-    def __eq__(self, other):
-        return isinstance(other, _Static) and self._key() == other._key()
