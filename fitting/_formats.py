@@ -128,6 +128,17 @@ class AbstractFloatingFormat(AbstractFormat):
         """`u = 2^-precision`: the relative error bound of one rounding (normal range)."""
         return math.ldexp(1.0, -self.precision)
 
+    def _native_bits(self) -> tuple[type, int] | None:
+        """`(unsigned integer dtype, bit pattern of +inf)` of a format numpy has natively
+        (the patterns below that of +inf are the finite non-negative values, in order)."""
+        if self.native_dtype is None:
+            return None
+        unsigned = {2: np.uint16, 4: np.uint32}.get(np.dtype(self.native_dtype).itemsize)
+        if unsigned is None:
+            return None
+        inf = np.array(np.inf, self.native_dtype).view(unsigned)
+        return unsigned, int(inf)
+
     def _exponent(self, x: np.ndarray) -> np.ndarray:
         # Exponent of the leading bit, clamped to the subnormal range's.
         _, e = np.frexp(x)
@@ -189,6 +200,13 @@ class AbstractFloatingFormat(AbstractFormat):
         """Inverse of `key` (float64 array)."""
         keys = np.asarray(keys, np.int64)
         k = np.abs(keys)
+        bits = self._native_bits()
+        if bits is not None and (k.size == 0 or int(k.max()) < bits[1]):
+            # For an IEEE interchange format the key of a finite non-negative value is its
+            # bit pattern (the biased exponent, then the significand): a view reads the same
+            # values, much faster (keys past the largest value take the general path).
+            value = k.astype(bits[0]).view(self.native_dtype).astype(np.float64)
+            return np.where(keys < 0, -value, value)
         half = 1 << (self.precision - 1)
         biased = k // half
         m = np.where(biased > 0, half + k % half, k % half)

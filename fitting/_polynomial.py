@@ -26,7 +26,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._checks import check_coefficients
 from ._formats import AbstractFloatingFormat, Float32
-from ._schemes import AbstractScheme, check_format, evaluate_in_format, fused_sum
+from ._schemes import AbstractScheme, check_format, evaluate_in_format, fused_round
 
 # Up to this many coefficients Horner's rule is unrolled (fastest for shading polynomials).
 _UNROLL = 16
@@ -127,7 +127,7 @@ def horner_in_format(
         p = np.full_like(x, c[-1])
         for coefficient in c[-2::-1]:
             if fma:
-                p = format.round(fused_sum(p * x, coefficient))
+                p = fused_round(format, p * x, coefficient)
             else:
                 p = format.round(format.round(p * x) + coefficient)
         return p
@@ -165,7 +165,7 @@ def clenshaw_in_format(
     def multiply_add(u, v, w):
         # u * v + w in the format: one rounding if fused, two otherwise.
         if fma:
-            return format.round(fused_sum(u * v, w))
+            return fused_round(format, u * v, w)
         return format.round(format.round(u * v) + w)
 
     with np.errstate(over="ignore", invalid="ignore"):

@@ -17,6 +17,7 @@ rounded to it (`evaluate_in_format`), exactly as `fitting.horner_in_format` does
 """
 
 import dataclasses
+import math
 
 import equinox as eqx
 import numpy as np
@@ -40,15 +41,49 @@ def check_format(format) -> AbstractFloatingFormat:
 def fused_sum(product: np.ndarray, addend: np.ndarray) -> np.ndarray:
     """`product + addend` (exact float64 inputs) rounded to odd in float64: the float64
     neighbour with an odd last bit when the sum is inexact."""
-    s = product + addend
-    bb = s - product
-    err = (product - (s - bb)) + (addend - bb)
+    with np.errstate(invalid="ignore", over="ignore"):
+        s = product + addend
+        bb = s - product
+        err = (product - (s - bb)) + (addend - bb)
     inexact = err != 0
+    if np.all(np.isfinite(s)):
+        # On the bit pattern (the same values as below, faster): one ulp toward zero where
+        # TwoSum's error has the other sign (the sum was rounded away from zero), then the
+        # last bit set where inexact (the odd neighbour; an odd truncation stays).
+        bits = s.view(np.int64) - (inexact & ((err < 0) != (s < 0)))
+        return np.where(inexact, bits | 1, bits).view(np.float64)
     toward_zero = inexact & (np.sign(err) != np.sign(s))
     truncated = np.where(toward_zero, np.nextafter(s, 0.0), s)
     even = (truncated.view(np.int64) & 1) == 0
     away = np.nextafter(truncated, np.copysign(np.inf, truncated))
     return np.where(inexact & even, away, truncated)
+
+
+def fused_round(
+    format: AbstractFloatingFormat, product: np.ndarray, addend: np.ndarray
+) -> np.ndarray:
+    """`format.round(fused_sum(product, addend))`: the exact `product + addend` (exact
+    float64 inputs) rounded once to `format` (`precision <= 51`), computed faster.
+
+    The float64 sum `s` rounds to the format as the round-to-odd sum does except where `s`
+    is exactly halfway between two values of the format: round-to-odd moves `s` at most to
+    its float64 neighbour, and no halfway point lies strictly between two neighbours. So
+    only those sums (their low `53 - precision` bits are `100...0`), the subnormal range
+    and non-finite sums take `fused_sum`."""
+    product, addend = np.broadcast_arrays(
+        np.asarray(product, np.float64), np.asarray(addend, np.float64)
+    )
+    with np.errstate(invalid="ignore", over="ignore"):
+        s = product + addend
+    rounded = np.array(format.round(s), np.float64)
+    drop = 53 - format.precision
+    low = s.view(np.int64) & ((1 << drop) - 1)
+    with np.errstate(invalid="ignore"):
+        risky = (low == (1 << (drop - 1))) | ~(np.abs(s) >= math.ldexp(1.0, format.min_exponent))
+    risky |= ~np.isfinite(s)
+    if np.any(risky):
+        rounded[risky] = format.round(fused_sum(product[risky], addend[risky]))
+    return rounded
 
 
 @dataclasses.dataclass(frozen=True)
@@ -238,28 +273,42 @@ def evaluate_in_format(
         raise ValueError(f"fma is implemented for formats of <= 26 bits, not {fmt.label}.")
     x = fmt.round(np.asarray(x, np.float64))
     native = isinstance(fmt, Float32)
-    values: list[np.ndarray] = []
+    # Each value as float64 and, for float32, as float32 too (made from the other on first
+    # use): every value is one of the format, so the casts are exact, and float32 arithmetic
+    # on float32 arrays needs no cast per operation.
+    wide: list[np.ndarray | None] = []
+    narrow: list[np.ndarray | None] = []
+
+    def as_wide(i):
+        if wide[i] is None:
+            wide[i] = narrow[i].astype(np.float64)
+        return wide[i]
+
+    def as_narrow(i):
+        if narrow[i] is None:
+            narrow[i] = wide[i].astype(np.float32)
+        return narrow[i]
+
     with np.errstate(over="ignore", invalid="ignore"):
         for op in program.instructions:
             kind = op[0]
+            value, value32 = None, None
             if kind == "var":
                 value = x
             elif kind == "const":
                 value = np.full_like(x, float(fmt.round(op[1])))
             elif kind == "fma":
-                u, v, w = (values[i] for i in op[1:])
-                value = fmt.round(fused_sum(u * v, w))
+                u, v, w = (as_wide(i) for i in op[1:])
+                value = fused_round(fmt, u * v, w)
+            elif native:
+                value32 = _arithmetic(kind, as_narrow(op[1]), as_narrow(op[2]))
             else:
-                u, v = values[op[1]], values[op[2]]
-                if native:
-                    u32, v32 = u.astype(np.float32), v.astype(np.float32)
-                    value = _arithmetic(kind, u32, v32).astype(np.float64)
-                else:
-                    # One rounding in float64 then one to the format: the same as one to the
-                    # format for + - * / when float64 has 2p + 2 bits or more (p <= 25).
-                    value = fmt.round(_arithmetic(kind, u, v))
-            values.append(value)
-    return values[-1]
+                # One rounding in float64 then one to the format: the same as one to the
+                # format for + - * / when float64 has 2p + 2 bits or more (p <= 25).
+                value = fmt.round(_arithmetic(kind, as_wide(op[1]), as_wide(op[2])))
+            wide.append(value)
+            narrow.append(value32)
+    return as_wide(len(wide) - 1)
 
 
 def _arithmetic(kind: str, u, v):
