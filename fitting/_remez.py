@@ -623,7 +623,9 @@ def remez_batch(
     unconverged one.
 
     `throw=True` raises from inside the compiled program (an `equinox.EquinoxRuntimeError`
-    with the status's message) if any interval's fit is not successful; with `False`, inspect
+    whose text holds the status's message, after equinox's own lines on where it was raised,
+    as `eqx.filter_jit` reports any `error_if`) if any interval's fit is not successful; with
+    `False`, inspect
     `result.result`.
     """
     dtype = float64_dtype()
