@@ -16,15 +16,15 @@ from ._chebyshev import chebyshev_interpolant as chebyshev_interpolant
 from ._chebyshev import chebyshev_series as chebyshev_series
 from ._chebyshev import from_monomial as from_monomial
 from ._chebyshev import to_monomial as to_monomial
+from ._degree_search import DegreeSearch as DegreeSearch
+from ._degree_search import search_degree as search_degree
 from ._domain import RECOVERY_METHODS as RECOVERY_METHODS
 from ._domain import DomainRecovery as DomainRecovery
 from ._domain import recover_domain as recover_domain
 from ._expr import Expr as Expr
 from ._expr import parse_constant as parse_constant
 from ._format_error import FormatEvaluation as FormatEvaluation
-from ._format_error import clenshaw_in_format as clenshaw_in_format
 from ._format_error import format_error as format_error
-from ._format_error import horner_in_format as horner_in_format
 from ._format_error import horner_rounding_bound as horner_rounding_bound
 from ._formats import AbstractFloatingFormat as AbstractFloatingFormat
 from ._formats import AbstractFormat as AbstractFormat
@@ -46,7 +46,11 @@ from ._linear_minimax import LinearMinimax as LinearMinimax
 from ._linear_minimax import MonomialBasis as MonomialBasis
 from ._linear_minimax import found_error as found_error
 from ._linear_minimax import linear_minimax as linear_minimax
+from ._polynomial import clenshaw_in_format as clenshaw_in_format
 from ._polynomial import horner as horner
+from ._polynomial import horner_in_format as horner_in_format
+from ._polynomial import pointwise_errors as pointwise_errors
+from ._polynomial import polynomial_values as polynomial_values
 from ._quantize import QuantizedFit as QuantizedFit
 from ._quantize import best_quantized as best_quantized
 from ._rational import RationalMinimax as RationalMinimax
@@ -83,6 +87,8 @@ __all__ = [
     "from_monomial",
     "to_monomial",
     "RECOVERY_METHODS",
+    "DegreeSearch",
+    "search_degree",
     "DomainRecovery",
     "recover_domain",
     "Expr",
@@ -111,6 +117,8 @@ __all__ = [
     "to_json",
     "to_python",
     "horner",
+    "pointwise_errors",
+    "polynomial_values",
     "QuantizedFit",
     "best_quantized",
     "MinimaxResult",
