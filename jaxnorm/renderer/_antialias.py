@@ -283,33 +283,68 @@ def count_crossings(mesh: Mesh, camera: Camera) -> Int[Array, ""]:
 
 class SilhouettePairs(eqx.Module):
     """The discrete half of antialiasing (`silhouette_pairs`): which pixel pairs blend, and
-    from which edge, `(N,)` slots: the blending pairs first, in increasing pair order (a
-    pair is `2 p + rows` for its lower-index pixel `p`), then unused slots. Both walks (the
-    pure-JAX one and the native kernel) give this same list, so the blends are added in the
-    same order. No gradient flows through any of it; the blend weight is evaluated from it
-    and the differentiable vertices (`blend_weights`).
+    from which edge, `(N,)` slots: the blending pairs first, in increasing pair order, then
+    unused slots. Both walks (the pure-JAX one and the native kernel) give this same list,
+    so the blends are added in the same order. No gradient flows through any of it; the
+    blend weight is evaluated from it and the differentiable vertices (`blend_weights`), the
+    pair's pixels and line from its place in the grid (`pair_slots`).
 
-    - `inner`, `outer`: flat pixel indices of the pair (see the module notes); `usable`:
-      the slot blends.
-    - `start`, `end`: the edge's vertices; `line`: the row (`rows`) or column centre line it
-      crosses there; `inner_index`: the inner pixel's column (row) along the pair's axis;
-      `inner_high`: the inner pixel is the pair's higher one.
+    - `pair`: `2 p + rows` for the pair's lower-index pixel `p` (`rows`: a horizontal pair,
+      crossed along a row centre line), 0 in unused slots; `usable`: the slot blends.
+    - `edge`: the face edge that blends the pair (`k F + f` for the edge opposite corner `k`
+      of face `f`, as `_edge_endpoints` numbers them).
+    - `inner_high`: the inner pixel (on the side of the edge's own face) is the pair's
+      higher one.
     - `count`: the crossings the scene has (the walk's work list: above a capacity, some
       were left out); `num_blends`: the slots that blend.
     """
 
+    pair: Int[Array, " N"]
+    edge: Int[Array, " N"]
+    inner_high: Bool[Array, " N"]
+    usable: Bool[Array, " N"]
+    count: Int[Array, ""]
+    num_blends: Int[Array, ""]
+
+
+class PairSlots(eqx.Module):
+    """What a `SilhouettePairs` slot means in the image (`pair_slots`), `(N,)` each:
+    `inner`, `outer` the pair's flat pixel indices (see the module notes); `start`, `end`
+    the blending edge's vertices; `line` the row (`rows`) or column centre line it crosses;
+    `inner_index` the inner pixel's column (row) along the pair's axis; `inner_high` and
+    `usable` as in `SilhouettePairs`."""
+
     inner: Int[Array, " N"]
     outer: Int[Array, " N"]
-    usable: Bool[Array, " N"]
     start: Int[Array, " N"]
     end: Int[Array, " N"]
     line: Int[Array, " N"]
     rows: Bool[Array, " N"]
     inner_index: Int[Array, " N"]
     inner_high: Bool[Array, " N"]
-    count: Int[Array, ""]
-    num_blends: Int[Array, ""]
+    usable: Bool[Array, " N"]
 
+
+def pair_slots(pairs: SilhouettePairs, mesh: Mesh, width: int) -> PairSlots:
+    """The pixels, line and edge vertices of each slot of `pairs` in an image `width` pixels
+    wide (`mesh` as the walk saw it): from the pair's place in the grid and the edge's
+    number, so that the walk's output carries four numbers a slot."""
+    rows = pairs.pair % 2 == 1
+    low_pixel = pairs.pair // 2
+    row, column = low_pixel // width, low_pixel % width
+    line = jnp.where(rows, row, column)
+    low = jnp.where(rows, column, row)
+    inner_index = low + pairs.inner_high.astype(jnp.int32)
+    outer_index = low + 1 - pairs.inner_high.astype(jnp.int32)
+
+    def flat(index):
+        return jnp.where(rows, line * width + index, index * width + line)
+
+    start, end, _ = _edge_endpoints(mesh)
+    return PairSlots(
+        flat(inner_index), flat(outer_index), start[pairs.edge], end[pairs.edge], line, rows,
+        inner_index, pairs.inner_high, pairs.usable,
+    )
 
 
 @eqx.filter_jit
@@ -337,30 +372,15 @@ def _pairs_of_slots(
     inner_high: Bool[Array, " N"],
     num_blends: Int[Array, ""],
     count: Int[Array, ""],
-    crossings: _EdgeCrossings,
-    height: int,
-    width: int,
+    num_edges: int,
 ) -> SilhouettePairs:
     """The `SilhouettePairs` of the blending pairs `pair` (`2 p + rows`, increasing), each
-    blended by edge entry `entry` of `crossings` (see `_EdgeCrossings`), the first
-    `num_blends` slots used: everything else follows from the pair's place in the grid."""
+    blended by edge entry `entry` (see `_EdgeCrossings`: `e` for rows, `E + e` for columns),
+    the first `num_blends` slots used."""
     usable = jnp.arange(pair.shape[0], dtype=jnp.int32) < num_blends
-    pair = jnp.where(usable, pair, 0)
-    rows = pair % 2 == 1
-    low_pixel = pair // 2
-    row, column = low_pixel // width, low_pixel % width
-    line = jnp.where(rows, row, column)
-    low = jnp.where(rows, column, row)
-    inner_index = low + inner_high.astype(jnp.int32)
-    outer_index = low + 1 - inner_high.astype(jnp.int32)
-
-    def flat(index):
-        return jnp.where(rows, line * width + index, index * width + line)
-
-    edge = jnp.where(usable, entry, 0) % crossings.start.shape[0]
     return SilhouettePairs(
-        flat(inner_index), flat(outer_index), usable, crossings.start[edge],
-        crossings.end[edge], line, rows, inner_index, inner_high, count, num_blends,
+        jnp.where(usable, pair, 0), jnp.where(usable, entry, 0) % num_edges, inner_high,
+        usable, count, num_blends,
     )
 
 
@@ -385,13 +405,13 @@ def _crossing(frame, line: Int[Array, " N"]) -> tuple[Array, Array]:
     return across0 + u * (across1 - across0), u
 
 
-def blend_weights(pairs: SilhouettePairs, window: _WindowVertices) -> Float[Array, " N"]:
+def blend_weights(slots: PairSlots, window: _WindowVertices) -> Float[Array, " N"]:
     """The blend weight `alpha = 1/2 - dc` of each slot (differentiable with respect to the
     window vertices; see the module notes)."""
-    crossing, _ = _crossing(_edge_frame(pairs.start, pairs.end, pairs.rows, window), pairs.line)
-    inner_centre = pairs.inner_index.astype(crossing.dtype) + 0.5
+    crossing, _ = _crossing(_edge_frame(slots.start, slots.end, slots.rows, window), slots.line)
+    inner_centre = slots.inner_index.astype(crossing.dtype) + 0.5
     # Distance from the inner centre towards the outer one.
-    dc = jnp.where(pairs.inner_high, inner_centre - crossing, crossing - inner_centre)
+    dc = jnp.where(slots.inner_high, inner_centre - crossing, crossing - inner_centre)
     return 0.5 - jnp.clip(dc, 0, 1)
 
 
@@ -459,7 +479,7 @@ def _walk_pairs(
     chosen = jnp.zeros(capacity, jnp.int32).at[slot].set(order, mode="drop")
     return _pairs_of_slots(
         pair[chosen], entry[chosen], inner_high[chosen], jnp.sum(blending).astype(jnp.int32),
-        total.astype(jnp.int32), crossings, height, width,
+        total.astype(jnp.int32), num_edges,
     )
 
 
@@ -480,7 +500,7 @@ def _native_walk_pairs(
         depth,
     )
     return _pairs_of_slots(
-        pair, entry, inner_high > 0, counts[0], counts[1], crossings, height, width
+        pair, entry, inner_high > 0, counts[0], counts[1], crossings.start.shape[0]
     )
 
 
@@ -627,8 +647,9 @@ def antialias_colour(
     if pairs is None:
         blends, count = _centre_triangle_blends(gbuffer, mesh, window)
     else:
-        alpha = blend_weights(pairs, window)
-        blends, count = _Blends(pairs.inner, pairs.outer, alpha, pairs.usable), pairs.count
+        slots = pair_slots(pairs, mesh, width)
+        alpha = blend_weights(slots, window)
+        blends, count = _Blends(slots.inner, slots.outer, alpha, slots.usable), pairs.count
     return _apply_blends(colour, blends), count
 
 

@@ -11,7 +11,7 @@ import trimesh
 
 import jaxnorm
 from jaxnorm.renderer import NativeRasterizer, ScanlineRasterizer
-from jaxnorm.renderer._antialias import SilhouetteWalk, silhouette_pairs
+from jaxnorm.renderer._antialias import SilhouetteWalk, pair_slots, silhouette_pairs
 from jaxnorm.renderer._buckets import padded_mesh
 from jaxnorm.renderer._rasterizers import resolve_visibility
 
@@ -20,7 +20,8 @@ pytestmark = pytest.mark.skipif(
     reason=f"native rasterizer unavailable: {jaxnorm.renderer.native_status()[1]}",
 )
 
-FIELDS = ("inner", "outer", "start", "end", "line", "rows", "inner_index", "inner_high")
+FIELDS = ("pair", "edge", "inner_high", "usable")
+SLOT_FIELDS = ("inner", "outer", "start", "end", "line", "rows", "inner_index")
 
 
 def two_spheres():
@@ -54,11 +55,12 @@ def pairs_of(mesh, camera, dtype, native):
     caps = jaxnorm.capacities(mesh, camera)
     visibility = resolve_visibility(padded, camera, caps, "none", ScanlineRasterizer())
     walk = eqx.filter_jit(silhouette_pairs)
-    return walk(
+    pairs = walk(
         visibility.triangle, visibility.depth.astype(dtype), padded,
         visibility.clip.astype(dtype), 4 * camera.width * camera.height, SilhouetteWalk(),
         native,
     )
+    return pairs, pair_slots(pairs, padded, camera.width)
 
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
@@ -71,8 +73,8 @@ def test_the_native_walk_finds_the_pure_jax_walk_s_pairs(scene, dtype):
     camera = jaxnorm.Camera(eye, target, [0, 1, 0], width=size, height=size, **near)
     if scene == "near crossing":  # the premise
         assert int(jaxnorm.render(mesh, camera, jaxnorm.Light([2, 2, 3])).num_crossing) > 10
-    reference = pairs_of(mesh, camera, dtype, False)
-    native = pairs_of(mesh, camera, dtype, True)
+    reference, reference_slots = pairs_of(mesh, camera, dtype, False)
+    native, slots = pairs_of(mesh, camera, dtype, True)
     n = int(reference.num_blends)
     assert n > 20, n
     assert int(native.num_blends) == n
@@ -82,11 +84,21 @@ def test_the_native_walk_finds_the_pure_jax_walk_s_pairs(scene, dtype):
             np.asarray(getattr(native, field))[:n], np.asarray(getattr(reference, field))[:n],
             err_msg=field,
         )
+    for field in SLOT_FIELDS:
+        np.testing.assert_array_equal(
+            np.asarray(getattr(slots, field))[:n],
+            np.asarray(getattr(reference_slots, field))[:n], err_msg=field,
+        )
     assert np.all(np.asarray(native.usable)[:n]) and not np.any(np.asarray(native.usable)[n:])
-    # The slots are in increasing pair order (the order in which the blends are added).
-    pair = 2 * np.minimum(np.asarray(native.inner), np.asarray(native.outer))[:n]
-    pair = pair + np.asarray(native.rows)[:n]
+    # The slots are in increasing pair order (the order in which the blends are added), and
+    # each pair's pixels are neighbours along its axis.
+    pair = np.asarray(native.pair)[:n]
     assert np.all(np.diff(pair) > 0)
+    inner, outer = np.asarray(slots.inner)[:n], np.asarray(slots.outer)[:n]
+    step = np.where(np.asarray(slots.rows)[:n], 1, camera.width)
+    np.testing.assert_array_equal(np.abs(inner - outer), step)
+    np.testing.assert_array_equal(2 * np.minimum(inner, outer) + np.asarray(slots.rows)[:n],
+                                  pair)
 
 
 def test_antialiased_images_and_gradients_are_equal_on_both_rasterizers():
