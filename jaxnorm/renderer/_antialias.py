@@ -738,6 +738,7 @@ def antialias(
     if capacity is not None and int(capacity) < 1:
         raise ValueError(f"`capacity` must be positive or None; got {capacity}.")
     native = not check_rasterizer(rasterizer).uses_work_lists
+    given = capacity
     if native or not rule.needs_capacity():
         capacity = None
     elif capacity is None and not is_traced((mesh, camera)):
@@ -754,10 +755,13 @@ def antialias(
     if num_blends is not None:
         # The blend over the pairs found (a coarse bucket of their number), not every slot.
         pairs = resized_pairs(pairs, crossing_bucket(num_blends))
+    elif native and given is not None and rule.needs_capacity():
+        # Traced: the native walk's list (a slot per pixel pair) cut to the capacity given.
+        pairs = resized_pairs(pairs, walk_capacity(given, *expected))
     out, count = _antialias(colour, gbuffer, padded, pairs)
-    if native or not rule.needs_capacity():
-        return out
-    available = walk_capacity(capacity, *expected)
+    if not rule.needs_capacity() or (native and (num_blends is not None or given is None)):
+        return out  # no list was cut
+    available = walk_capacity(given if native else capacity, *expected)
     if isinstance(count, jax.core.Tracer):  # inside jit: the check is staged
         return raise_flags(out, (count > available)[None], (_TOO_MANY_CROSSINGS,))
     if int(count) > available:

@@ -13,8 +13,9 @@ would want other choices), where four things measured here cost much more than t
   `jnp.cumsum` is slow on long arrays on CPU (jax-ml/jax#28097): two levels of short
   cumsums instead.
 - `gather`: a 2-D gather of rows or columns plus the transpose the component-first layout
-  needs is 2-3x slower than one 1-D take per row (measured in
-  `experiments/bench_render.py`'s notes; no upstream issue found).
+  needs is 2-3x slower than one 1-D take per row, whose transpose in turn is one scatter-add
+  per row, several times slower than one scatter of rows: the forward takes per row, the
+  derivative gathers rows (measured here; no upstream issue found).
 - `unstack`: the transpose of indexing one row of a `(C, N)` array is a pad of the whole
   array, so a backward pass over its `C` rows moves `C^2 N` numbers; a split transposes to one
   concatenate (no upstream issue found).
@@ -78,11 +79,38 @@ def materialize(tree):
 
 
 def gather(table: Array, index: Int[Array, " n"]) -> Array:
-    """`table[..., index]` for a component-first table `(..., N)`: shape `(..., n)`.
+    """`table[..., index]` for a component-first table `(..., N)`: shape `(..., n)`
+    (indices clipped into range, as `jnp.take(..., mode="clip")`).
 
-    Done as one 1-D `take` per row, then stacked. On XLA's CPU backend this is 2-3x faster
-    than a 2-D gather of rows or columns followed by the transpose the component-first
-    layout needs (measured in `experiments/bench_render.py`'s notes)."""
+    Forward: one 1-D `take` per row, which XLA fuses into the consumers (a 2-D gather of
+    rows or columns and the transpose the component-first layout needs are 2-3x slower on
+    XLA's CPU backend, and the fused takes cost almost nothing). Derivative: a 2-D gather
+    of the tangent's rows, whose transpose is one scatter-add of `C`-wide rows; the takes'
+    own transpose is `C` separate scatter-adds of `n` values each, which this backend runs
+    about 6x slower (36 rows of a million pixels: 900 ms against 140 ms). The same numbers
+    either way (each sum is added in index order)."""
+    if not jnp.issubdtype(table.dtype, jnp.inexact):
+        return _takes(table, index)
+    return _gather_rows(table, index)
+
+
+def _takes(table: Array, index: Array) -> Array:
     flat = table.reshape(-1, table.shape[-1])
     rows = [jnp.take(row, index, mode="clip") for row in unstack(flat)]
     return jnp.stack(rows).reshape(table.shape[:-1] + index.shape)
+
+
+@jax.custom_jvp
+def _gather_rows(table: Array, index: Array) -> Array:
+    return _takes(table, index)
+
+
+@_gather_rows.defjvp
+def _gather_rows_jvp(primals, tangents):
+    table, index = primals
+    tangent, _ = tangents
+    flat = tangent.reshape(-1, tangent.shape[-1])
+    rows = jnp.take(flat.T, index, axis=0, mode="clip")  # (*index, C): a gather of rows
+    return _takes(table, index), jnp.moveaxis(rows, -1, 0).reshape(
+        table.shape[:-1] + index.shape
+    )
