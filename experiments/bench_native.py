@@ -10,9 +10,9 @@ alternating rounds (medians, and the median of the per-round ratios):
   kernel (`NativeRasterizer`);
 - `render, pure JAX` / `render, native`: a whole antialiased `render` (both programs).
 
-The compile time of each program (lower + compile) is recorded too, and whether the two
-rasterizers gave the same triangle ids (and images) at every pixel, bit for bit. The native
-kernel uses every thread of XLA's pool (`JAXNORM_NATIVE_THREADS` caps them).
+The compile time of each program (lower + compile) is recorded too, whether the two
+rasterizers gave the same triangle ids at every pixel, and how far apart their images are.
+The native kernel uses every thread of XLA's pool (`JAXNORM_NATIVE_THREADS` caps them).
 
 Usage:
 
@@ -40,7 +40,9 @@ NOTES = (
     "Measured on a shared 2-core CPU (other processes ran at the same time: see the load "
     "average above), so absolute times are noisy; the rounds alternate between the programs, "
     "and the speed-up is the median of the per-round ratios. `equal`: the two rasterizers "
-    "gave the same triangle ids and the same antialiased images at every pixel, bit for bit."
+    "gave the same triangle ids at every pixel; `image max diff`: the largest difference of "
+    "the two antialiased images (each whole render is one jitted program here, and XLA "
+    "compiles the continuous half differently beside each discrete half: rounding)."
 )
 
 
@@ -71,10 +73,9 @@ def measure(name: str, size: int, rounds: int) -> dict:
         programs[f"visibility, {label}"] = compiled(visibility, mesh.vertices)
         programs[f"render, {label}"] = compiled(image, mesh.vertices)
     run = {key: (lambda key=key: programs[key][0](mesh.vertices)) for key in programs}
-    same = all(
-        np.array_equal(*(np.asarray(run[f"{stage}, {label}"]()) for label in rasterizers))
-        for stage in ("visibility", "render")
-    )
+    same = np.array_equal(*(np.asarray(run[f"visibility, {label}"]()) for label in rasterizers))
+    images = [np.asarray(run[f"render, {label}"]()) for label in rasterizers]
+    image_difference = float(np.max(np.abs(images[0] - images[1])))
     for key in run:  # warm up
         jax.block_until_ready(run[key]())
     samples = {key: [] for key in run}
@@ -94,6 +95,7 @@ def measure(name: str, size: int, rounds: int) -> dict:
         "pixels": size,
         "fragments": int(caps.fragments),
         "equal": same,
+        "image_max_difference": image_difference,
         "median_ms": {key: 1e3 * statistics.median(v) for key, v in samples.items()},
         "compile_s": {key: programs[key][1] for key in programs},
         "speedup": {stage: speedup(stage) for stage in ("visibility", "render")},
@@ -122,6 +124,7 @@ def main() -> None:
                 f"{r['compile_s']['render, native']:.2f}"
             ),
             "equal": r["equal"],
+            "image max diff": r["image_max_difference"],
         }
         for r in results
     ]

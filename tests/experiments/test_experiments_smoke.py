@@ -305,7 +305,8 @@ def test_bench_native(smoke):
         pytest.skip(f"native rasterizer unavailable: {jaxnorm.renderer.native_status()[1]}")
     tmp_path = smoke("bench_native.py")
     (row,) = load(tmp_path, "bench_native_smoke.json")["results"]
-    assert row["equal"]  # both rasterizers: the same ids and images, bit for bit
+    assert row["equal"]  # both rasterizers: the same triangle ids at every pixel
+    assert row["image_max_difference"] < 1e-5  # and the same images (to rounding)
     assert all(math.isfinite(v) and v > 0 for v in row["median_ms"].values())
     assert len(row["median_ms"]) == 4
     assert (tmp_path / "bench_native_smoke.md").stat().st_size > 100
