@@ -177,7 +177,7 @@ def gl_context():
 def gl_texture(ctx, texels, filter_name, wrap):
     """`texels` `(H, W, C)` (row 0 at t = 0, as OpenGL stores it) as a float32 texture with
     the mip chain of `reference_levels` uploaded level by level."""
-    import moderngl
+    moderngl = pytest.importorskip("moderngl")  # the bench extra: a peer, not a test dependency
 
     texels = np.asarray(texels, np.float32)
     h, w, c = texels.shape
@@ -219,7 +219,7 @@ void main() {
 def gl_sample_grad(texels, filter_name, wrap, uv, d):
     """OpenGL's `textureGrad(image, uv, d/dx, d/dy)` at each of `N` points: `uv` `(2, N)`,
     `d` `(2, 2, N)` (`[d/dx, d/dy]` of `(u, v)`), returns `(C, N)` (float32 throughout)."""
-    import moderngl
+    moderngl = pytest.importorskip("moderngl")  # the bench extra: a peer, not a test dependency
 
     ctx = gl_context()
     try:
@@ -285,7 +285,7 @@ def gl_render_mesh(camera, vertices, faces, uvs, texels=None, filter_name="bilin
     `texels` None, `(3, H, W)` = interpolated `(u, v)` and the face id (-1 uncovered);
     else `(C, H, W)` the texture sampled at the interpolated `uv` with OpenGL's own
     derivatives. Row 0 at the top, as jaxnorm's images."""
-    import moderngl
+    moderngl = pytest.importorskip("moderngl")  # the bench extra: a peer, not a test dependency
 
     ctx = gl_context()
     try:
