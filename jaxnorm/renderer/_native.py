@@ -46,6 +46,8 @@ from ._rasterize import scanline_halves
 SOURCES = tuple(
     Path(__file__).parent / "csrc" / name for name in ("visibility.cc", "silhouettes.cc")
 )
+# What they include (part of the cache key, as the sources are).
+HEADERS = (Path(__file__).parent / "csrc" / "arithmetic.h",)
 FLAGS = (
     "-O2", "-std=c++17", "-shared", "-fPIC", "-fvisibility=hidden",
     # The kernel repeats XLA's floating-point operations one by one: no contraction of its
@@ -94,7 +96,7 @@ def library_path(command: list[str]) -> Path:
     """The cached library for this source, compiler command, flags and jaxlib version."""
     key = hashlib.sha256()
     for part in (
-        *(source.read_bytes() for source in SOURCES),
+        *(source.read_bytes() for source in SOURCES + HEADERS),
         "\0".join(command).encode(),
         "\0".join(FLAGS).encode(),
         importlib.metadata.version("jaxlib").encode(),

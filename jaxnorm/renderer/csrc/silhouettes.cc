@@ -22,25 +22,15 @@
 #include <string>
 #include <vector>
 
+#include "arithmetic.h"
 #include "xla/ffi/api/ffi.h"
 
 namespace ffi = xla::ffi;
 
 namespace {
 
-template <typename T>
-inline T SafeDivide(T a, T b) {
-  return b != T(0) ? a / b : T(0);
-}
-
-template <typename T, bool kFused>
-inline T Lerp(T a, T s, T b) {
-  if constexpr (kFused) {
-    return std::fma(s, b - a, a);
-  } else {
-    return a + s * (b - a);
-  }
-}
+using jaxnorm_native::Lerp;
+using jaxnorm_native::SafeDivide;
 
 // `jnp.floor(x).astype(int32)` for a finite `x` (the caller checks finiteness).
 template <typename T>

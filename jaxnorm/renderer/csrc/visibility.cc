@@ -34,26 +34,15 @@
 #include <string>
 #include <vector>
 
+#include "arithmetic.h"
 #include "xla/ffi/api/ffi.h"
 
 namespace ffi = xla::ffi;
 
 namespace {
 
-template <typename T>
-inline T SafeDivide(T a, T b) {
-  return b != T(0) ? a / b : T(0);
-}
-
-// `a + s (b - a)`, fused or not, as XLA computes it.
-template <typename T, bool kFused>
-inline T Lerp(T a, T s, T b) {
-  if constexpr (kFused) {
-    return std::fma(s, b - a, a);
-  } else {
-    return a + s * (b - a);
-  }
-}
+using jaxnorm_native::Lerp;
+using jaxnorm_native::SafeDivide;
 
 // `jnp.ceil(jnp.clip(x, -1, limit) - 0.5).astype(int32)`: XLA's max and min propagate NaN, and
 // its float-to-int conversion takes NaN to 0 (the clipped value is otherwise in range).
