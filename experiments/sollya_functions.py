@@ -18,7 +18,7 @@ import argparse
 import pathlib
 
 from sollya_fpminimax import run_sollya, write_reference
-from sollya_remez import parse
+from sollya_remez import reference_cases
 
 # name, formula (jaxnorm syntax, as a user writes it), the same in Sollya's syntax, a and b
 # (formulas valid in both syntaxes), degree, weight ("absolute" or "relative").
@@ -80,23 +80,7 @@ def main() -> None:
     args = parser.parse_args()
     text = script()
     version, output = run_sollya(text)
-    results = parse(output)
-    cases = []
-    for name, fz, fx, a, b, degree, weight in CASES:
-        if name not in results:
-            raise SystemExit(f"Sollya printed nothing for {name}; its output:\n{output}")
-        cases.append(
-            {
-                "name": name,
-                "function": fz,
-                "sollya_function": fx,
-                "domain": [a, b],
-                "degree": degree,
-                "weight": weight,
-                "sollya_error": results[name]["error"],
-                "sollya_seconds": results[name]["seconds"],
-            }
-        )
+    cases = reference_cases(CASES, output)
     write_reference(
         args.out,
         "experiments/sollya_functions.py",

@@ -66,22 +66,15 @@ def parse(output: str) -> dict:
     return results
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--out",
-        type=pathlib.Path,
-        default=pathlib.Path(__file__).parents[1] / "tests/fitting/data/sollya_remez.json",
-    )
-    args = parser.parse_args()
-    text = script()
-    version, output = run_sollya(text)
+def reference_cases(cases, output: str) -> list[dict]:
+    """The stored record of each case `(name, f(z), f(x), a, b, degree, weight)` of `cases`
+    from Sollya's `output` (`parse`), or an exit naming the case Sollya printed nothing for."""
     results = parse(output)
-    cases = []
-    for name, fz, fx, a, b, degree, weight in CASES:
+    records = []
+    for name, fz, fx, a, b, degree, weight in cases:
         if name not in results:
             raise SystemExit(f"Sollya printed nothing for {name}; its output:\n{output}")
-        cases.append(
+        records.append(
             {
                 "name": name,
                 "function": fz,
@@ -93,6 +86,20 @@ def main() -> None:
                 "sollya_seconds": results[name]["seconds"],
             }
         )
+    return records
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=pathlib.Path(__file__).parents[1] / "tests/fitting/data/sollya_remez.json",
+    )
+    args = parser.parse_args()
+    text = script()
+    version, output = run_sollya(text)
+    cases = reference_cases(CASES, output)
     write_reference(
         args.out, "experiments/sollya_remez.py", version, text, cases,
         error_measure="dirtyinfnorm of Sollya's remez polynomial's error, 300-bit precision",
