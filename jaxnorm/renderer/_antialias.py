@@ -743,7 +743,7 @@ def antialias(
         capacity = None
     elif capacity is None and not is_traced((mesh, camera)):
         with jax.ensure_compile_time_eval():
-            capacity = crossing_bucket(int(_count_crossings(padded, camera)))
+            capacity = crossing_bucket(int(counted_crossings(padded, camera)))
     # The discrete half in a program of its own without gradients (a gradient runs it again
     # as it is), then the blend.
     # (In the colour's dtype, in which the blend weights are evaluated.)
@@ -778,7 +778,8 @@ _TOO_MANY_CROSSINGS = (
     "capacity (jaxnorm.capacities sizes it) or None."
 )
 
-_count_crossings = eqx.filter_jit(count_crossings)
+# `count_crossings` as one compiled program, shared by its callers.
+counted_crossings = eqx.filter_jit(count_crossings)
 _silhouette_pairs = eqx.filter_jit(silhouette_pairs)
 
 

@@ -11,7 +11,7 @@ from ._rasterize import Capacities, check_scene, exact_counts
 
 # Silhouette crossings get twice the count (they are cheap each): silhouettes that move
 # during an optimisation change their crossing count more than their fragment count.
-_PAIR_HEADROOM = 2
+PAIR_HEADROOM = 2
 
 
 def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
@@ -68,5 +68,5 @@ def capacities(mesh: Mesh, camera: Camera, *, cull: str = "none") -> Capacities:
             "lower the image size or use a coarser mesh",
         )
         if walk is not None and mesh.num_faces > 0:
-            caps = caps._replace(antialias_pairs=crossing_bucket(_PAIR_HEADROOM * crossings))
+            caps = caps._replace(antialias_pairs=crossing_bucket(PAIR_HEADROOM * crossings))
     return caps

@@ -36,12 +36,14 @@ from ._antialias import (
     check_rule,
     check_topology,
     count_crossings,
+    counted_crossings,
     resized_pairs,
     silhouette_pairs,
     walk_capacity,
 )
 from ._appearance import surface_inputs
 from ._buckets import crossing_bucket, padded_mesh, padded_triangle_method
+from ._capacities import PAIR_HEADROOM
 from ._capacities import capacities as automatic_capacities
 from ._flags import with_flag_errors
 from ._pixel_normals import MethodLike, resolve_methods, span_method_normals
@@ -519,14 +521,10 @@ def _views_capacities(mesh: Mesh, cameras: Camera, antialias) -> Capacities:
     pairs = None
     if antialias is not False and mesh.num_faces > 0 and mesh.opposite is not None:
         with jax.ensure_compile_time_eval():
-            crossings = max(int(_count_crossings(padded, view)) for view in views)
-        pairs = crossing_bucket(_CROSSING_HEADROOM * crossings)
+            crossings = max(int(counted_crossings(padded, view)) for view in views)
+        pairs = crossing_bucket(PAIR_HEADROOM * crossings)
     return Capacities(1, 1, cameras.width, near_clipping, pairs)
 
-
-# As `jaxnorm.capacities`: silhouettes that move in an optimisation change their crossings.
-_CROSSING_HEADROOM = 2
-_count_crossings = eqx.filter_jit(count_crossings)
 
 
 def views_mesh(devices: Sequence[jax.Device] | None = None) -> jax.sharding.Mesh:
