@@ -32,6 +32,7 @@ from ._antialias import SilhouetteWalk as SilhouetteWalk
 from ._antialias import antialias as antialias
 from ._antialias import count_crossings as count_crossings
 from ._appearance import SurfaceInputs as SurfaceInputs
+from ._appearance import corner_colours as corner_colours
 from ._appearance import surface_inputs as surface_inputs
 from ._capacities import capacities as capacities
 from ._interpolate_attributes import PixelAttributes as PixelAttributes
@@ -100,4 +101,5 @@ __all__ = [
     "perturbed_normals",
     "surface_inputs",
     "SurfaceInputs",
+    "corner_colours",
 ]

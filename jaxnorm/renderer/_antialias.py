@@ -44,8 +44,29 @@ are never silhouettes here (finite, no gradient).
   the other pixel). Kept as the reference the default is measured against
   (`experiments/silhouette_gradients.py`); it examines every candidate pair of the image.
 
-Not handled by either rule: intersections of two surfaces (no mesh edge lies there), and a
-silhouette narrower than a pixel between two centres that both see the background.
+**Parts and gaps narrower than a pixel (`SilhouetteWalk`).** The blend is the edge-sampling
+boundary integral (Li et al. 2018) restricted to the centre lines: along the segment between
+two centres, each outline crossing moves coverage between the colour on its face's side and
+the colour behind it, `alpha (c_behind - c_surface)` with the weight above; with one crossing
+that is the pair's two colours, as above. A pair can hold two crossings that bound something
+neither centre shows, and the walk keeps the second one too (`SilhouettePairs.kind`):
+
+- `PART`: the two faces lie towards each other and both edges are in front of what both
+  centres show (a horn, a hoof, a wire or a cone's tapering tip, thinner than the spacing):
+  the part's colour is its corners' colours interpolated along the edge (`corner_colour`,
+  `corner_colours`: Gouraud, without texture maps), behind it what each outer centre shows;
+- `GAP`: the two faces lie away from each other and the farther edge's outer centre shows
+  the nearer edge's surface, nearer than the farther edge by less than the edges differ (a
+  crack, a slit between panels, a notch): each side separates its inner pixel's surface from
+  the gap, which shows `background` (what lies behind a gap that no centre sees is unknown).
+
+Summed over the image, the gradient then moves the coverage the true boundary moves
+(measured: `experiments/subpixel_coverage.py`). A pair's third and further crossings, a step
+between two surfaces that both end inside one pair, and contour edges whose outer centres
+both show a surface slightly nearer than both edges (where a cone leaves a sphere's
+outline) are left as before.
+
+Not handled by either rule: intersections of two surfaces (no mesh edge lies there).
 
 The edge topology (`Mesh.opposite`) is built once per mesh on the host.
 """
@@ -74,6 +95,9 @@ from ._rasterize import (
 )
 from ._rasterizers import AbstractRasterizer, check_rasterizer
 from ._xla_cpu import gather, running_sum
+
+# What a blending edge separates (`SilhouettePairs.kind`; see the module notes).
+OUTLINE, PART, GAP = 0, 1, 2
 
 # A crossing may lie this far (pixels) outside the segment between the centres and still
 # count, as nvdiffrast allows: rounding in the rasterizer's edge tests.
@@ -197,24 +221,51 @@ def _silhouette_edges(mesh: Mesh, window: _WindowVertices) -> Bool[Array, "3 F"]
 
 class _Blends(eqx.Module):
     """Pixel pairs to blend, one per slot: `inner`, `outer` flat pixel indices `(N,)`, the
-    weight `alpha` (`1/2 - dc`, differentiable), and `usable` (slots that blend)."""
+    weight `alpha` (`1/2 - dc`, differentiable), `usable` (slots that blend), and what the
+    edge separates: `surface` `(C, N)`, the colour on its face's side where the inner pixel
+    does not show it (a part: `None` where it always does), and `gap` `(N,)`, the far side
+    is a gap showing the background (`None`: never)."""
 
     inner: Int[Array, " N"]
     outer: Int[Array, " N"]
     alpha: Float[Array, " N"]
     usable: Bool[Array, " N"]
+    surface: Float[Array, "C N"] | None = None
+    gap: Bool[Array, " N"] | None = None
 
 
-def _apply_blends(colour: Float[Array, "C H W"], blends: _Blends) -> Float[Array, "C H W"]:
-    """Add `alpha (c_O - c_I)` to `I` where `alpha > 0`, else to `O` (see the module notes)."""
+def _apply_blends(
+    colour: Float[Array, "C H W"], blends: _Blends, background: Float[Array, " C"]
+) -> Float[Array, "C H W"]:
+    """Add `alpha (c_behind - c_surface)` to the inner pixel where `alpha > 0`, else to the
+    outer one: `c_surface` the inner pixel's colour (or `blends.surface`), `c_behind` the
+    outer pixel's (or `background` across a gap); see the module notes."""
     channels, height, width = colour.shape
     flat = colour.reshape(channels, -1)
-    c_inner, c_outer = gather(flat, blends.inner), gather(flat, blends.outer)
+    surface, behind = gather(flat, blends.inner), gather(flat, blends.outer)
+    if blends.surface is not None:
+        surface = blends.surface
+    if blends.gap is not None:
+        behind = jnp.where(blends.gap[None], background[:, None], behind)
     alpha = jnp.where(blends.usable, blends.alpha, 0)
     target = jnp.where(jax.lax.stop_gradient(alpha) > 0, blends.inner, blends.outer)
     target = jnp.where(blends.usable, target, height * width)  # dropped: out of bounds
-    out = flat.at[:, target].add(alpha[None] * (c_outer - c_inner), mode="drop")
+    out = flat.at[:, target].add(alpha[None] * (behind - surface), mode="drop")
     return out.reshape(channels, height, width)
+
+
+def _part_colours(
+    slots: "PairSlots", u: Float[Array, " N"], corner_colour: Float[Array, "C F 3"],
+    inner_colour: Float[Array, "C N"],
+) -> Float[Array, "C N"]:
+    """The colour of each slot's surface: the inner pixel's, or for a `PART` slot the
+    edge's corner colours interpolated at the crossing (`u` from its start)."""
+    channels = corner_colour.shape[0]
+    flat = corner_colour.reshape(channels, -1)
+    first = gather(flat, 3 * slots.face + slots.corners[0])
+    last = gather(flat, 3 * slots.face + slots.corners[1])
+    along = jnp.clip(jax.lax.stop_gradient(u), 0, 1)[None]
+    return jnp.where((slots.kind == PART)[None], first + along * (last - first), inner_colour)
 
 
 # ----------------------------------------------------------------------------------------
@@ -295,6 +346,10 @@ class SilhouettePairs(eqx.Module):
       of face `f`, as `_edge_endpoints` numbers them).
     - `inner_high`: the inner pixel (on the side of the edge's own face) is the pair's
       higher one.
+    - `kind`: what the slot's edge separates (`OUTLINE`: the surface the inner pixel shows
+      from what the outer one shows; `PART`: a part narrower than the pixel spacing, whose
+      two sides cross the pair, from what the outer pixel shows; `GAP`: the inner pixel's
+      surface from a gap narrower than the pixel spacing, which shows the background).
     - `count`: the crossings the scene has (the walk's work list: above a capacity, some
       were left out); `num_blends`: the slots that blend.
     """
@@ -302,6 +357,7 @@ class SilhouettePairs(eqx.Module):
     pair: Int[Array, " N"]
     edge: Int[Array, " N"]
     inner_high: Bool[Array, " N"]
+    kind: Int[Array, " N"]
     usable: Bool[Array, " N"]
     count: Int[Array, ""]
     num_blends: Int[Array, ""]
@@ -311,7 +367,8 @@ class PairSlots(eqx.Module):
     """What a `SilhouettePairs` slot means in the image (`pair_slots`), `(N,)` each:
     `inner`, `outer` the pair's flat pixel indices (see the module notes); `start`, `end`
     the blending edge's vertices; `line` the row (`rows`) or column centre line it crosses;
-    `inner_index` the inner pixel's column (row) along the pair's axis; `inner_high` and
+    `inner_index` the inner pixel's column (row) along the pair's axis; `face`, `corners`
+    the edge's face and its corners at `start` and `end` (0-2); `inner_high`, `kind` and
     `usable` as in `SilhouettePairs`."""
 
     inner: Int[Array, " N"]
@@ -321,7 +378,10 @@ class PairSlots(eqx.Module):
     line: Int[Array, " N"]
     rows: Bool[Array, " N"]
     inner_index: Int[Array, " N"]
+    face: Int[Array, " N"]
+    corners: tuple[Int[Array, " N"], Int[Array, " N"]]
     inner_high: Bool[Array, " N"]
+    kind: Int[Array, " N"]
     usable: Bool[Array, " N"]
 
 
@@ -341,9 +401,14 @@ def pair_slots(pairs: SilhouettePairs, mesh: Mesh, width: int) -> PairSlots:
         return jnp.where(rows, line * width + index, index * width + line)
 
     start, end, _ = _edge_endpoints(mesh)
+    num_faces = mesh.num_faces
+    face, k = pairs.edge % num_faces, pairs.edge // num_faces
+    b, c = (k + 1) % 3, (k + 2) % 3
+    b_first = mesh.faces[face, b] <= mesh.faces[face, c]  # `_edge_endpoints`' order
     return PairSlots(
         flat(inner_index), flat(outer_index), start[pairs.edge], end[pairs.edge], line, rows,
-        inner_index, pairs.inner_high, pairs.usable,
+        inner_index, face, (jnp.where(b_first, b, c), jnp.where(b_first, c, b)),
+        pairs.inner_high, pairs.kind, pairs.usable,
     )
 
 
@@ -370,6 +435,7 @@ def _pairs_of_slots(
     pair: Int[Array, " N"],
     entry: Int[Array, " N"],
     inner_high: Bool[Array, " N"],
+    kind: Int[Array, " N"],
     num_blends: Int[Array, ""],
     count: Int[Array, ""],
     num_edges: int,
@@ -380,7 +446,7 @@ def _pairs_of_slots(
     usable = jnp.arange(pair.shape[0], dtype=jnp.int32) < num_blends
     return SilhouettePairs(
         jnp.where(usable, pair, 0), jnp.where(usable, entry, 0) % num_edges, inner_high,
-        usable, count, num_blends,
+        jnp.where(usable, kind, OUTLINE), usable, count, num_blends,
     )
 
 
@@ -405,14 +471,17 @@ def _crossing(frame, line: Int[Array, " N"]) -> tuple[Array, Array]:
     return across0 + u * (across1 - across0), u
 
 
-def blend_weights(slots: PairSlots, window: _WindowVertices) -> Float[Array, " N"]:
-    """The blend weight `alpha = 1/2 - dc` of each slot (differentiable with respect to the
-    window vertices; see the module notes)."""
-    crossing, _ = _crossing(_edge_frame(slots.start, slots.end, slots.rows, window), slots.line)
+def blend_weights(
+    slots: PairSlots, window: _WindowVertices
+) -> tuple[Float[Array, " N"], Float[Array, " N"]]:
+    """`(alpha, u)`: the blend weight `alpha = 1/2 - dc` of each slot (differentiable with
+    respect to the window vertices; see the module notes) and where its edge crosses the
+    line, as a fraction of the way from `start` to `end`."""
+    crossing, u = _crossing(_edge_frame(slots.start, slots.end, slots.rows, window), slots.line)
     inner_centre = slots.inner_index.astype(crossing.dtype) + 0.5
     # Distance from the inner centre towards the outer one.
     dc = jnp.where(slots.inner_high, inner_centre - crossing, crossing - inner_centre)
-    return 0.5 - jnp.clip(dc, 0, 1)
+    return 0.5 - jnp.clip(dc, 0, 1), u
 
 
 def _walk_pairs(
@@ -459,28 +528,75 @@ def _walk_pairs(
     # Visibility: the outer pixel shows the background or something no nearer than the
     # edge (window depth is affine along the projected edge).
     edge_depth = window.depth[a] + u * (window.depth[b] - window.depth[a])
-    uncovered = triangle.reshape(-1)[outer] < 0
+    triangle, depth = triangle.reshape(-1), depth.reshape(-1)
+    outer_depth = jnp.where(triangle[outer] < 0, jnp.inf, depth[outer])
     tolerance = 8 * jnp.finfo(dtype).eps
-    outline = in_image & (uncovered | (depth.reshape(-1)[outer] >= edge_depth - tolerance))
-    # One blend per pair: the nearest edge, if the pair is its own (ties, as from the two
-    # faces of one edge, are the same crossing to the bit: the first is kept). An edge
-    # whose pairs are the other axis's still hides the farther edges crossing this pair (at
-    # a T-junction, an outline emerging from behind a nearer one).
-    pair = jnp.where(outline, 2 * (jnp.minimum(inner, outer)) + rows.astype(jnp.int32),
-                     2 * height * width)
+    outline = in_image & (outer_depth >= edge_depth - tolerance)
+    # Each pair's crossings, nearest first (ties: walking order).
+    none = 2 * height * width
+    pair = jnp.where(in_image, 2 * (jnp.minimum(inner, outer)) + rows.astype(jnp.int32), none)
     order_pair, _, order = jax.lax.sort(
-        (pair, jnp.where(outline, edge_depth, jnp.inf), jnp.arange(capacity, dtype=jnp.int32)),
+        (pair, jnp.where(in_image, edge_depth, jnp.inf), jnp.arange(capacity, dtype=jnp.int32)),
         num_keys=2,
     )
-    first = jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]])
-    # The pairs whose kept (nearest) edge blends, in pair order: compacted to the front.
-    blending = first & (order_pair < 2 * height * width) & blends[order]
-    slot = jnp.where(blending, running_sum(blending.astype(jnp.int32)) - 1, capacity)
-    chosen = jnp.zeros(capacity, jnp.int32).at[slot].set(order, mode="drop")
-    return _pairs_of_slots(
-        pair[chosen], entry[chosen], inner_high[chosen], jnp.sum(blending).astype(jnp.int32),
-        total.astype(jnp.int32), num_edges,
+    place = jnp.arange(capacity, dtype=jnp.int32)
+    run_start = jax.lax.cummax(jnp.where(
+        jnp.concatenate([jnp.ones(1, bool), order_pair[1:] != order_pair[:-1]]), place, 0))
+    live = order_pair < none
+
+    def first_in_run(flags):
+        total = running_sum(flags.astype(jnp.int32))
+        return flags & (total - (total - flags.astype(jnp.int32))[run_start] == 1)
+
+    # The pair's outline: its nearest outline crossing (an edge whose pairs are the other
+    # axis's still hides the farther edges crossing this pair: at a T-junction, an outline
+    # emerging from behind a nearer one).
+    is_near = first_in_run(live & outline[order])
+    near_at = jax.lax.cummax(jnp.where(is_near, place, -1))
+    near = order[jnp.maximum(near_at, 0)]
+    other = order
+    kind_of_second, second = _second_crossing(
+        (crossing[near], inner_high[near], edge_depth[near], a[near], b[near]),
+        (crossing[other], inner_high[other], edge_depth[other], a[other], b[other]),
+        outline[other], outer_depth[other], tolerance,
     )
+    is_second = first_in_run(live & (near_at >= run_start) & (near_at < place) & second)
+    kind = jnp.zeros(capacity, jnp.int32).at[jnp.where(is_second, near_at, capacity)].set(
+        kind_of_second, mode="drop"
+    )
+    kind = jnp.where(is_second, kind_of_second, kind)
+    # The blending crossings (the pair's own axis's) in pair order, each pair's outline
+    # first: compacted to the front.
+    blending = (is_near | is_second) & blends[order]
+    slot = jnp.where(blending, running_sum(blending.astype(jnp.int32)) - 1, capacity)
+    chosen = order[jnp.zeros(capacity, jnp.int32).at[slot].set(place, mode="drop")]
+    chosen_kind = jnp.zeros(capacity, jnp.int32).at[slot].set(kind, mode="drop")
+    return _pairs_of_slots(
+        pair[chosen], entry[chosen], inner_high[chosen], chosen_kind,
+        jnp.sum(blending).astype(jnp.int32), total.astype(jnp.int32), num_edges,
+    )
+
+
+def _second_crossing(near, other, other_outline, other_outer_depth, tolerance):
+    """Whether crossing `other` of a pair bounds, with the pair's outline crossing `near`,
+    a part or a gap narrower than the pixel spacing, and which (`PART`, `GAP`): the one rule
+    for both walks (see the module notes). `near`, `other`: `(position across the line,
+    inner_high, window depth, start vertex, end vertex)` of each."""
+    near_at, near_high, near_depth, near_start, near_end = near
+    at, high, edge_depth, start, end = other
+    distinct = ((start != near_start) | (end != near_end)) & (at != near_at)
+    # Each face lies towards the other crossing (inward: a part between them) or away
+    # from it (outward: a gap).
+    near_towards = near_high == (at > near_at)
+    towards = high == (near_at > at)
+    part = near_towards & towards & other_outline
+    # A gap: the outer centre of the farther crossing shows the nearer crossing's surface
+    # (nearer than the farther edge by less than the edges differ), not another occluder.
+    gap = (
+        ~near_towards & ~towards & (edge_depth >= near_depth)
+        & (other_outer_depth >= near_depth - (edge_depth - near_depth) - tolerance)
+    )
+    return jnp.where(part, PART, GAP), distinct & (part | gap)
 
 
 def _native_walk_pairs(
@@ -488,11 +604,12 @@ def _native_walk_pairs(
 ) -> SilhouettePairs:
     """`_walk_pairs` by the native kernel: the same pairs, from the same edge entries (the
     silhouette test and each edge's lines, O(faces), stay here), without a work list: its
-    outputs have one slot per pixel pair, `2 H W`."""
+    outputs have two slots per pixel pair, `4 H W` (a pair's outline, and the other side of
+    a part or gap narrower than a pixel)."""
     height, width = triangle.shape
     crossings = _edge_crossings(mesh, window, height, width)
     coordinates = jax.lax.stop_gradient(jnp.stack([window.x, window.y, window.depth]))
-    pair, entry, inner_high, counts = _native.silhouette_pairs(
+    pair, entry, flags, counts = _native.silhouette_pairs(
         coordinates,
         jnp.stack([crossings.start, crossings.end, crossings.own]),
         jnp.stack([crossings.first, crossings.count]),
@@ -500,7 +617,7 @@ def _native_walk_pairs(
         depth,
     )
     return _pairs_of_slots(
-        pair, entry, inner_high > 0, counts[0], counts[1], crossings.start.shape[0]
+        pair, entry, flags % 2 == 1, flags // 2, counts[0], counts[1], crossings.start.shape[0]
     )
 
 
@@ -633,24 +750,35 @@ def antialias_colour(
     gbuffer: GBuffer,
     mesh: Mesh,
     pairs: SilhouettePairs | None,
+    corner_colour: Float[Array, "C F 3"] | None = None,
+    background: Float[Array, " C"] | None = None,
 ) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
     """`antialias` without argument checks, the continuous half: `colour` blended over the
     `pairs` that `silhouette_pairs` found (`None`: `CentreTriangle`, which finds its pairs
     here; `mesh` as the rasterizer saw it, padded: its vertices are those of
-    `gbuffer.clip`). Also returns the size of the rule's work list (`SilhouetteWalk`: the
-    crossings; a capacity below it leaves crossings out: the caller reports the
-    overflow)."""
-    _, height, width = colour.shape
+    `gbuffer.clip`), sub-pixel parts coloured by `corner_colour` (per padded face corner;
+    `None`: the inner pixel's colour), gaps showing `background` (`None`: 0). Also returns
+    the size of the rule's work list (`SilhouetteWalk`: the crossings; a capacity below it
+    leaves crossings out: the caller reports the overflow)."""
+    channels, height, width = colour.shape
     if height * width < 2 or mesh.num_faces == 0:  # no pair of pixels, or no edge
         return colour, jnp.zeros((), jnp.int32)
+    if background is None:
+        background = jnp.zeros(channels, colour.dtype)
     window = _window_vertices(gbuffer.clip.astype(colour.dtype), width, height)
     if pairs is None:
         blends, count = _centre_triangle_blends(gbuffer, mesh, window)
     else:
         slots = pair_slots(pairs, mesh, width)
-        alpha = blend_weights(slots, window)
-        blends, count = _Blends(slots.inner, slots.outer, alpha, slots.usable), pairs.count
-    return _apply_blends(colour, blends), count
+        alpha, u = blend_weights(slots, window)
+        surface = None
+        if corner_colour is not None:
+            inner = gather(colour.reshape(channels, -1), slots.inner)
+            surface = _part_colours(slots, u, corner_colour.astype(colour.dtype), inner)
+        blends = _Blends(slots.inner, slots.outer, alpha, slots.usable, surface,
+                         slots.kind == GAP)
+        count = pairs.count
+    return _apply_blends(colour, blends, background.astype(colour.dtype)), count
 
 
 def antialias(
@@ -662,6 +790,8 @@ def antialias(
     capacity: int | None = None,
     rule: AbstractSilhouetteRule | None = None,
     rasterizer: AbstractRasterizer | None = None,
+    corner_colour: Float[Array, "C F 3"] | None = None,
+    background: Float[Array, " C"] | float = 0.0,
 ) -> Float[Array, "C H W"]:
     """Analytic silhouette antialiasing of a rendered image (after Laine et al. 2020,
     sec. 3.4), the blend of each pixel pair taken from the silhouette edge that crosses it.
@@ -692,6 +822,13 @@ def antialias(
     - `rasterizer`: who walks the silhouette edges: `NativeRasterizer()` (a C++ kernel, no
       capacity) or `ScanlineRasterizer()` (pure JAX, with `capacity`); default as for
       `rasterize`. Both find the same pairs.
+    - `corner_colour`: `(C, F, 3)` the colour at each face corner (channel, face, corner),
+      for parts narrower than a pixel that no pixel centre shows (`SilhouetteWalk`; see the
+      module notes): `jaxnorm.renderer.corner_colours` shades them as `render` does.
+      `None`: such a part takes the colour of the pixel beside it, so it blends nothing
+      and its coverage has no gradient.
+    - `background`: scalar or `(C,)`, what a see-through gap narrower than a pixel shows
+      (the colour behind every surface; `render`'s is 0).
 
     **Returns:**
 
@@ -758,7 +895,18 @@ def antialias(
     elif native and given is not None and rule.needs_capacity():
         # Traced: the native walk's list (a slot per pixel pair) cut to the capacity given.
         pairs = resized_pairs(pairs, walk_capacity(given, *expected))
-    out, count = _antialias(colour, gbuffer, padded, pairs)
+    channels = colour.shape[0]
+    background = jnp.broadcast_to(jnp.asarray(background, colour.dtype), (channels,))
+    if corner_colour is not None:
+        corner_colour = jnp.asarray(corner_colour)
+        if corner_colour.shape != (channels, mesh.num_faces, 3):
+            raise ValueError(
+                f"`corner_colour` must have shape (C, F, 3) = ({channels}, {mesh.num_faces}, "
+                f"3) (the colour's channels, the mesh's faces, corners); got "
+                f"{corner_colour.shape}."
+            )
+        corner_colour = padded_corner_colours(corner_colour, padded.num_faces)
+    out, count = _antialias(colour, gbuffer, padded, pairs, corner_colour, background)
     if not rule.needs_capacity() or (native and (num_blends is not None or given is None)):
         return out  # no list was cut
     available = walk_capacity(given if native else capacity, *expected)
@@ -784,7 +932,13 @@ _silhouette_pairs = eqx.filter_jit(silhouette_pairs)
 
 
 @eqx.filter_jit
-def _antialias(colour, gbuffer, mesh, pairs):
+def _antialias(colour, gbuffer, mesh, pairs, corner_colour, background):
     """The antialiased image and the rule's work-list size (the caller checks it: no host
     callback here, so the program can enter JAX's persistent compilation cache)."""
-    return antialias_colour(colour, gbuffer, mesh, pairs)
+    return antialias_colour(colour, gbuffer, mesh, pairs, corner_colour, background)
+
+
+def padded_corner_colours(corner_colour: Float[Array, "C F 3"], num_faces: int):
+    """`corner_colour` for the mesh padded to `num_faces` faces (the padding's are 0)."""
+    missing = num_faces - corner_colour.shape[1]
+    return jnp.pad(corner_colour, ((0, 0), (0, missing), (0, 0))) if missing else corner_colour

@@ -11,11 +11,12 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .._io import Mesh
+from .._numerics import normalize_exact
 from ._interpolate_attributes import interpolate_attributes
 from ._normal_map import NormalMap, corner_tangents, perturbed_normals
 from ._pixel_colours import pixel_colours
 from ._rasterize import GBuffer
-from ._shade import Material
+from ._shade import AbstractShadingModel, Light, Material, shade
 from ._texture import sample_texture
 
 
@@ -102,3 +103,28 @@ def surface_inputs(
         )
         normal = jnp.where(covered, mapped, 0).astype(dtype)
     return SurfaceInputs(normal, albedo, specular, shininess)
+
+
+def corner_colours(
+    mesh: Mesh,
+    eye: Float[Array, "3"],
+    lights: Light | tuple[Light, ...],
+    material: Material,
+    model: AbstractShadingModel | None = None,
+    dtype=None,
+) -> Float[Array, "3 F 3"]:
+    """The shaded colour at every face corner, `(3, F, 3)` (rgb, face, corner): `shade` at
+    the corner's vertex with its own normal (normalized) and colour (the mesh's `colours`,
+    else `material.albedo`), without the material's maps.
+
+    What `antialias` gives a part narrower than the pixel spacing that no pixel centre
+    shows (a tapering horn, a thin wire), interpolated along the edge it crosses: Gouraud
+    shading, exact for a flat colour and within the shading's variation over one face
+    otherwise. Differentiable with respect to the vertices, normals, colours, lights and
+    material."""
+    dtype = mesh.vertices.dtype if dtype is None else dtype
+    position = jnp.moveaxis(mesh.vertices[mesh.faces], -1, 0).astype(dtype)  # (3, F, 3)
+    normal = normalize_exact(jnp.moveaxis(mesh.normals, -1, 0).astype(dtype))
+    albedo = None if mesh.colours is None else jnp.moveaxis(mesh.colours, -1, 0).astype(dtype)
+    return shade(normal, position, jnp.asarray(eye, dtype), lights, material, model,
+                 albedo=albedo).astype(dtype)

@@ -319,16 +319,18 @@ def silhouette_pairs(
     silhouette); `triangle`, `depth`: `(H, W)` the G-buffer's visible face and depth (the
     depth in `window`'s dtype).
 
-    **Returns:** `(pair, entry, inner_high, counts)`: the blending pairs (`2 p + rows`) in
-    increasing order, the edge entry that blends each and whether its inner pixel is the
-    pair's higher one, each `(2 H W,)` with -1 (0) after the last; `counts`: `[pairs,
-    crossings walked]`. No gradient; under `vmap` a batch runs view by view.
+    **Returns:** `(pair, entry, flags, counts)`: the blending crossings' pairs (`2 p + rows`)
+    in increasing order (a pair's outline first, then the other side of a part or gap it
+    bounds), the edge entry that blends each and `inner_high + 2 kind` (whether its inner
+    pixel is the pair's higher one; `kind` as `SilhouettePairs.kind`), each `(4 H W,)` (two
+    slots per pixel pair) with -1 (0) after the last; `counts`: `[blends, crossings
+    walked]`. No gradient; under `vmap` a batch runs view by view.
     """
     available, reason = native_status()
     if not available:
         raise RuntimeError(f"jaxnorm's native silhouette pass is unavailable: {reason}.")
     height, width = triangle.shape
-    size = 2 * height * width
+    size = 4 * height * width
     call = jax.ffi.ffi_call(
         SILHOUETTE_TARGET,
         (

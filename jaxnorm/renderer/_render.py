@@ -41,7 +41,7 @@ from ._antialias import (
     silhouette_pairs,
     walk_capacity,
 )
-from ._appearance import surface_inputs
+from ._appearance import corner_colours, surface_inputs
 from ._buckets import crossing_bucket, padded_mesh, padded_triangle_method
 from ._capacities import PAIR_HEADROOM
 from ._capacities import capacities as automatic_capacities
@@ -160,7 +160,11 @@ def _render(
         # One materialized image for the blend to read and update (else XLA may recompute
         # the shading for each of its readers).
         colour = materialize(colour)
-        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs)
+        # Parts narrower than a pixel that no pixel centre shows take the corners' colours.
+        corners = None if pairs is None else corner_colours(
+            mesh, camera.eye, lights, material, shading, dtype
+        )
+        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs, corners)
     else:
         num_pairs = jnp.zeros((), jnp.int32)
     return RenderResult(

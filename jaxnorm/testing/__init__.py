@@ -32,6 +32,8 @@ from ._normals import end_normals_at as end_normals_at
 from ._normals import reference_slerp as reference_slerp
 from ._scenes import BUILTIN_MESH_SPECS as BUILTIN_MESH_SPECS
 from ._scenes import framing_camera as framing_camera
+from ._scenes import parallax_slit as parallax_slit
+from ._scenes import spiked_sphere as spiked_sphere
 from ._silhouettes import Motion as Motion
 from ._silhouettes import SilhouetteGradientCheck as SilhouetteGradientCheck
 from ._silhouettes import ramp_weights as ramp_weights

@@ -33,7 +33,7 @@ RENDERER = [
     "NativeRasterizer", "ScanlineRasterizer", "native_status", "count_crossings",
     "pixel_colours", "RenderResult", "views_mesh", "AbstractShadingModel",
     "PixelAttributes", "AbstractFilter", "AbstractBoundary", "corner_tangents",
-    "perturbed_normals", "surface_inputs", "SurfaceInputs",
+    "perturbed_normals", "surface_inputs", "SurfaceInputs", "corner_colours",
 ]
 PAPER = [
     "NewtonPrinted", "SpanStatistics", "span_statistics", "AccuracyRow", "accuracy_table",

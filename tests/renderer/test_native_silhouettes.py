@@ -14,13 +14,14 @@ from jaxnorm.renderer import NativeRasterizer, ScanlineRasterizer
 from jaxnorm.renderer._antialias import SilhouetteWalk, pair_slots, silhouette_pairs
 from jaxnorm.renderer._buckets import padded_mesh
 from jaxnorm.renderer._rasterizers import resolve_visibility
+from jaxnorm.testing import parallax_slit, spiked_sphere
 
 pytestmark = pytest.mark.skipif(
     not jaxnorm.renderer.native_status()[0],
     reason=f"native rasterizer unavailable: {jaxnorm.renderer.native_status()[1]}",
 )
 
-FIELDS = ("pair", "edge", "inner_high", "usable")
+FIELDS = ("pair", "edge", "inner_high", "kind", "usable")
 SLOT_FIELDS = ("inner", "outer", "start", "end", "line", "rows", "inner_index")
 
 
@@ -47,6 +48,9 @@ SCENES = {
     "open plate": (open_plate, (0.0, 0.0, 2.5), 56),
     # The camera near the sphere, its near plane cutting into it: faces cross the plane.
     "near crossing": (lambda: jaxnorm.load_mesh("icosphere:3"), (0.0, 0.3, 1.15), 48),
+    # Parts narrower than a pixel (cones tapering to a point) and a sub-pixel gap.
+    "spiked sphere": (lambda: spiked_sphere(64)[0], (0.0, 0.0, 3.0), 64),
+    "slit": (lambda: parallax_slit(96, slit_px=0.4)[0], (0.05, 0.0, 3.0), 96),
 }
 
 
@@ -90,10 +94,16 @@ def test_the_native_walk_finds_the_pure_jax_walk_s_pairs(scene, dtype):
             np.asarray(getattr(reference_slots, field))[:n], err_msg=field,
         )
     assert np.all(np.asarray(native.usable)[:n]) and not np.any(np.asarray(native.usable)[n:])
-    # The slots are in increasing pair order (the order in which the blends are added), and
-    # each pair's pixels are neighbours along its axis.
+    # The slots are in pair order (the order in which the blends are added), at most two a
+    # pair (its outline, then the other side of a part or gap: both of one kind), and each
+    # pair's pixels are neighbours along its axis.
     pair = np.asarray(native.pair)[:n]
-    assert np.all(np.diff(pair) > 0)
+    assert np.all(np.diff(pair) >= 0)
+    assert not np.any(pair[2:] == pair[:-2])
+    repeated = np.flatnonzero(pair[1:] == pair[:-1])
+    kind = np.asarray(native.kind)[:n]
+    np.testing.assert_array_equal(kind[repeated], kind[repeated + 1])
+    assert np.all(kind[repeated] > 0)
     inner, outer = np.asarray(slots.inner)[:n], np.asarray(slots.outer)[:n]
     step = np.where(np.asarray(slots.rows)[:n], 1, camera.width)
     np.testing.assert_array_equal(np.abs(inner - outer), step)

@@ -3,15 +3,17 @@
 // Walks every silhouette edge across the pixel grid (one crossing per row or column centre
 // line it spans), keeps the crossings that form the outline (the outer pixel shows the
 // background or something no nearer than the edge there), and for each pixel pair keeps the
-// nearest such edge (ties: the first crossing in walking order). Returns the pairs whose kept
-// edge blends (the pair lies on the edge's own axis), sorted by pair: the same list as the
+// nearest such edge (ties: the first crossing in walking order) and, in a second pass, the
+// nearest later crossing that bounds with it a part or a gap narrower than the pixel spacing
+// (`SecondKind`). Returns the kept crossings that blend (the pair lies on the edge's own
+// axis), sorted by pair, a pair's outline first: the same list as the
 // pure-JAX walk of `jaxnorm.renderer._antialias` (`_walk_pairs`), computed with the same
 // floating-point operations in the same order, so that both give the same pairs.
 //
 // The crossing work list is per silhouette edge entry (`first`, `count`: computed in JAX,
 // O(faces)); a pair is `2 p + rows` for the lower-index pixel `p` of the pair, `rows` = 1 for
 // a horizontal pair (crossed along a row centre line) and 0 for a vertical one, so outputs
-// have the static size `2 H W`. `a + s (b - a)` is a fused multiply-add exactly where XLA
+// have the static size `4 H W` (two slots per pair). `a + s (b - a)` is a fused multiply-add exactly where XLA
 // contracts it (the attribute `fused`, as for the visibility pass). Compile with
 // `-ffp-contract=off`, without fast-math.
 
@@ -41,22 +43,44 @@ inline int64_t FloorToInt(T x) {
   return static_cast<int64_t>(value);
 }
 
-struct Slot {
-  int32_t entry = -1;
-  int32_t inner_high = 0;
+// One crossing of an edge entry with a centre line, as both passes see it.
+template <typename T>
+struct Crossing {
+  int64_t pair;
+  int32_t entry;
+  int32_t start, end;  // the edge's vertices
+  int64_t serial;      // place in walking order (the pure-JAX work list's index)
+  T position;          // across the line (pixels)
+  T depth;             // the edge's window depth there
+  T outer_depth;       // the outer pixel's depth (infinity: background)
+  bool inner_high;
+  bool outline;
 };
 
-template <typename T, bool kFused>
+// A pair's kept crossing: its outline (nearest outline crossing), or the other side of the
+// part or gap it bounds.
+template <typename T>
+struct Kept {
+  bool used = false;
+  Crossing<T> crossing{};
+  int32_t kind = 0;
+};
+
+constexpr int32_t kPart = 1;  // SilhouettePairs.kind
+constexpr int32_t kGap = 2;
+
+// Every crossing of the silhouette edge entries with the centre lines, in walking order,
+// each one in the image given to `visit`. Returns the number of crossings walked.
+template <typename T, bool kFused, typename Visit>
 int64_t Walk(int64_t width, int64_t height, int64_t num_edges, const T* x, const T* y,
              const T* vertex_depth, const int32_t* start, const int32_t* end, const int32_t* own,
              const int32_t* first, const int32_t* count, const int32_t* triangle,
-             const T* pixel_depth, std::vector<Slot>& slots, std::vector<T>& slot_depth) {
+             const T* pixel_depth, Visit&& visit) {
   const T tolerance = T(8) * std::numeric_limits<T>::epsilon();
-  int64_t crossings = 0;
+  int64_t serial = 0;
   for (int64_t e = 0; e < 2 * num_edges; ++e) {
     const int64_t n = count[e];
     if (n <= 0) continue;
-    crossings += n;
     const bool rows = e < num_edges;
     const int64_t edge = rows ? e : e - num_edges;
     const int32_t a = start[edge], b = end[edge], k = own[edge];
@@ -69,7 +93,7 @@ int64_t Walk(int64_t width, int64_t height, int64_t num_edges, const T* x, const
     const T u_own = SafeDivide(own_along - along0, along1 - along0);
     const bool inner_high = own_across > Lerp<T, kFused>(across0, u_own, across1);
     const int64_t extent = rows ? width : height;
-    for (int64_t local = 0; local < n; ++local) {
+    for (int64_t local = 0; local < n; ++local, ++serial) {
       const int64_t line = int64_t{first[e]} + local;
       const T centre = static_cast<T>(static_cast<int32_t>(line)) + T(0.5);
       const T u = SafeDivide(centre - along0, along1 - along0);
@@ -81,19 +105,45 @@ int64_t Walk(int64_t width, int64_t height, int64_t num_edges, const T* x, const
       const int64_t outer_index = low + 1 - (inner_high ? 1 : 0);
       const int64_t inner = rows ? line * width + inner_index : inner_index * width + line;
       const int64_t outer = rows ? line * width + outer_index : outer_index * width + line;
-      const T edge_depth = Lerp<T, kFused>(vertex_depth[a], u, vertex_depth[b]);
-      const bool outline = triangle[outer] < 0 || pixel_depth[outer] >= edge_depth - tolerance;
-      if (!outline) continue;
-      const int64_t pair = 2 * std::min(inner, outer) + (rows ? 1 : 0);
-      Slot& slot = slots[pair];
-      if (slot.entry < 0 || edge_depth < slot_depth[pair]) {
-        slot.entry = static_cast<int32_t>(e);
-        slot.inner_high = inner_high ? 1 : 0;
-        slot_depth[pair] = edge_depth;
-      }
+      Crossing<T> c;
+      c.depth = Lerp<T, kFused>(vertex_depth[a], u, vertex_depth[b]);
+      c.outer_depth =
+          triangle[outer] < 0 ? std::numeric_limits<T>::infinity() : pixel_depth[outer];
+      c.outline = c.outer_depth >= c.depth - tolerance;
+      c.pair = 2 * std::min(inner, outer) + (rows ? 1 : 0);
+      c.entry = static_cast<int32_t>(e);
+      c.start = a;
+      c.end = b;
+      c.serial = serial;
+      c.position = crossing;
+      c.inner_high = inner_high;
+      visit(c);
     }
   }
-  return crossings;
+  return serial;
+}
+
+// `_second_crossing` of `jaxnorm.renderer._antialias`: whether `other` bounds, with the
+// pair's outline crossing `near`, a part (inward faces) or a gap (outward faces) narrower
+// than the pixel spacing; the kind, or 0.
+template <typename T>
+int32_t SecondKind(const Crossing<T>& near, const Crossing<T>& other) {
+  const T tolerance = T(8) * std::numeric_limits<T>::epsilon();
+  const bool distinct = (other.start != near.start || other.end != near.end) &&
+                        other.position != near.position;
+  if (!distinct) return 0;
+  const bool near_towards = near.inner_high == (other.position > near.position);
+  const bool towards = other.inner_high == (near.position > other.position);
+  if (near_towards && towards && other.outline) return kPart;
+  const bool gap = !near_towards && !towards && other.depth >= near.depth &&
+                   other.outer_depth >= near.depth - (other.depth - near.depth) - tolerance;
+  return gap ? kGap : 0;
+}
+
+// `a` comes first in a pair's order (nearest, then walking order).
+template <typename T>
+bool Before(const Crossing<T>& a, const Crossing<T>& b) {
+  return a.depth < b.depth || (a.depth == b.depth && a.serial < b.serial);
 }
 
 ffi::Error Fail(const std::string& message) {
@@ -108,7 +158,7 @@ template <typename T>
 ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer window,
                ffi::Buffer<ffi::S32> edges, ffi::Buffer<ffi::S32> lines,
                ffi::Buffer<ffi::S32> triangle, ffi::AnyBuffer depth, int32_t* out_pair,
-               int32_t* out_entry, int32_t* out_inner_high, int32_t* out_counts) {
+               int32_t* out_entry, int32_t* out_flags, int32_t* out_counts) {
   const int64_t num_vertices = window.dimensions()[1];
   const int64_t num_edges = edges.dimensions()[1];
   const T* w = reinterpret_cast<const T*>(window.untyped_data());
@@ -130,34 +180,66 @@ ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer wind
     }
   }
   const int64_t num_pairs = 2 * width * height;
-  std::vector<Slot> slots(num_pairs);
-  std::vector<T> slot_depth(num_pairs);
+  std::vector<Kept<T>> outline(num_pairs), second(num_pairs);
   const T* pixel_depth = reinterpret_cast<const T*>(depth.untyped_data());
-  const int64_t crossings =
-      fused ? Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own, first,
-                            count, triangle.typed_data(), pixel_depth, slots, slot_depth)
-            : Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own,
-                             first, count, triangle.typed_data(), pixel_depth, slots, slot_depth);
-  // The pairs whose kept edge blends (its own axis: rows for an edge more vertical than
-  // horizontal), in pair order; the rest of the outputs is -1.
-  int64_t kept = 0;
-  for (int64_t pair = 0; pair < num_pairs; ++pair) {
-    const Slot& slot = slots[pair];
-    if (slot.entry < 0) continue;
-    const bool rows = slot.entry < num_edges;
-    const int64_t edge = rows ? slot.entry : slot.entry - num_edges;
-    const T dx = x[end[edge]] - x[start[edge]];
-    const T dy = y[end[edge]] - y[start[edge]];
-    const bool steep = std::abs(dy) >= std::abs(dx);
-    if (rows != steep) continue;
-    out_pair[kept] = static_cast<int32_t>(pair);
-    out_entry[kept] = slot.entry;
-    out_inner_high[kept] = slot.inner_high;
-    ++kept;
+  const int32_t* visible = triangle.typed_data();
+  // First pass: each pair's outline, its nearest outline crossing.
+  auto nearest = [&](const Crossing<T>& c) {
+    Kept<T>& kept = outline[c.pair];
+    if (c.outline && (!kept.used || Before(c, kept.crossing))) {
+      kept.used = true;
+      kept.crossing = c;
+    }
+  };
+  // Second pass: the nearest crossing after the outline that bounds a part or gap with it.
+  auto other_side = [&](const Crossing<T>& c) {
+    const Kept<T>& near = outline[c.pair];
+    if (!near.used || !Before(near.crossing, c)) return;
+    const int32_t kind = SecondKind(near.crossing, c);
+    Kept<T>& kept = second[c.pair];
+    if (kind != 0 && (!kept.used || Before(c, kept.crossing))) {
+      kept.used = true;
+      kept.crossing = c;
+      kept.kind = kind;
+    }
+  };
+  int64_t crossings;
+  if (fused) {
+    crossings = Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own,
+                              first, count, visible, pixel_depth, nearest);
+    Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own, first, count,
+                  visible, pixel_depth, other_side);
+  } else {
+    crossings = Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own,
+                               first, count, visible, pixel_depth, nearest);
+    Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own, first, count,
+                   visible, pixel_depth, other_side);
   }
-  std::fill(out_pair + kept, out_pair + num_pairs, -1);
-  std::fill(out_entry + kept, out_entry + num_pairs, -1);
-  std::fill(out_inner_high + kept, out_inner_high + num_pairs, 0);
+  // The kept crossings that blend (their own axis: rows for an edge more vertical than
+  // horizontal), in pair order, a pair's outline first; the rest of the outputs is -1.
+  auto blends = [&](const Crossing<T>& c) {
+    const bool rows = c.entry < num_edges;
+    const T dx = x[c.end] - x[c.start];
+    const T dy = y[c.end] - y[c.start];
+    return rows == (std::abs(dy) >= std::abs(dx));
+  };
+  int64_t kept = 0;
+  auto emit = [&](const Crossing<T>& c, int32_t kind) {
+    out_pair[kept] = static_cast<int32_t>(c.pair);
+    out_entry[kept] = c.entry;
+    out_flags[kept] = (c.inner_high ? 1 : 0) + 2 * kind;
+    ++kept;
+  };
+  for (int64_t pair = 0; pair < num_pairs; ++pair) {
+    if (!outline[pair].used) continue;
+    const int32_t kind = second[pair].used ? second[pair].kind : 0;
+    if (blends(outline[pair].crossing)) emit(outline[pair].crossing, kind);
+    if (second[pair].used && blends(second[pair].crossing)) emit(second[pair].crossing, kind);
+  }
+  const int64_t num_slots = 2 * num_pairs;
+  std::fill(out_pair + kept, out_pair + num_slots, -1);
+  std::fill(out_entry + kept, out_entry + num_slots, -1);
+  std::fill(out_flags + kept, out_flags + num_slots, 0);
   out_counts[0] = static_cast<int32_t>(kept);
   out_counts[1] = static_cast<int32_t>(std::min<int64_t>(crossings, INT32_MAX));
   return ffi::Error::Success();
@@ -167,7 +249,7 @@ ffi::Error SilhouettePairsImpl(ffi::AnyBuffer window, ffi::Buffer<ffi::S32> edge
                                ffi::Buffer<ffi::S32> lines, ffi::Buffer<ffi::S32> triangle,
                                ffi::AnyBuffer depth, ffi::Result<ffi::Buffer<ffi::S32>> pair,
                                ffi::Result<ffi::Buffer<ffi::S32>> entry,
-                               ffi::Result<ffi::Buffer<ffi::S32>> inner_high,
+                               ffi::Result<ffi::Buffer<ffi::S32>> flags,
                                ffi::Result<ffi::Buffer<ffi::S32>> counts, int64_t width,
                                int64_t height, int64_t fused) {
   const auto dtype = window.element_type();
@@ -175,7 +257,7 @@ ffi::Error SilhouettePairsImpl(ffi::AnyBuffer window, ffi::Buffer<ffi::S32> edge
     return Fail("window must be float32 or float64");
   }
   if (depth.element_type() != dtype) return Fail("depth must have the dtype of window");
-  if (width < 1 || height < 1 || width > INT32_MAX / 2 / height) {
+  if (width < 1 || height < 1 || width > INT32_MAX / 4 / height) {
     return Fail("bad image size " + std::to_string(width) + " x " + std::to_string(height));
   }
   if (window.dimensions().size() != 2 || window.dimensions()[0] != 3) {
@@ -195,19 +277,19 @@ ffi::Error SilhouettePairsImpl(ffi::AnyBuffer window, ffi::Buffer<ffi::S32> edge
       depth.dimensions()[1] != width) {
     return Fail("triangle and depth must have shape (height, width)");
   }
-  const int64_t num_pairs = 2 * width * height;
-  if (!IsVector(pair->dimensions(), num_pairs) || !IsVector(entry->dimensions(), num_pairs) ||
-      !IsVector(inner_high->dimensions(), num_pairs) || !IsVector(counts->dimensions(), 2)) {
-    return Fail("outputs must have shapes (2 H W,) x 3 and (2,)");
+  const int64_t num_slots = 4 * width * height;
+  if (!IsVector(pair->dimensions(), num_slots) || !IsVector(entry->dimensions(), num_slots) ||
+      !IsVector(flags->dimensions(), num_slots) || !IsVector(counts->dimensions(), 2)) {
+    return Fail("outputs must have shapes (4 H W,) x 3 and (2,)");
   }
   if (fused != 0 && fused != 1) return Fail("fused must be 0 or 1");
   if (dtype == ffi::DataType::F32) {
     return Run<float>(width, height, fused, window, edges, lines, triangle, depth,
-                      pair->typed_data(), entry->typed_data(), inner_high->typed_data(),
+                      pair->typed_data(), entry->typed_data(), flags->typed_data(),
                       counts->typed_data());
   }
   return Run<double>(width, height, fused, window, edges, lines, triangle, depth,
-                     pair->typed_data(), entry->typed_data(), inner_high->typed_data(),
+                     pair->typed_data(), entry->typed_data(), flags->typed_data(),
                      counts->typed_data());
 }
 
