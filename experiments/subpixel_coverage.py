@@ -68,6 +68,31 @@ def moved(mesh, camera, mask=None, along=(1.0, 0.0, 0.0)):
     return scene
 
 
+# Sub-pixel placements of a scene (pixels along (0.3, 1)): the line samples' rounding at the
+# ends of edges moves one placement's ratio; their mean gradient over their mean truth is
+# the expectation over where the scene falls on the pixel grid.
+OFFSETS = (0.0, 0.25, 0.5, 0.75)
+
+
+def placements(make, size, step, supersample, mask=None, weights=None):
+    """The x motion's ratio (of the vertices in `mask`, measured with `weights`) at each
+    placement, and over the placements."""
+    checks = []
+    for offset in OFFSETS:
+        mesh, camera = make()
+        shift = jnp.asarray([[0.3 * offset * step, offset * step, 0.0]])
+        mesh = mesh.with_vertices(jnp.asarray(mesh.vertices) + shift)
+        (check,) = silhouette_gradient_ratios(
+            moved(mesh, camera, mask), jnp.zeros(2),
+            [Motion(np.array([1.0, 0.0]), step, weights=weights)],
+            supersample=supersample, samples=4,
+        )
+        checks.append(check)
+    ratios = [c.ratio for c in checks]
+    mean = sum(c.gradient for c in checks) / sum(c.truth for c in checks)
+    return {"x, placements": f"{min(ratios):.3f}-{max(ratios):.3f}", "x, mean": mean}
+
+
 def ratios(scene, size, step, supersample, axes=("x", "y"), **options):
     motions = []
     if "x" in axes:
@@ -127,11 +152,17 @@ def measure(what, size, supersample):
         cones = {"cones": 3, "cone1": 1, "cone5": 5, "cones-x": 3, "sphere": 0}[what]
         pointing = -1.0 if what == "cones-x" else 1.0
         mesh, camera = spiked_sphere(size, cones=cones, pointing=pointing)
-        return ratios(moved(mesh, camera), size, step3, supersample)
+        row = ratios(moved(mesh, camera), size, step3, supersample)
+        if what in ("cones", "sphere"):
+            row |= placements(lambda: spiked_sphere(size, cones=cones), size, step3, supersample)
+        return row
     if what.startswith("slit"):
         gap = float(what[4:] or 0.0)
         mesh, camera = parallax_slit(size, slit_px=gap)
-        return ratios(moved(mesh, camera), size, step25, supersample)
+        row = ratios(moved(mesh, camera), size, step25, supersample)
+        if what == "slit":
+            row |= placements(lambda: parallax_slit(size), size, step25, supersample)
+        return row
     if what == "lit":
         mesh, camera, front = two_spheres_lit(size)
         return ratios(moved(mesh, camera, front), size, pixel(size, 2.4), supersample,
@@ -139,12 +170,15 @@ def measure(what, size, supersample):
                       light=jaxnorm.Light([2.0, 2.0, 3.0]))
     if what == "grow":
         mesh, camera = spiked_sphere(size)
-        apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * step3
-        return conservation(moved(mesh, camera, apexes), size, step3, supersample)
+        apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * pixel(128, 3.0)
+        return conservation(moved(mesh, camera, apexes), size, step3, supersample) | placements(
+            lambda: spiked_sphere(size), size, step3, supersample, apexes, np.ones((size, size)))
     if what == "open":
         mesh, camera = parallax_slit(size, near_width=2.0)
         near = np.arange(len(mesh.vertices)) < 4
-        return conservation(moved(mesh, camera, near), size, step25, supersample)
+        return conservation(moved(mesh, camera, near), size, step25, supersample) | placements(
+            lambda: parallax_slit(size, near_width=2.0), size, step25, supersample, near,
+            np.ones((size, size)))
     raise ValueError(what)
 
 
@@ -202,7 +236,7 @@ def main(argv=None) -> int:
         if args.smoke:
             size, supersample = 32, 4
         rows.append({"scene": name, **measure(what, size, supersample)})
-    columns = ["scene", "x", "y", "gradient", "truth"]
+    columns = ["scene", "x", "y", "x, placements", "x, mean", "gradient", "truth"]
     table = [{c: row.get(c, "") for c in columns} for row in rows]
     write_json(os.path.join(out, "subpixel_coverage.json"), {
         "experiment": "subpixel_coverage", "rows": rows, "smoke": args.smoke,
@@ -210,7 +244,9 @@ def main(argv=None) -> int:
     })
     write_markdown(os.path.join(out, "subpixel_coverage.md"),
                    "Silhouette gradients on parts and gaps narrower than a pixel",
-                   [("jax.grad / supersampled truth (x, y); conservation: image sums, px² per px",
+                   [("jax.grad / supersampled truth: x, y motion at one placement, x over "
+                     "4 sub-pixel placements (range, mean); conservation: image sums of "
+                     "d(coverage)/ds and the true change of area, px² per px",
                      markdown_table(table, columns))])
     print(markdown_table(table, columns))
     if args.maps or args.figure:

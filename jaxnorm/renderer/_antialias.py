@@ -72,6 +72,7 @@ The edge topology (`Mesh.opposite`) is built once per mesh on the host.
 """
 
 import abc
+from collections.abc import Callable
 
 import equinox as eqx
 import jax
@@ -254,16 +255,27 @@ def _apply_blends(
     return out.reshape(channels, height, width)
 
 
+CornerColours = Float[Array, "C F 3"] | Callable[[Int[Array, " N"], Int[Array, " N"]], Array]
+"""The colour at face corners for `antialias`'s sub-pixel parts: a table `(C, F, 3)`
+(channel, face, corner), or a function of `(face, corner)` index arrays `(N,)` returning
+`(C, N)` (as `render` shades only the corners it needs)."""
+
+
 def _part_colours(
-    slots: "PairSlots", u: Float[Array, " N"], corner_colour: Float[Array, "C F 3"],
+    slots: "PairSlots", u: Float[Array, " N"], corner_colour: CornerColours,
     inner_colour: Float[Array, "C N"],
 ) -> Float[Array, "C N"]:
     """The colour of each slot's surface: the inner pixel's, or for a `PART` slot the
     edge's corner colours interpolated at the crossing (`u` from its start)."""
-    channels = corner_colour.shape[0]
-    flat = corner_colour.reshape(channels, -1)
-    first = gather(flat, 3 * slots.face + slots.corners[0])
-    last = gather(flat, 3 * slots.face + slots.corners[1])
+    if callable(corner_colour):
+        first = corner_colour(slots.face, slots.corners[0])
+        last = corner_colour(slots.face, slots.corners[1])
+    else:
+        channels = corner_colour.shape[0]
+        flat = corner_colour.reshape(channels, -1)
+        first = gather(flat, 3 * slots.face + slots.corners[0])
+        last = gather(flat, 3 * slots.face + slots.corners[1])
+    first, last = first.astype(inner_colour.dtype), last.astype(inner_colour.dtype)
     along = jnp.clip(jax.lax.stop_gradient(u), 0, 1)[None]
     return jnp.where((slots.kind == PART)[None], first + along * (last - first), inner_colour)
 
@@ -750,7 +762,7 @@ def antialias_colour(
     gbuffer: GBuffer,
     mesh: Mesh,
     pairs: SilhouettePairs | None,
-    corner_colour: Float[Array, "C F 3"] | None = None,
+    corner_colour: CornerColours | None = None,
     background: Float[Array, " C"] | None = None,
 ) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
     """`antialias` without argument checks, the continuous half: `colour` blended over the
@@ -774,7 +786,7 @@ def antialias_colour(
         surface = None
         if corner_colour is not None:
             inner = gather(colour.reshape(channels, -1), slots.inner)
-            surface = _part_colours(slots, u, corner_colour.astype(colour.dtype), inner)
+            surface = _part_colours(slots, u, corner_colour, inner)
         blends = _Blends(slots.inner, slots.outer, alpha, slots.usable, surface,
                          slots.kind == GAP)
         count = pairs.count

@@ -8,7 +8,7 @@ can call it, or its parts (`interpolate_attributes`, `sample_texture`, `corner_t
 
 import equinox as eqx
 import jax.numpy as jnp
-from jaxtyping import Array, Float
+from jaxtyping import Array, Float, Int
 
 from .._io import Mesh
 from .._numerics import normalize_exact
@@ -112,19 +112,31 @@ def corner_colours(
     material: Material,
     model: AbstractShadingModel | None = None,
     dtype=None,
-) -> Float[Array, "3 F 3"]:
-    """The shaded colour at every face corner, `(3, F, 3)` (rgb, face, corner): `shade` at
-    the corner's vertex with its own normal (normalized) and colour (the mesh's `colours`,
-    else `material.albedo`), without the material's maps.
+    *,
+    corners: tuple[Int[Array, " N"], Int[Array, " N"]] | None = None,
+) -> Float[Array, "3 F 3"] | Float[Array, "3 N"]:
+    """The shaded colour at face corners: `shade` at the corner's vertex with its own normal
+    (normalized) and colour (the mesh's `colours`, else `material.albedo`), without the
+    material's maps.
 
     What `antialias` gives a part narrower than the pixel spacing that no pixel centre
     shows (a tapering horn, a thin wire), interpolated along the edge it crosses: Gouraud
     shading, exact for a flat colour and within the shading's variation over one face
     otherwise. Differentiable with respect to the vertices, normals, colours, lights and
-    material."""
+    material.
+
+    **Returns:** `(3, F, 3)` (rgb, face, corner) for every corner, or with `corners =
+    (face, corner)` index arrays `(N,)`, `(3, N)` for those corners only."""
     dtype = mesh.vertices.dtype if dtype is None else dtype
-    position = jnp.moveaxis(mesh.vertices[mesh.faces], -1, 0).astype(dtype)  # (3, F, 3)
-    normal = normalize_exact(jnp.moveaxis(mesh.normals, -1, 0).astype(dtype))
-    albedo = None if mesh.colours is None else jnp.moveaxis(mesh.colours, -1, 0).astype(dtype)
+    if corners is None:
+        vertex, normal, albedo = mesh.vertices[mesh.faces], mesh.normals, mesh.colours
+    else:
+        face, corner = corners
+        vertex = mesh.vertices[mesh.faces[face, corner]]
+        normal = mesh.normals[face, corner]
+        albedo = None if mesh.colours is None else mesh.colours[face, corner]
+    position = jnp.moveaxis(vertex, -1, 0).astype(dtype)
+    normal = normalize_exact(jnp.moveaxis(normal, -1, 0).astype(dtype))
+    albedo = None if albedo is None else jnp.moveaxis(albedo, -1, 0).astype(dtype)
     return shade(normal, position, jnp.asarray(eye, dtype), lights, material, model,
                  albedo=albedo).astype(dtype)

@@ -160,10 +160,12 @@ def _render(
         # One materialized image for the blend to read and update (else XLA may recompute
         # the shading for each of its readers).
         colour = materialize(colour)
-        # Parts narrower than a pixel that no pixel centre shows take the corners' colours.
-        corners = None if pairs is None else corner_colours(
-            mesh, camera.eye, lights, material, shading, dtype
-        )
+        # Parts narrower than a pixel that no pixel centre shows take their corners'
+        # colours, shaded for the blending slots only.
+        def corners(face, corner):
+            return corner_colours(mesh, camera.eye, lights, material, shading, dtype,
+                                  corners=(face, corner))
+
         colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs, corners)
     else:
         num_pairs = jnp.zeros((), jnp.int32)

@@ -69,10 +69,11 @@ def spiked_sphere(
     A sphere of `radius` (about 20.6 px at 128 px) at the origin, seen by a camera at
     `(0, 0, 3)` with a 45 degree field of view, `size` pixels square, and `cones` circular
     cones along `pointing` x (`+1` or `-1`), `base_px` pixels wide at the sphere's outline,
-    tapering to a point `length_px` pixels beyond it, at heights spread over half the
-    sphere. One mesh (the cones' bases hidden inside the sphere); smooth sphere normals."""
+    tapering to a point `length_px` pixels beyond it (pixels of a 128 px picture: the scene
+    is the same at every `size`), at heights spread over half the sphere. One mesh (the
+    cones' bases hidden inside the sphere); flat normals."""
     camera = Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), width=size, height=size, fov_y=45.0)
-    pixel = 2 * 3.0 * np.tan(np.radians(22.5)) / size
+    pixel = 2 * 3.0 * np.tan(np.radians(22.5)) / 128
     sphere = _icosphere(level, radius)
     vertices, faces = [sphere[0]], [sphere[1]]
     offset = len(sphere[0])
@@ -93,19 +94,21 @@ def parallax_slit(
 ) -> tuple[Mesh, Camera]:
     """A near plate (`z = +0.5`, `near_width` wide) beside a far plate (`z = -0.5`), their
     facing edges abutting in the picture (or `slit_px` pixels apart at the near plate's
-    depth), the pair turned by `turn_degrees` about the view axis: moving the mesh in `+x`
-    opens a see-through slit narrower than a pixel by parallax. Camera as
-    `spiked_sphere`'s; the near plate is vertices 0-3."""
+    depth, in pixels of a 128 px picture), the pair turned by `turn_degrees` about the view
+    axis: moving the mesh in `+x` opens a see-through slit narrower than a pixel by
+    parallax. Camera as `spiked_sphere`'s; the near plate is vertices 0-3."""
     camera = Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), width=size, height=size, fov_y=45.0)
-    pixel_near = 2 * 2.5 * np.tan(np.radians(22.5)) / size
+    pixel_near = 2 * 2.5 * np.tan(np.radians(22.5)) / 128
     gap = slit_px * pixel_near
     far_edge = 0.0  # the far plate's edge projects to the picture's centre line
     near_edge = gap  # and the near one `gap` to its right at its depth
     quads = [
         [(near_edge, -0.4, 0.5), (near_edge + near_width, -0.4, 0.5),
          (near_edge + near_width, 0.4, 0.5), (near_edge, 0.4, 0.5)],
-        [(far_edge - 0.7, -0.55, -0.5), (far_edge, -0.55, -0.5),
-         (far_edge, 0.55, -0.5), (far_edge - 0.7, 0.55, -0.5)],
+        # Taller in the picture than the near plate (34 px against 25 px at 128 px): the
+        # slit ends at the near plate's corners, against the far plate.
+        [(far_edge - 0.7, -0.8, -0.5), (far_edge, -0.8, -0.5),
+         (far_edge, 0.8, -0.5), (far_edge - 0.7, 0.8, -0.5)],
     ]
     vertices = np.asarray(quads, float).reshape(-1, 3)
     angle = np.radians(turn_degrees)

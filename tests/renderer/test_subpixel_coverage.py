@@ -40,59 +40,87 @@ def moved(mesh, camera, mask=None):
     return scene
 
 
-def ratios(scene, size, step, supersample, **options):
-    motions = [Motion(np.array([1.0, 0.0]), step),
-               Motion(np.array([0.0, 1.0]), step, weights=ramp_weights(size, size, (0.25, 2.0)))]
-    checks = silhouette_gradient_ratios(scene, jnp.zeros(2), motions, supersample=supersample,
-                                        samples=4, **options)
-    return np.array([c.ratio for c in checks])
+def placed(mesh, offset):
+    """`mesh` moved by `offset` world units, `(x, y, 0)`."""
+    return mesh.with_vertices(jnp.asarray(mesh.vertices) + jnp.asarray([[*offset, 0.0]]))
 
 
-def area_change(scene, size, step, supersample):
-    """(gradient, truth): the image sum of d(coverage)/ds and the true change of area."""
-    (check,) = silhouette_gradient_ratios(
-        scene, jnp.zeros(2), [Motion(np.array([1.0, 0.0]), step, weights=np.ones((size, size)))],
-        supersample=supersample, samples=4,
-    )
-    return check.gradient, check.truth
+# Sub-pixel placements of a scene, in pixels along (0.3, 1): the line samples' rounding at
+# the ends of edges (corners, T-junctions) moves a single placement's ratio by up to 0.1.
+OFFSETS = (0.0, 0.25, 0.5, 0.75)
 
 
-@pytest.mark.parametrize("size,tolerance", [(128, 0.10), (64, 0.20)])
+def placed_ratios(make, size, step, supersample, mask=None, weights=None):
+    """`(per placement, over the placements)`: the x motion's ratio (of the vertices in
+    `mask`) at each sub-pixel placement, and the mean gradient over the mean truth."""
+    checks = []
+    for offset in OFFSETS:
+        mesh, camera = make()
+        mesh = placed(mesh, (0.3 * offset * step, offset * step))
+        (check,) = silhouette_gradient_ratios(
+            moved(mesh, camera, mask), jnp.zeros(2),
+            [Motion(np.array([1.0, 0.0]), step, weights=weights)],
+            supersample=supersample, samples=4,
+        )
+        checks.append(check)
+    per = np.array([c.ratio for c in checks])
+    return per, sum(c.gradient for c in checks) / sum(c.truth for c in checks)
+
+
+@pytest.mark.parametrize("size,tolerance", [(128, 0.05), (64, 0.10)])
 def test_cones_tapering_to_a_point(size, tolerance):
-    mesh, camera = spiked_sphere(size)
-    measured = ratios(moved(mesh, camera), size, pixel(size, 3.0), 8)
-    np.testing.assert_allclose(measured, 1, atol=tolerance)
+    """Three cones, 2 px wide at the sphere, tapering to a point over 23 px (at 128 px): the
+    blend of two background centres missed most of them (0.71 at 128 px, 0.31 at 64)."""
+    per, mean = placed_ratios(lambda: spiked_sphere(size), size, pixel(size, 3.0), 8)
+    assert abs(mean - 1) < tolerance, (mean, per)
+    np.testing.assert_allclose(per, 1, atol=0.15)
 
 
-@pytest.mark.parametrize("size,supersample", [(128, 24), (64, 24)])
-def test_slit_opened_by_parallax(size, supersample):
-    mesh, camera = parallax_slit(size)
-    measured = ratios(moved(mesh, camera), size, pixel(size, 2.5), supersample)
-    np.testing.assert_allclose(measured, 1, atol=0.07)
+@pytest.mark.parametrize("size,tolerance", [(128, 0.05), (64, 0.10)])
+def test_slit_opened_by_parallax(size, tolerance):
+    """A near and a far plate abutting in the picture; the motion opens a slit between them
+    by parallax (before: 1.63 at 128 px)."""
+    per, mean = placed_ratios(lambda: parallax_slit(size), size, pixel(size, 2.5), 24)
+    assert abs(mean - 1) < tolerance, (mean, per)
+    np.testing.assert_allclose(per, 1, atol=0.15)
+
+
+@pytest.mark.parametrize("scene", ["cones", "slit"])
+def test_vertical_motion(scene):
+    size = 128
+    mesh, camera = spiked_sphere(size) if scene == "cones" else parallax_slit(size)
+    step = pixel(size, 3.0 if scene == "cones" else 2.5)
+    (check,) = silhouette_gradient_ratios(
+        moved(mesh, camera), jnp.zeros(2),
+        [Motion(np.array([0.0, 1.0]), step, weights=ramp_weights(size, size, (0.25, 2.0)))],
+        supersample=8 if scene == "cones" else 24, samples=4,
+    )
+    assert abs(check.ratio - 1) < 0.05, check
 
 
 @pytest.mark.parametrize("size", [128, 64])
 def test_growing_cones_conserve_coverage(size):
-    """The cones' apexes moved outwards: every gained pixel lies on a part thinner than a
-    pixel, which the blend of two background centres never saw (about 0.3 of the truth)."""
-    mesh, camera = spiked_sphere(size)
-    step = pixel(size, 3.0)
-    apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * step
+    """The image sum of d(coverage)/ds against the true change of area, the cones' apexes
+    moved outwards: every gained pixel lies on a part thinner than a pixel, which the blend
+    of two background centres never saw (before: 0.48 of the truth at 128 px)."""
+    mesh, _ = spiked_sphere(size)
+    apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * pixel(128, 3.0)
     assert apexes.sum() == 3
-    gradient, truth = area_change(moved(mesh, camera, apexes), size, step, 8)
-    assert truth > 0
-    assert abs(gradient / truth - 1) < 0.05, (gradient, truth)
+    per, mean = placed_ratios(lambda: spiked_sphere(size), size, pixel(size, 3.0), 8,
+                              mask=apexes, weights=np.ones((size, size)))
+    assert abs(mean - 1) < 0.05, (mean, per)
+    np.testing.assert_allclose(per, 1, atol=0.15)
 
 
 @pytest.mark.parametrize("size", [128, 64])
 def test_opening_slit_conserves_coverage(size):
-    """The near plate alone moved (its far edge beyond the frame): the area lost is the
-    slit's, narrower than a pixel throughout."""
-    mesh, camera = parallax_slit(size, near_width=2.0)
-    near = np.arange(len(mesh.vertices)) < 4
-    gradient, truth = area_change(moved(mesh, camera, near), size, pixel(size, 2.5), 24)
-    assert truth < 0
-    assert abs(gradient / truth - 1) < 0.05, (gradient, truth)
+    """The same for the near plate alone moved (its far edge beyond the frame): the area
+    lost is the slit's, narrower than a pixel throughout (before: 0.51 of the truth)."""
+    near = np.arange(8) < 4
+    per, mean = placed_ratios(lambda: parallax_slit(size, near_width=2.0), size,
+                              pixel(size, 2.5), 24, mask=near, weights=np.ones((size, size)))
+    assert abs(mean - 1) < 0.05, (mean, per)
+    np.testing.assert_allclose(per, 1, atol=0.15)
 
 
 def test_lit_outline_over_the_same_mesh():
