@@ -1,21 +1,21 @@
 // The discrete half of `SilhouetteWalk` antialiasing, as an XLA FFI handler (CPU).
 //
 // Walks every silhouette edge across the pixel grid (one crossing per row or column centre
-// line it spans), keeps the crossings that form the outline (the outer pixel shows the
-// background or something no nearer than the edge there), and for each pixel pair keeps the
-// nearest such edge (ties: the first crossing in walking order) and, in a second pass, the
+// line it spans), collects the crossings in the image and sorts them by pair (nearest first,
+// ties in walking order). For each pair it keeps the nearest crossing that forms the outline
+// (the outer pixel shows the background or something no nearer than the edge there) and the
 // nearest later crossing that bounds with it a part or a gap narrower than the pixel spacing
 // (`SecondKind`). Returns the kept crossings that blend (the pair lies on the edge's own
-// axis), sorted by pair, a pair's outline first: the same list as the
-// pure-JAX walk of `jaxnorm.renderer._antialias` (`_walk_pairs`), computed with the same
-// floating-point operations in the same order, so that both give the same pairs.
+// axis), in pair order, a pair's outline first: the same list as the pure-JAX walk of
+// `jaxnorm.renderer._antialias` (`_walk_pairs`), computed with the same floating-point
+// operations in the same order, so that both give the same pairs.
 //
 // The crossing work list is per silhouette edge entry (`first`, `count`: computed in JAX,
 // O(faces)); a pair is `2 p + rows` for the lower-index pixel `p` of the pair, `rows` = 1 for
 // a horizontal pair (crossed along a row centre line) and 0 for a vertical one, so outputs
-// have the static size `4 H W` (two slots per pair). `a + s (b - a)` is a fused multiply-add exactly where XLA
-// contracts it (the attribute `fused`, as for the visibility pass). Compile with
-// `-ffp-contract=off`, without fast-math.
+// have the static size `4 H W` (two slots per pair). `a + s (b - a)` is a fused multiply-add
+// exactly where XLA contracts it (the attribute `fused`, as for the visibility pass). Compile
+// with `-ffp-contract=off`, without fast-math.
 
 #include <algorithm>
 #include <cmath>
@@ -55,15 +55,6 @@ struct Crossing {
   T outer_depth;       // the outer pixel's depth (infinity: background)
   bool inner_high;
   bool outline;
-};
-
-// A pair's kept crossing: its outline (nearest outline crossing), or the other side of the
-// part or gap it bounds.
-template <typename T>
-struct Kept {
-  bool used = false;
-  Crossing<T> crossing{};
-  int32_t kind = 0;
 };
 
 constexpr int32_t kPart = 1;  // SilhouettePairs.kind
@@ -179,42 +170,19 @@ ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer wind
       return Fail("edge entry " + std::to_string(k) + " crosses lines outside the image");
     }
   }
-  const int64_t num_pairs = 2 * width * height;
-  std::vector<Kept<T>> outline(num_pairs), second(num_pairs);
   const T* pixel_depth = reinterpret_cast<const T*>(depth.untyped_data());
   const int32_t* visible = triangle.typed_data();
-  // First pass: each pair's outline, its nearest outline crossing.
-  auto nearest = [&](const Crossing<T>& c) {
-    Kept<T>& kept = outline[c.pair];
-    if (c.outline && (!kept.used || Before(c, kept.crossing))) {
-      kept.used = true;
-      kept.crossing = c;
-    }
-  };
-  // Second pass: the nearest crossing after the outline that bounds a part or gap with it.
-  auto other_side = [&](const Crossing<T>& c) {
-    const Kept<T>& near = outline[c.pair];
-    if (!near.used || !Before(near.crossing, c)) return;
-    const int32_t kind = SecondKind(near.crossing, c);
-    Kept<T>& kept = second[c.pair];
-    if (kind != 0 && (!kept.used || Before(c, kept.crossing))) {
-      kept.used = true;
-      kept.crossing = c;
-      kept.kind = kind;
-    }
-  };
-  int64_t crossings;
-  if (fused) {
-    crossings = Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own,
-                              first, count, visible, pixel_depth, nearest);
-    Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own, first, count,
-                  visible, pixel_depth, other_side);
-  } else {
-    crossings = Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own,
-                               first, count, visible, pixel_depth, nearest);
-    Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own, first, count,
-                   visible, pixel_depth, other_side);
-  }
+  // Every crossing in the image (a few per outline pixel), then each pair's in order.
+  std::vector<Crossing<T>> found;
+  auto collect = [&](const Crossing<T>& c) { found.push_back(c); };
+  const int64_t crossings =
+      fused ? Walk<T, true>(width, height, num_edges, x, y, vertex_depth, start, end, own, first,
+                            count, visible, pixel_depth, collect)
+            : Walk<T, false>(width, height, num_edges, x, y, vertex_depth, start, end, own,
+                             first, count, visible, pixel_depth, collect);
+  std::sort(found.begin(), found.end(), [](const Crossing<T>& a, const Crossing<T>& b) {
+    return a.pair < b.pair || (a.pair == b.pair && Before(a, b));
+  });
   // The kept crossings that blend (their own axis: rows for an edge more vertical than
   // horizontal), in pair order, a pair's outline first; the rest of the outputs is -1.
   auto blends = [&](const Crossing<T>& c) {
@@ -230,13 +198,26 @@ ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer wind
     out_flags[kept] = (c.inner_high ? 1 : 0) + 2 * kind;
     ++kept;
   };
-  for (int64_t pair = 0; pair < num_pairs; ++pair) {
-    if (!outline[pair].used) continue;
-    const int32_t kind = second[pair].used ? second[pair].kind : 0;
-    if (blends(outline[pair].crossing)) emit(outline[pair].crossing, kind);
-    if (second[pair].used && blends(second[pair].crossing)) emit(second[pair].crossing, kind);
+  // Per pair: its outline, the nearest outline crossing; then the nearest later crossing
+  // that bounds a part or gap with it.
+  for (size_t run = 0; run < found.size();) {
+    size_t stop = run;
+    while (stop < found.size() && found[stop].pair == found[run].pair) ++stop;
+    size_t near = run;
+    while (near < stop && !found[near].outline) ++near;
+    if (near < stop) {
+      int32_t kind = 0;
+      size_t other = near + 1;
+      for (; other < stop; ++other) {
+        kind = SecondKind(found[near], found[other]);
+        if (kind != 0) break;
+      }
+      if (blends(found[near])) emit(found[near], kind);
+      if (kind != 0 && blends(found[other])) emit(found[other], kind);
+    }
+    run = stop;
   }
-  const int64_t num_slots = 2 * num_pairs;
+  const int64_t num_slots = 4 * width * height;
   std::fill(out_pair + kept, out_pair + num_slots, -1);
   std::fill(out_entry + kept, out_entry + num_slots, -1);
   std::fill(out_flags + kept, out_flags + num_slots, 0);
