@@ -11,7 +11,13 @@ import trimesh
 
 import jaxnorm
 from jaxnorm.renderer import NativeRasterizer, ScanlineRasterizer
-from jaxnorm.renderer._antialias import SilhouetteWalk, pair_slots, silhouette_pairs
+from jaxnorm.renderer._antialias import (
+    GAP,
+    PART,
+    SilhouetteWalk,
+    pair_slots,
+    silhouette_pairs,
+)
 from jaxnorm.renderer._buckets import padded_mesh
 from jaxnorm.renderer._rasterizers import resolve_visibility
 from jaxnorm.testing import parallax_slit, spiked_sphere
@@ -50,7 +56,7 @@ SCENES = {
     "near crossing": (lambda: jaxnorm.load_mesh("icosphere:3"), (0.0, 0.3, 1.15), 48),
     # Parts narrower than a pixel (cones tapering to a point) and a sub-pixel gap.
     "spiked sphere": (lambda: spiked_sphere(64)[0], (0.0, 0.0, 3.0), 64),
-    "slit": (lambda: parallax_slit(96, slit_px=0.4)[0], (0.05, 0.0, 3.0), 96),
+    "slit": (lambda: parallax_slit(96)[0], (-0.03, 0.0, 3.0), 96),
 }
 
 
@@ -104,6 +110,11 @@ def test_the_native_walk_finds_the_pure_jax_walk_s_pairs(scene, dtype):
     kind = np.asarray(native.kind)[:n]
     np.testing.assert_array_equal(kind[repeated], kind[repeated + 1])
     assert np.all(kind[repeated] > 0)
+    # The premises: sub-pixel parts on the cones, a sub-pixel gap in the slit.
+    if scene == "spiked sphere":
+        assert np.any(kind == PART)
+    if scene == "slit":
+        assert np.any(kind == GAP)
     inner, outer = np.asarray(slots.inner)[:n], np.asarray(slots.outer)[:n]
     step = np.where(np.asarray(slots.rows)[:n], 1, camera.width)
     np.testing.assert_array_equal(np.abs(inner - outer), step)
