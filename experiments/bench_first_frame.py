@@ -7,10 +7,12 @@ user sees. Three kinds of process, each repeated `--repeats` times, medians repo
   gradient of the mean image with respect to the vertex positions (without capacities where
   the native rasterizer is available; else the capacities computed once, as an optimisation
   loop does); the wall time of each, and the programs XLA compiled
-  during each with their compile seconds (from jax's compile log, `jax_log_compiles`);
-- `cli`: `jaxnorm render MESH -o out.png` (the command's own entry point, in-process) on a
-  5120-face sphere's OBJ file at the command's default 256^2, timed from after `import jax`
-  to the written file, plus the time of `import jax` itself; then once more, as a second run
+  during each with their compile seconds (from jax's compile log, `jax_log_compiles`); then
+  the same render and gradient warm (medians of 3), against which the first ones are judged;
+- `cli`: `jaxnorm render MESH -o out.png` (the console script's entry point,
+  `jaxnorm._cli:main`, in-process) on a 5120-face sphere's OBJ file at the command's default
+  256^2, timed from after `import jax` to the written file (importing jaxnorm included),
+  plus the time of `import jax` itself; then once more, as a second run
   finds the command's persistent compilation cache (`JAXNORM_CACHE_DIR`, fresh per pair);
 - `cli` once more with the command's cache turned off (`JAXNORM_CACHE_DIR=`): what writing
   the cache costs a first run;
@@ -109,6 +111,7 @@ class _CompileLog:
             f"{prefix}_compile_s": sum(s for _, s in compiled),
             f"{prefix}_cache_hits": len(hits),
             f"{prefix}_slowest": sorted(compiled, key=lambda c: -c[1])[:6],
+            f"{prefix}_compiled": compiled,
         }
 
     def mark(self) -> tuple[int, int, int]:
@@ -129,10 +132,12 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
     log = _CompileLog()
     out = {"import_jax_s": import_s}
     if mode == "cli":
-        from jaxnorm._cli import main
-
         target = os.path.join(tempfile.mkdtemp(), "out.png")
         mark, begin = log.mark(), time.perf_counter()
+        # The console script's entry point (pyproject's `[project.scripts]`); importing
+        # jaxnorm is part of what the command costs.
+        from jaxnorm._cli import main
+
         code = main(["render", mesh_path, "-o", target, "--width", str(size), "--height",
                      str(size)])
         out.update(cli_s=time.perf_counter() - begin, code=code, **log.since(mark, "cli"))
@@ -163,14 +168,33 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
         mark, begin = log.mark(), time.perf_counter()
         jax.block_until_ready(jax.grad(loss)(mesh.vertices))
         out.update(grad_s=time.perf_counter() - begin, **log.since(mark, "grad"))
+        # The same calls warm: what the first ones are judged against.
+        out["warm_render_s"] = _warm(
+            lambda: jaxnorm.render(mesh, camera, light, capacities=caps).image
+        )
+        out["warm_grad_s"] = _warm(lambda: jax.grad(loss)(mesh.vertices))
+        out["grad_over_warm_s"] = out["grad_s"] - out["warm_grad_s"]
     print("RESULT " + json.dumps(out))
+
+
+def _warm(call, repeats: int = 3) -> float:
+    """Median seconds of `call()` (blocked until ready) over `repeats` calls."""
+    import jax
+
+    samples = []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        jax.block_until_ready(call())
+        samples.append(time.perf_counter() - begin)
+    return statistics.median(samples)
 
 
 def _many_meshes(log: _CompileLog) -> dict:
     """Render 10 meshes of 576-81920 faces at 512^2; count the forward programs (`_render`,
     and apart the discrete programs `_resolve` of trees that split the render in two);
-    then time each warm (its capacities computed once, as a loop does; median of 7 frames,
-    ms): the throughput cost of the buckets' padding, against a tree with finer buckets."""
+    then time each warm (without capacities where the native rasterizer is available, else
+    its capacities computed once, as a loop does; median of 7 frames, ms): the throughput
+    cost of the buckets' padding, against a tree with finer buckets."""
     import statistics
 
     import jax
@@ -189,9 +213,10 @@ def _many_meshes(log: _CompileLog) -> dict:
     compiled = [name for name, _ in log.compiled[mark[0] :]]
     seconds = time.perf_counter() - begin
     warm_ms = {}
+    native = getattr(jaxnorm.renderer, "native_status", lambda: (False, ""))()[0]
     for name in names:  # every program is compiled by now
         mesh = jaxnorm.load_mesh(name)
-        caps = jaxnorm.capacities(mesh, camera)
+        caps = None if native else jaxnorm.capacities(mesh, camera)
         frames = []
         for _ in range(8):
             start = time.perf_counter()
@@ -277,6 +302,8 @@ def report_rows(result: dict) -> list[dict]:
         ("first gradient: compile seconds", "api", "grad_compile_s"),
         ("first gradient: trace / lower / XLA compile seconds", "api",
          ("grad_trace_event_s", "grad_lower_event_s", "grad_compile_event_s")),
+        ("warm render / warm gradient: seconds", "api", ("warm_render_s", "warm_grad_s")),
+        ("first gradient minus a warm one: seconds", "api", "grad_over_warm_s"),
         ("`jaxnorm render` after import jax: seconds", "cli", "cli_s"),
         ("`jaxnorm render`: programs compiled", "cli", "cli_programs"),
         ("`jaxnorm render`: trace / lower / XLA compile seconds", "cli",

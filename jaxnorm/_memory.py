@@ -3,7 +3,13 @@
 The constants are peak resident memory measured on XLA CPU (float32; renders of icosphere
 meshes of 1280 and 81920 faces at 512-2048 px, where the estimate is 1.2-1.7 times the
 measured increase of peak memory; built-in meshes of 0.3-2 million faces) and rounded up.
-They are estimates, to refuse hopeless requests with a clear message before any work.
+The native rasterizer's (`NATIVE_*`) are the increase of peak memory of a fresh process's
+first forward render (antialiased, float32): icosphere:1 at 256^2, 2048^2 and 4096^2 (139
+bytes per pixel) and icosphere:7 and icosphere:8 at 64^2, padded to 524288 and 2097152 faces
+(356 bytes per padded face); a first gradient of the same render needs five to eight times
+the pixels' share (0.8-1.2 KiB per pixel at 1024^2-2048^2), which the estimates of a render
+leave out. They are estimates, to refuse hopeless requests with a clear
+message before any work.
 """
 
 import os
@@ -15,6 +21,9 @@ BYTES_PER_SPAN = 64  # span table
 BYTES_PER_RENDER_FACE = 128  # triangle setup
 BYTES_PER_FACE = 600  # a built-in mesh: trimesh creation, normals, the jaxnorm.Mesh
 COMPILE_BYTES = 128 * 2**20  # XLA compilation of one render
+# The native rasterizer (no work lists): per-pixel visibility, silhouette pairs, G-buffer.
+NATIVE_BYTES_PER_PIXEL = 160
+NATIVE_BYTES_PER_RENDER_FACE = 384  # triangle setup and gathers, per padded face
 
 
 def available_memory() -> int | None:
@@ -65,6 +74,17 @@ def render_memory(
         + BYTES_PER_RENDER_FACE * int(num_faces)
         + BYTES_PER_SPAN * int(spans)
         + BYTES_PER_FRAGMENT * int(fragments)
+    )
+
+
+def native_render_memory(width: int, height: int, num_faces: int) -> int:
+    """Estimated peak bytes of one render of `num_faces` (padded) triangles at
+    `width x height` by the native rasterizer, which has no work lists: it grows with the
+    pixels and the faces only."""
+    return (
+        COMPILE_BYTES
+        + NATIVE_BYTES_PER_PIXEL * int(width) * int(height)
+        + NATIVE_BYTES_PER_RENDER_FACE * int(num_faces)
     )
 
 

@@ -455,10 +455,15 @@ def _shown(vector) -> str:
 
 
 def _capacities(mesh, camera, cull: str):
-    """The renderer's work-list sizes (`jaxnorm.capacities` refuses, with its estimate, a
-    render that would not fit in memory)."""
+    """The renderer's work-list sizes for the renders of one scene: `None` where the native
+    rasterizer is available (it has no work lists; `render` sizes what it needs, without a
+    counting pre-pass, and refuses a render too large for memory with its estimate); else
+    `jaxnorm.capacities`, computed once for every render of the scene (it refuses, with its
+    estimate, a render that would not fit in memory)."""
     import jaxnorm
 
+    if jaxnorm.renderer.native_status()[0]:
+        return None
     return jaxnorm.capacities(mesh, camera, cull=cull)
 
 
@@ -690,7 +695,7 @@ def bench(mesh, camera, light, material, method, repeats: int, options: dict) ->
 
     import jaxnorm
 
-    caps = jaxnorm.capacities(mesh, camera, cull=options.get("cull", "none"))
+    caps = _capacities(mesh, camera, options.get("cull", "none"))
 
     def forward(mesh, camera, position):
         lights = jaxnorm.Light(position, light.colour, directional=light.directional)

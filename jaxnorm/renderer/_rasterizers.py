@@ -25,6 +25,7 @@ import numpy as np
 
 from .._camera import Camera
 from .._io import Mesh
+from .._memory import native_render_memory, render_memory
 from . import _native
 from ._buckets import padded_mesh, round_up
 from ._rasterize import (
@@ -65,6 +66,11 @@ class AbstractRasterizer(eqx.Module):
     ) -> Visibility:
         """The `Visibility` of `mesh` (padded) seen by `camera`."""
 
+    @abc.abstractmethod
+    def render_memory(self, width: int, height: int, num_faces: int, caps: Capacities) -> int:
+        """Estimated peak bytes of one render of `num_faces` (padded) faces at
+        `width x height` with this pass and capacities `caps` (see `jaxnorm._memory`)."""
+
 
 class ScanlineRasterizer(AbstractRasterizer):
     """The pure-JAX scanline program: triangle setup, spans and fragments enumerated into
@@ -78,6 +84,9 @@ class ScanlineRasterizer(AbstractRasterizer):
 
     def visibility(self, mesh, camera, caps, cull):
         return visibility_of(mesh, camera, caps, cull)
+
+    def render_memory(self, width, height, num_faces, caps):
+        return render_memory(width, height, num_faces, caps.spans, caps.fragments)
 
 
 class NativeRasterizer(AbstractRasterizer):
@@ -115,6 +124,9 @@ class NativeRasterizer(AbstractRasterizer):
             longest_span=counts[1],
             num_crossing=num_crossing,
         )
+
+    def render_memory(self, width, height, num_faces, caps):
+        return native_render_memory(width, height, num_faces)
 
 
 def native_status() -> tuple[bool, str]:

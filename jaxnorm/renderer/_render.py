@@ -27,6 +27,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._camera import Camera
 from .._io import Mesh
+from .._memory import check_memory
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
 from ._antialias import (
@@ -303,6 +304,9 @@ def render(
     (NaN/inf vertices, face indices out of range) raise `ValueError`. If the scene needs more
     than `capacities` (`ScanlineRasterizer`), a `ValueError` says how much it needs (under
     `jit`/`vmap`/`grad` of the mesh or camera, an equinox runtime error says so instead).
+    A render whose estimated peak memory (from its image size, padded face count and work
+    lists; see `jaxnorm._memory`) exceeds the memory available is refused with the
+    estimate (`ValueError`), before anything is compiled, also under `jit`/`vmap`/`grad`.
     A mesh without faces is refused (`ValueError`). Zero-area triangles cover no pixel.
     Triangles crossing the near plane are clipped; fragments beyond the far plane are
     discarded. Under `jit`/`vmap`/`grad` of the mesh, non-finite vertices are not checked:
@@ -368,6 +372,12 @@ def render(
     used = capacities if capacities is not None else free_capacities(padded, camera)
     if not rasterizer.uses_work_lists:
         used = used._replace(spans=1, fragments=1)
+    # Before anything is compiled (static sizes only, so also under jit/vmap/grad).
+    check_memory(
+        f"A {camera.width}x{camera.height} render of {mesh.num_faces} faces",
+        rasterizer.render_memory(camera.width, camera.height, padded.num_faces, used),
+        "lower the image size or use a coarser mesh",
+    )
     if not recurrent:
         used = used._replace(span_length=1)
     if rule is None or not rule.needs_capacity():
@@ -489,6 +499,7 @@ def render_views(
         raise ValueError(
             "`cameras` must be a Camera with a leading batch axis on its leaves (eye (B, 3))."
         )
+    check_scene(mesh, cameras)
     grid = views_mesh(devices)
     batch = cameras.eye.shape[0]
     cull = options.get("cull", "none")
@@ -498,6 +509,15 @@ def render_views(
     elif capacities is None:
         capacities = _views_capacities(mesh, cameras, options.get("antialias", True))
     padded = -(-batch // grid.size) * grid.size
+    # Every view's buffers at once (one vmapped program), before anything is compiled.
+    check_memory(
+        f"A {cameras.width}x{cameras.height} render of {batch} views of {mesh.num_faces} "
+        "faces",
+        padded * options["rasterizer"].render_memory(
+            cameras.width, cameras.height, padded_mesh(mesh).num_faces, capacities
+        ),
+        "lower the image size, the number of views or use a coarser mesh",
+    )
 
     def pad(v):
         extra = jnp.broadcast_to(v[-1:], (padded - batch,) + v.shape[1:])

@@ -144,6 +144,23 @@ def test_memory_estimate_refuses_with_the_estimate(tmp_path, capsys, monkeypatch
     assert "icosphere:8" in line and "MiB available" in line and "smaller detail" in line
 
 
+def test_memory_estimate_of_the_render_itself_refuses(tmp_path, capsys, monkeypatch):
+    import jaxnorm._memory
+
+    # 150 MiB: more than the command's early check of the pixel buffers of a 512x512 image
+    # allows for (136 MiB), less than a first render needs (a 256x256 one raises a fresh
+    # process's peak memory by 200 MiB, measured): refused, with the estimate, by the
+    # renderer (the native one at render's entry, the pure-JAX one by jaxnorm.capacities),
+    # before the image is written.
+    monkeypatch.setattr(jaxnorm._memory, "available_memory", lambda: 150 * 2**20)
+    output = str(tmp_path / "x.png")
+    size = ["--width", "512", "--height", "512", "--eye", "0,0,3", "--target", "0,0,0"]
+    line = error(capsys, "render", "--builtin", "icosphere:1", *size, "-o", output,
+                 output=output)
+    assert "512x512 render of 80 faces" in line and "needs about" in line, line
+    assert "150.0 MiB available" in line, line
+
+
 # --- class 11: material and light values --------------------------------------------------
 
 

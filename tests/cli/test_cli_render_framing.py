@@ -181,7 +181,7 @@ def test_a_mesh_small_for_its_distance_from_the_origin_gets_a_note(tmp_path, cap
     def stop(*args, **kwargs):  # the note comes before the render: nothing to compile
         raise ValueError("stopped before rendering")
 
-    monkeypatch.setattr(jaxnorm, "capacities", stop)  # called first, then render
+    monkeypatch.setattr(jaxnorm, "capacities", stop)  # the pure-JAX path's first call
     monkeypatch.setattr(jaxnorm, "render", stop)
     path = tmp_path / "speck.obj"
     # 0.01 across at 1e3 from the origin: float32 steps there are 6e-5, 0.9 % of its radius.

@@ -301,3 +301,43 @@ def test_capacities_refuse_a_render_beyond_the_memory_available(monkeypatch):
         jaxnorm.capacities(mesh, camera)
     monkeypatch.setattr(jaxnorm._memory, "available_memory", lambda: 2**40)
     assert jaxnorm.capacities(mesh, camera).fragments > 0
+
+
+RASTERIZERS = [
+    pytest.param(
+        jaxnorm.renderer.NativeRasterizer(),
+        id="native",
+        marks=pytest.mark.skipif(
+            not jaxnorm.renderer.native_status()[0],
+            reason=f"native rasterizer unavailable: {jaxnorm.renderer.native_status()[1]}",
+        ),
+    ),
+    pytest.param(jaxnorm.renderer.ScanlineRasterizer(), id="scanline"),
+]
+
+
+@pytest.mark.parametrize("rasterizer", RASTERIZERS)
+def test_render_refuses_a_scene_beyond_the_memory_available(monkeypatch, rasterizer):
+    import jaxnorm._memory
+
+    mesh = jaxnorm.load_mesh("icosphere:1")
+    camera = jaxnorm.Camera([0, 0, 3], [0, 0, 0], width=4096, height=4096)
+    light = jaxnorm.Light([2, 2, 3])
+    # A fresh process's first forward render of this scene by the native rasterizer raised
+    # its peak resident memory by 2.4 GiB (measured; the pure-JAX one's pixel buffers alone
+    # are 0.5 GiB): with 512 MiB it is refused at render's entry, before anything is
+    # compiled, also under jit (the estimate needs only static sizes). The pure-JAX
+    # rasterizer is given capacities (its automatic ones are checked by jaxnorm.capacities).
+    monkeypatch.setattr(jaxnorm._memory, "available_memory", lambda: 512 * 2**20)
+    caps = None if not rasterizer.uses_work_lists else jaxnorm.Capacities(2**14, 2**22, 8)
+    message = r"4096x4096 render of 80 faces needs about [0-9.]+ GiB .* 512\.0 MiB available"
+    with pytest.raises(ValueError, match=message):
+        jaxnorm.render(mesh, camera, light, capacities=caps, rasterizer=rasterizer)
+    render = jax.jit(
+        lambda m: jaxnorm.render(m, camera, light, capacities=caps, rasterizer=rasterizer).image
+    )
+    with pytest.raises(ValueError, match=message):
+        render(mesh)
+    cameras = jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), camera)
+    with pytest.raises(ValueError, match=r"render of 2 views of 80 faces needs about"):
+        jaxnorm.render_views(mesh, cameras, light, capacities=caps, rasterizer=rasterizer)
