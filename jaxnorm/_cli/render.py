@@ -550,7 +550,7 @@ def run(args: argparse.Namespace) -> int:
     _save_image(args.output, result.image)
     if args.npy:
         np.save(args.npy, np.asarray(result.image))
-    covered = int(np.sum(result.coverage))
+    covered = int(np.count_nonzero(np.asarray(result.coverage)))  # on the host: no program
     print(
         f"wrote {args.output}: {args.width}x{args.height}, {mesh.num_faces} faces, "
         f"{int(result.num_fragments)} fragments, {covered} pixels covered, "

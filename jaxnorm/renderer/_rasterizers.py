@@ -195,16 +195,26 @@ def resolve_visibility(
     )
 
 
+@eqx.filter_jit
+def _clip_matrix(camera: Camera):
+    """`camera.matrix()` as one compiled program: run eagerly, its 35 operations compile one
+    small program each (about 0.8 s of a first frame on a 2-core CPU)."""
+    return camera.matrix()
+
+
 def free_capacities(mesh: Mesh, camera: Camera) -> Capacities:
     """The capacities of a rasterizer without work lists (`NativeRasterizer`) when the user
     gives none: near clipping unless no vertex lies in front of the near plane (checked on
-    the host where the mesh and camera are concrete; traced, always on), no antialiasing
+    the host where the mesh's and camera's values are known: outside jit/vmap, also under an
+    un-jitted `jax.grad`, whose values without their gradient are concrete, so that a first
+    gradient reuses the forward's discrete program; traced, always on), no antialiasing
     work list (`None`: room for every crossing). `spans`, `fragments` and `span_length` are
     placeholders: the first two are not used, the last is set from the discrete pass's
     longest span (`span_length_for`)."""
     near_clipping = True
+    mesh, camera = without_gradient(mesh), without_gradient(camera)
     if not is_traced((mesh, camera)) and mesh.num_faces > 0:
-        matrix = np.asarray(camera.matrix(), np.float64)
+        matrix = np.asarray(_clip_matrix(camera), np.float64)
         vertices = np.asarray(mesh.vertices, np.float64)
         clip = matrix[:, :3] @ vertices.T + matrix[:, 3:]
         near_clipping = bool(np.any(clip[2] + clip[3] < 0))
