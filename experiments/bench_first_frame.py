@@ -66,6 +66,19 @@ def _mesh_file(folder: str) -> str:
     return path
 
 
+def _by_program(compiled: list[tuple[str, float]]) -> dict[str, float]:
+    """Compile seconds summed per program name; the programs of under 50 ms together, as
+    `"small programs (N)"` (eager operations, each compiled on first use)."""
+    out: dict[str, float] = {}
+    small = [s for _, s in compiled if s < 0.05]
+    for name, seconds in compiled:
+        if seconds >= 0.05:
+            out[name] = out.get(name, 0.0) + seconds
+    if small:
+        out[f"small programs ({len(small)})"] = sum(small)
+    return out
+
+
 class _CompileLog:
     """Collects jax's compile log: every program compiled (name, seconds), and the names of
     those that came from the persistent cache instead (their seconds are the cache read)."""
@@ -112,6 +125,7 @@ class _CompileLog:
             f"{prefix}_cache_hits": len(hits),
             f"{prefix}_slowest": sorted(compiled, key=lambda c: -c[1])[:6],
             f"{prefix}_compiled": compiled,
+            f"{prefix}_by_program": _by_program(compiled),
         }
 
     def mark(self) -> tuple[int, int, int]:
@@ -252,10 +266,24 @@ def run_child(mode, size, level, root, cache_dir=None, mesh_path="", cli_cache="
     return {**json.loads(lines[-1][len("RESULT "):]), "process_s": wall}
 
 
+# Figures also kept process by process (`<key>_each`), to show their spread under load.
+_EACH = ("render_s", "grad_s", "grad_over_warm_s", "cli_s", "import_jax_s")
+
+
 def _medians(rows: list[dict]) -> dict:
-    """Medians of the numeric figures; the other figures of the first row."""
+    """Medians of the numeric figures; the other figures of the first row; the main
+    figures (`_EACH`) of every process too."""
     numeric = [k for k, v in rows[0].items() if isinstance(v, (int, float))]
-    return {**rows[0], **{k: statistics.median(r[k] for r in rows) for k in numeric}}
+    each = {f"{k}_each": [r[k] for r in rows] for k in _EACH if k in rows[0]}
+    # Per program: the median over the processes (0 where one did not compile it).
+    programs = {}
+    for key in (k for k in rows[0] if k.endswith("_by_program")):
+        names = sorted({name for r in rows for name in r[key]})
+        programs[key] = {
+            name: statistics.median(r[key].get(name, 0.0) for r in rows) for name in names
+        }
+    return {**rows[0], **{k: statistics.median(r[k] for r in rows) for k in numeric}, **each,
+            **programs}
 
 
 def measure(roots: dict[str, str], size: int, level: int, repeats: int, meshes: bool) -> dict:
@@ -336,7 +364,8 @@ def report_rows(result: dict) -> list[dict]:
                 row[name] = " / ".join(f"{figures.get(k, float('nan')):.3g}" for k in key)
             else:
                 row[name] = figures.get(key, "")
-        rows.append(row)
+        if any(row[name] != "" for name in result):  # (the 10 meshes only with --meshes)
+            rows.append(row)
     return rows
 
 
