@@ -68,14 +68,15 @@ def _mesh_file(folder: str) -> str:
 
 def _by_program(compiled: list[tuple[str, float]]) -> dict[str, float]:
     """Compile seconds summed per program name; the programs of under 50 ms together, as
-    `"small programs (N)"` (eager operations, each compiled on first use)."""
+    `"small programs"` (mostly eager operations, each compiled on first use), and their
+    number as `"small programs: count"`."""
     out: dict[str, float] = {}
     small = [s for _, s in compiled if s < 0.05]
     for name, seconds in compiled:
         if seconds >= 0.05:
             out[name] = out.get(name, 0.0) + seconds
-    if small:
-        out[f"small programs ({len(small)})"] = sum(small)
+    out["small programs"] = sum(small)
+    out["small programs: count"] = len(small)
     return out
 
 
