@@ -43,7 +43,7 @@ from ._antialias import (
     walk_capacity,
 )
 from ._appearance import surface_inputs
-from ._buckets import crossing_bucket, padded_mesh, padded_triangle_method
+from ._buckets import crossing_bucket, face_bucket, padded_mesh, padded_triangle_method
 from ._capacities import PAIR_HEADROOM
 from ._capacities import capacities as automatic_capacities
 from ._flags import with_flag_errors
@@ -514,7 +514,8 @@ def render_views(
         f"A {cameras.width}x{cameras.height} render of {batch} views of {mesh.num_faces} "
         "faces",
         padded * options["rasterizer"].render_memory(
-            cameras.width, cameras.height, padded_mesh(mesh).num_faces, capacities
+            cameras.width, cameras.height, face_bucket(mesh.num_faces),
+            checked_capacities(capacities),
         ),
         "lower the image size, the number of views or use a coarser mesh",
     )
