@@ -25,7 +25,7 @@ import numpy as np
 
 from .._camera import Camera
 from .._io import Mesh
-from .._memory import native_render_memory, render_memory
+from .._memory import check_memory, native_render_memory, render_memory
 from . import _native
 from ._buckets import padded_mesh, round_up
 from ._rasterize import (
@@ -268,7 +268,9 @@ def rasterize(
     a centre on an edge follows the top-left rule; attributes are linear in screen space
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
-    non-finite triangles cover nothing. The compiled programs see the mesh padded to
+    non-finite triangles cover nothing. A rasterization whose estimated peak memory exceeds
+    the memory available is refused with the estimate (`ValueError`, before anything is
+    compiled). The compiled programs see the mesh padded to
     coarse face and vertex counts (zero-area faces after the real ones, which change nothing
     in the result), so that meshes of similar sizes share them.
 
@@ -305,6 +307,12 @@ def rasterize(
         return empty_gbuffer(clip, camera.width, camera.height, caps.span_length)
     if not rasterizer.uses_work_lists:
         caps = caps._replace(spans=1, fragments=1)
+    # Before anything is compiled (static sizes only, so also under jit/vmap/grad).
+    check_memory(
+        f"A {camera.width}x{camera.height} rasterization of {mesh.num_faces} faces",
+        rasterizer.render_memory(camera.width, camera.height, padded.num_faces, caps),
+        "lower the image size or use a coarser mesh",
+    )
     visibility = resolve_visibility(padded, camera, caps, cull, rasterizer)
     if capacities is None and not rasterizer.uses_work_lists:
         caps = caps._replace(span_length=span_length_for(visibility, camera))

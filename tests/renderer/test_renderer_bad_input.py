@@ -341,3 +341,5 @@ def test_render_refuses_a_scene_beyond_the_memory_available(monkeypatch, rasteri
     cameras = jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), camera)
     with pytest.raises(ValueError, match=r"render of 2 views of 80 faces needs about"):
         jaxnorm.render_views(mesh, cameras, light, capacities=caps, rasterizer=rasterizer)
+    with pytest.raises(ValueError, match=r"4096x4096 rasterization of 80 faces needs about"):
+        jaxnorm.rasterize(mesh, camera, caps, rasterizer=rasterizer)
