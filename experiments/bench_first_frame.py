@@ -7,10 +7,12 @@ user sees. Three kinds of process, each repeated `--repeats` times, medians repo
   gradient of the mean image with respect to the vertex positions (without capacities where
   the native rasterizer is available; else the capacities computed once, as an optimisation
   loop does); the wall time of each, and the programs XLA compiled
-  during each with their compile seconds (from jax's compile log, `jax_log_compiles`);
-- `cli`: `jaxnorm render MESH -o out.png` (the command's own entry point, in-process) on a
-  5120-face sphere's OBJ file at the command's default 256^2, timed from after `import jax`
-  to the written file, plus the time of `import jax` itself; then once more, as a second run
+  during each with their compile seconds (from jax's compile log, `jax_log_compiles`); then
+  the same render and gradient warm (medians of 3), against which the first ones are judged;
+- `cli`: `jaxnorm render MESH -o out.png` (the console script's entry point,
+  `jaxnorm._cli:main`, in-process) on a 5120-face sphere's OBJ file at the command's default
+  256^2, timed from after `import jax` to the written file (importing jaxnorm included),
+  plus the time of `import jax` itself; then once more, as a second run
   finds the command's persistent compilation cache (`JAXNORM_CACHE_DIR`, fresh per pair);
 - `cli` once more with the command's cache turned off (`JAXNORM_CACHE_DIR=`): what writing
   the cache costs a first run;
@@ -64,6 +66,20 @@ def _mesh_file(folder: str) -> str:
     return path
 
 
+def _by_program(compiled: list[tuple[str, float]]) -> dict[str, float]:
+    """Compile seconds summed per program name; the programs of under 50 ms together, as
+    `"small programs"` (mostly eager operations, each compiled on first use), and their
+    number as `"small programs: count"`."""
+    out: dict[str, float] = {}
+    small = [s for _, s in compiled if s < 0.05]
+    for name, seconds in compiled:
+        if seconds >= 0.05:
+            out[name] = out.get(name, 0.0) + seconds
+    out["small programs"] = sum(small)
+    out["small programs: count"] = len(small)
+    return out
+
+
 class _CompileLog:
     """Collects jax's compile log: every program compiled (name, seconds), and the names of
     those that came from the persistent cache instead (their seconds are the cache read)."""
@@ -109,6 +125,8 @@ class _CompileLog:
             f"{prefix}_compile_s": sum(s for _, s in compiled),
             f"{prefix}_cache_hits": len(hits),
             f"{prefix}_slowest": sorted(compiled, key=lambda c: -c[1])[:6],
+            f"{prefix}_compiled": compiled,
+            f"{prefix}_by_program": _by_program(compiled),
         }
 
     def mark(self) -> tuple[int, int, int]:
@@ -129,10 +147,12 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
     log = _CompileLog()
     out = {"import_jax_s": import_s}
     if mode == "cli":
-        from jaxnorm._cli import main
-
         target = os.path.join(tempfile.mkdtemp(), "out.png")
         mark, begin = log.mark(), time.perf_counter()
+        # The console script's entry point (pyproject's `[project.scripts]`); importing
+        # jaxnorm is part of what the command costs.
+        from jaxnorm._cli import main
+
         code = main(["render", mesh_path, "-o", target, "--width", str(size), "--height",
                      str(size)])
         out.update(cli_s=time.perf_counter() - begin, code=code, **log.since(mark, "cli"))
@@ -163,14 +183,33 @@ def _child(mode: str, size: int, level: int, cache_dir: str | None, mesh_path: s
         mark, begin = log.mark(), time.perf_counter()
         jax.block_until_ready(jax.grad(loss)(mesh.vertices))
         out.update(grad_s=time.perf_counter() - begin, **log.since(mark, "grad"))
+        # The same calls warm: what the first ones are judged against.
+        out["warm_render_s"] = _warm(
+            lambda: jaxnorm.render(mesh, camera, light, capacities=caps).image
+        )
+        out["warm_grad_s"] = _warm(lambda: jax.grad(loss)(mesh.vertices))
+        out["grad_over_warm_s"] = out["grad_s"] - out["warm_grad_s"]
     print("RESULT " + json.dumps(out))
+
+
+def _warm(call, repeats: int = 3) -> float:
+    """Median seconds of `call()` (blocked until ready) over `repeats` calls."""
+    import jax
+
+    samples = []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        jax.block_until_ready(call())
+        samples.append(time.perf_counter() - begin)
+    return statistics.median(samples)
 
 
 def _many_meshes(log: _CompileLog) -> dict:
     """Render 10 meshes of 576-81920 faces at 512^2; count the forward programs (`_render`,
     and apart the discrete programs `_resolve` of trees that split the render in two);
-    then time each warm (its capacities computed once, as a loop does; median of 7 frames,
-    ms): the throughput cost of the buckets' padding, against a tree with finer buckets."""
+    then time each warm (without capacities where the native rasterizer is available, else
+    its capacities computed once, as a loop does; median of 7 frames, ms): the throughput
+    cost of the buckets' padding, against a tree with finer buckets."""
     import statistics
 
     import jax
@@ -189,9 +228,10 @@ def _many_meshes(log: _CompileLog) -> dict:
     compiled = [name for name, _ in log.compiled[mark[0] :]]
     seconds = time.perf_counter() - begin
     warm_ms = {}
+    native = getattr(jaxnorm.renderer, "native_status", lambda: (False, ""))()[0]
     for name in names:  # every program is compiled by now
         mesh = jaxnorm.load_mesh(name)
-        caps = jaxnorm.capacities(mesh, camera)
+        caps = None if native else jaxnorm.capacities(mesh, camera)
         frames = []
         for _ in range(8):
             start = time.perf_counter()
@@ -227,10 +267,24 @@ def run_child(mode, size, level, root, cache_dir=None, mesh_path="", cli_cache="
     return {**json.loads(lines[-1][len("RESULT "):]), "process_s": wall}
 
 
+# Figures also kept process by process (`<key>_each`), to show their spread under load.
+_EACH = ("render_s", "grad_s", "grad_over_warm_s", "cli_s", "import_jax_s")
+
+
 def _medians(rows: list[dict]) -> dict:
-    """Medians of the numeric figures; the other figures of the first row."""
+    """Medians of the numeric figures; the other figures of the first row; the main
+    figures (`_EACH`) of every process too."""
     numeric = [k for k, v in rows[0].items() if isinstance(v, (int, float))]
-    return {**rows[0], **{k: statistics.median(r[k] for r in rows) for k in numeric}}
+    each = {f"{k}_each": [r[k] for r in rows] for k in _EACH if k in rows[0]}
+    # Per program: the median over the processes (0 where one did not compile it).
+    programs = {}
+    for key in (k for k in rows[0] if k.endswith("_by_program")):
+        names = sorted({name for r in rows for name in r[key]})
+        programs[key] = {
+            name: statistics.median(r[key].get(name, 0.0) for r in rows) for name in names
+        }
+    return {**rows[0], **{k: statistics.median(r[k] for r in rows) for k in numeric}, **each,
+            **programs}
 
 
 def measure(roots: dict[str, str], size: int, level: int, repeats: int, meshes: bool) -> dict:
@@ -277,6 +331,8 @@ def report_rows(result: dict) -> list[dict]:
         ("first gradient: compile seconds", "api", "grad_compile_s"),
         ("first gradient: trace / lower / XLA compile seconds", "api",
          ("grad_trace_event_s", "grad_lower_event_s", "grad_compile_event_s")),
+        ("warm render / warm gradient: seconds", "api", ("warm_render_s", "warm_grad_s")),
+        ("first gradient minus a warm one: seconds", "api", "grad_over_warm_s"),
         ("`jaxnorm render` after import jax: seconds", "cli", "cli_s"),
         ("`jaxnorm render`: programs compiled", "cli", "cli_programs"),
         ("`jaxnorm render`: trace / lower / XLA compile seconds", "cli",
@@ -309,7 +365,8 @@ def report_rows(result: dict) -> list[dict]:
                 row[name] = " / ".join(f"{figures.get(k, float('nan')):.3g}" for k in key)
             else:
                 row[name] = figures.get(key, "")
-        rows.append(row)
+        if any(row[name] != "" for name in result):  # (the 10 meshes only with --meshes)
+            rows.append(row)
     return rows
 
 

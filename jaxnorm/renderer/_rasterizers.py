@@ -25,6 +25,7 @@ import numpy as np
 
 from .._camera import Camera
 from .._io import Mesh
+from .._memory import check_memory, native_render_memory, render_memory
 from . import _native
 from ._buckets import padded_mesh, round_up
 from ._rasterize import (
@@ -65,6 +66,11 @@ class AbstractRasterizer(eqx.Module):
     ) -> Visibility:
         """The `Visibility` of `mesh` (padded) seen by `camera`."""
 
+    @abc.abstractmethod
+    def render_memory(self, width: int, height: int, num_faces: int, caps: Capacities) -> int:
+        """Estimated peak bytes of one render of `num_faces` (padded) faces at
+        `width x height` with this pass and capacities `caps` (see `jaxnorm._memory`)."""
+
 
 class ScanlineRasterizer(AbstractRasterizer):
     """The pure-JAX scanline program: triangle setup, spans and fragments enumerated into
@@ -78,6 +84,9 @@ class ScanlineRasterizer(AbstractRasterizer):
 
     def visibility(self, mesh, camera, caps, cull):
         return visibility_of(mesh, camera, caps, cull)
+
+    def render_memory(self, width, height, num_faces, caps):
+        return render_memory(width, height, num_faces, caps.spans, caps.fragments)
 
 
 class NativeRasterizer(AbstractRasterizer):
@@ -115,6 +124,9 @@ class NativeRasterizer(AbstractRasterizer):
             longest_span=counts[1],
             num_crossing=num_crossing,
         )
+
+    def render_memory(self, width, height, num_faces, caps):
+        return native_render_memory(width, height, num_faces)
 
 
 def native_status() -> tuple[bool, str]:
@@ -183,16 +195,26 @@ def resolve_visibility(
     )
 
 
+@eqx.filter_jit
+def _clip_matrix(camera: Camera):
+    """`camera.matrix()` as one compiled program: run eagerly, its 35 operations compile one
+    small program each (about 0.8 s of a first frame on a 2-core CPU)."""
+    return camera.matrix()
+
+
 def free_capacities(mesh: Mesh, camera: Camera) -> Capacities:
     """The capacities of a rasterizer without work lists (`NativeRasterizer`) when the user
     gives none: near clipping unless no vertex lies in front of the near plane (checked on
-    the host where the mesh and camera are concrete; traced, always on), no antialiasing
+    the host where the mesh's and camera's values are known: outside jit/vmap, also under an
+    un-jitted `jax.grad`, whose values without their gradient are concrete, so that a first
+    gradient reuses the forward's discrete program; traced, always on), no antialiasing
     work list (`None`: room for every crossing). `spans`, `fragments` and `span_length` are
     placeholders: the first two are not used, the last is set from the discrete pass's
     longest span (`span_length_for`)."""
     near_clipping = True
+    mesh, camera = without_gradient(mesh), without_gradient(camera)
     if not is_traced((mesh, camera)) and mesh.num_faces > 0:
-        matrix = np.asarray(camera.matrix(), np.float64)
+        matrix = np.asarray(_clip_matrix(camera), np.float64)
         vertices = np.asarray(mesh.vertices, np.float64)
         clip = matrix[:, :3] @ vertices.T + matrix[:, 3:]
         near_clipping = bool(np.any(clip[2] + clip[3] < 0))
@@ -246,7 +268,9 @@ def rasterize(
     a centre on an edge follows the top-left rule; attributes are linear in screen space
     (GLSL `noperspective`). Triangles crossing the near plane are clipped (when
     `capacities.near_clipping`), fragments beyond the far plane discarded, zero-area and
-    non-finite triangles cover nothing. The compiled programs see the mesh padded to
+    non-finite triangles cover nothing. A rasterization whose estimated peak memory exceeds
+    the memory available is refused with the estimate (`ValueError`, before anything is
+    compiled). The compiled programs see the mesh padded to
     coarse face and vertex counts (zero-area faces after the real ones, which change nothing
     in the result), so that meshes of similar sizes share them.
 
@@ -283,6 +307,12 @@ def rasterize(
         return empty_gbuffer(clip, camera.width, camera.height, caps.span_length)
     if not rasterizer.uses_work_lists:
         caps = caps._replace(spans=1, fragments=1)
+    # Before anything is compiled (static sizes only, so also under jit/vmap/grad).
+    check_memory(
+        f"A {camera.width}x{camera.height} rasterization of {mesh.num_faces} faces",
+        rasterizer.render_memory(camera.width, camera.height, padded.num_faces, caps),
+        "lower the image size or use a coarser mesh",
+    )
     visibility = resolve_visibility(padded, camera, caps, cull, rasterizer)
     if capacities is None and not rasterizer.uses_work_lists:
         caps = caps._replace(span_length=span_length_for(visibility, camera))
