@@ -182,7 +182,7 @@ def measure(what, size, supersample):
     raise ValueError(what)
 
 
-def cone_maps(size=128, supersample=16):
+def cone_maps(size: int = 128, supersample: int = 16):
     """Per-pixel d(image)/ds of the cone scene over one pixel of x motion: the gradient (mean
     of 4 forward-mode derivatives along the motion) and the supersampled truth."""
     mesh, camera = spiked_sphere(size)
@@ -213,9 +213,11 @@ def figure(after, before, path):
     panels = [("supersampled truth", truth), ("gradient before", before["gradient"]),
               ("gradient now", after["gradient"])]
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
-    window = (slice(40, 88), slice(70, 118))  # the cones
+    size = truth.shape[0]
+    window = (slice(40 * size // 128, 88 * size // 128), slice(70 * size // 128, 118 * size // 128))
     for ax, (title, values) in zip(axes, panels):
-        shown = ax.imshow(values[window], cmap="RdBu_r", vmin=-0.6, vmax=0.6)
+        # A scale for the cones (about 0.08 per pixel); the outline saturates it.
+        shown = ax.imshow(values[window], cmap="RdBu_r", vmin=-0.15, vmax=0.15)
         total = values.sum()
         ax.set_title(f"{title}\nimage sum {total:+.2f} px² per px", fontsize=9)
         ax.set_xticks([]), ax.set_yticks([])
@@ -249,11 +251,12 @@ def main(argv=None) -> int:
                      "d(coverage)/ds and the true change of area, px² per px",
                      markdown_table(table, columns))])
     print(markdown_table(table, columns))
-    if args.maps or args.figure:
-        truth, gradient = cone_maps()
-        np.savez(os.path.join(out, "subpixel_coverage_maps.npz"), truth=truth, gradient=gradient)
-        if args.figure:
-            figure({"truth": truth, "gradient": gradient}, np.load(args.figure),
+    if args.maps or args.figure or args.smoke:
+        truth, gradient = cone_maps(*((32, 4) if args.smoke else (128, 16)))
+        maps = os.path.join(out, "subpixel_coverage_maps.npz")
+        np.savez(maps, truth=truth, gradient=gradient)
+        if args.figure or args.smoke:  # (a smoke run draws its own maps as "before")
+            figure({"truth": truth, "gradient": gradient}, np.load(args.figure or maps),
                    os.path.join(out, "subpixel_coverage.png"))
     return 0
 

@@ -263,11 +263,16 @@ CornerColours = Float[Array, "C F 3"] | Callable[[Int[Array, " N"], Int[Array, "
 
 def _part_colours(
     slots: "PairSlots", u: Float[Array, " N"], corner_colour: CornerColours,
-    inner_colour: Float[Array, "C N"],
+    inner_colour: Float[Array, "C N"], num_faces: int,
 ) -> Float[Array, "C N"]:
     """The colour of each slot's surface: the inner pixel's, or for a `PART` slot the
     edge's corner colours interpolated at the crossing (`u` from its start)."""
-    if callable(corner_colour):
+    if callable(corner_colour) and 2 * slots.face.shape[0] > 3 * num_faces:
+        # A long list (under jit, one slot per pixel pair): every corner of the mesh once.
+        faces = jnp.arange(num_faces, dtype=jnp.int32)
+        table = corner_colour(jnp.repeat(faces, 3), jnp.tile(jnp.arange(3), num_faces))
+        corner_colour = table.reshape(table.shape[0], num_faces, 3)
+    if callable(corner_colour):  # two corners a slot, fewer than the mesh has
         first = corner_colour(slots.face, slots.corners[0])
         last = corner_colour(slots.face, slots.corners[1])
     else:
@@ -786,7 +791,7 @@ def antialias_colour(
         surface = None
         if corner_colour is not None:
             inner = gather(colour.reshape(channels, -1), slots.inner)
-            surface = _part_colours(slots, u, corner_colour, inner)
+            surface = _part_colours(slots, u, corner_colour, inner, mesh.num_faces)
         blends = _Blends(slots.inner, slots.outer, alpha, slots.usable, surface,
                          slots.kind == GAP)
         count = pairs.count

@@ -42,6 +42,7 @@ SCRIPTS = (
     "bench_native.py",
     "texture_recovery.py",
     "normal_mapping.py",
+    "subpixel_coverage.py",
 )
 SMOKE_ENV = {
     **os.environ,

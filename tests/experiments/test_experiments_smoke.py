@@ -11,6 +11,7 @@ import math
 import os
 import pathlib
 
+import numpy as np
 import pytest
 from smoke_runs import smoke_result, start_smoke_runs
 
@@ -288,6 +289,17 @@ def test_silhouette_gradients(smoke):
         assert math.isfinite(row["ratio"]) and row["truth"] != 0
         assert math.isfinite(row["secant_ratio"])
     assert_png(tmp_path / "silhouette_gradients.png")
+
+
+def test_subpixel_coverage(smoke):
+    tmp_path = smoke("subpixel_coverage.py")
+    (row,) = load(tmp_path, "subpixel_coverage.json")["rows"]
+    assert math.isfinite(row["x"]) and math.isfinite(row["y"])
+    assert math.isfinite(row["x, mean"])
+    maps = np.load(tmp_path / "subpixel_coverage_maps.npz")
+    assert maps["truth"].shape == maps["gradient"].shape == (32, 32)
+    assert np.abs(maps["truth"]).sum() > 0 and np.abs(maps["gradient"]).sum() > 0
+    assert_png(tmp_path / "subpixel_coverage.png")
 
 
 def test_bench_antialias(smoke):
