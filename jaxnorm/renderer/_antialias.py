@@ -509,7 +509,9 @@ def _walk_pairs(
     capacity: int,
 ) -> SilhouettePairs:
     """`SilhouetteWalk`: the pairs crossed by silhouette edges where the edge forms the
-    outline (no gradient: the caller stops the inputs')."""
+    outline, and the other sides of the parts and gaps narrower than a pixel that those
+    outlines bound (no gradient: the caller stops the inputs'). The native kernel
+    (`csrc/silhouettes.cc`) computes the same list."""
     height, width = triangle.shape
     dtype = window.x.dtype
     crossings = _edge_crossings(mesh, window, height, width)
