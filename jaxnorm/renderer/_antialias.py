@@ -223,31 +223,30 @@ def _silhouette_edges(mesh: Mesh, window: _WindowVertices) -> Bool[Array, "3 F"]
 class _Blends(eqx.Module):
     """Pixel pairs to blend, one per slot: `inner`, `outer` flat pixel indices `(N,)`, the
     weight `alpha` (`1/2 - dc`, differentiable), `usable` (slots that blend), and what the
-    edge separates: `surface` `(C, N)`, the colour on its face's side where the inner pixel
-    does not show it (a part: `None` where it always does), and `gap` `(N,)`, the far side
-    is a gap showing the background (`None`: never)."""
+    edge separates: `kind` (`SilhouettePairs.kind`; `None`: every slot an `OUTLINE`) and
+    `part_colour` `(C, N)`, the colour of a `PART` slot's part (`None`: the inner pixel's)."""
 
     inner: Int[Array, " N"]
     outer: Int[Array, " N"]
     alpha: Float[Array, " N"]
     usable: Bool[Array, " N"]
-    surface: Float[Array, "C N"] | None = None
-    gap: Bool[Array, " N"] | None = None
+    kind: Int[Array, " N"] | None = None
+    part_colour: Float[Array, "C N"] | None = None
 
 
 def _apply_blends(
     colour: Float[Array, "C H W"], blends: _Blends, background: Float[Array, " C"]
 ) -> Float[Array, "C H W"]:
     """Add `alpha (c_behind - c_surface)` to the inner pixel where `alpha > 0`, else to the
-    outer one: `c_surface` the inner pixel's colour (or `blends.surface`), `c_behind` the
-    outer pixel's (or `background` across a gap); see the module notes."""
+    outer one: `c_surface` the inner pixel's colour (a part's, `blends.part_colour`),
+    `c_behind` the outer pixel's (`background` across a gap); see the module notes."""
     channels, height, width = colour.shape
     flat = colour.reshape(channels, -1)
     surface, behind = gather(flat, blends.inner), gather(flat, blends.outer)
-    if blends.surface is not None:
-        surface = blends.surface
-    if blends.gap is not None:
-        behind = jnp.where(blends.gap[None], background[:, None], behind)
+    if blends.kind is not None:
+        if blends.part_colour is not None:
+            surface = jnp.where((blends.kind == PART)[None], blends.part_colour, surface)
+        behind = jnp.where((blends.kind == GAP)[None], background[:, None], behind)
     alpha = jnp.where(blends.usable, blends.alpha, 0)
     target = jnp.where(jax.lax.stop_gradient(alpha) > 0, blends.inner, blends.outer)
     target = jnp.where(blends.usable, target, height * width)  # dropped: out of bounds
@@ -262,11 +261,11 @@ CornerColours = Float[Array, "C F 3"] | Callable[[Int[Array, " N"], Int[Array, "
 
 
 def _part_colours(
-    slots: "PairSlots", u: Float[Array, " N"], corner_colour: CornerColours,
-    inner_colour: Float[Array, "C N"], num_faces: int,
+    slots: "PairSlots", u: Float[Array, " N"], corner_colour: CornerColours, num_faces: int,
+    dtype,
 ) -> Float[Array, "C N"]:
-    """The colour of each slot's surface: the inner pixel's, or for a `PART` slot the
-    edge's corner colours interpolated at the crossing (`u` from its start)."""
+    """The colour of the part a slot's edge bounds: the edge's corner colours interpolated
+    at the crossing (`u` from its start), in `dtype` (read by `PART` slots only)."""
     if callable(corner_colour) and 2 * slots.face.shape[0] > 3 * num_faces:
         # A long list (under jit, one slot per pixel pair): every corner of the mesh once.
         faces = jnp.arange(num_faces, dtype=jnp.int32)
@@ -280,9 +279,9 @@ def _part_colours(
         flat = corner_colour.reshape(channels, -1)
         first = gather(flat, 3 * slots.face + slots.corners[0])
         last = gather(flat, 3 * slots.face + slots.corners[1])
-    first, last = first.astype(inner_colour.dtype), last.astype(inner_colour.dtype)
+    first, last = first.astype(dtype), last.astype(dtype)
     along = jnp.clip(jax.lax.stop_gradient(u), 0, 1)[None]
-    return jnp.where((slots.kind == PART)[None], first + along * (last - first), inner_colour)
+    return first + along * (last - first)
 
 
 # ----------------------------------------------------------------------------------------
@@ -790,12 +789,10 @@ def antialias_colour(
     else:
         slots = pair_slots(pairs, mesh, width)
         alpha, u = blend_weights(slots, window)
-        surface = None
+        part_colour = None
         if corner_colour is not None:
-            inner = gather(colour.reshape(channels, -1), slots.inner)
-            surface = _part_colours(slots, u, corner_colour, inner, mesh.num_faces)
-        blends = _Blends(slots.inner, slots.outer, alpha, slots.usable, surface,
-                         slots.kind == GAP)
+            part_colour = _part_colours(slots, u, corner_colour, mesh.num_faces, colour.dtype)
+        blends = _Blends(slots.inner, slots.outer, alpha, slots.usable, slots.kind, part_colour)
         count = pairs.count
     return _apply_blends(colour, blends, background.astype(colour.dtype)), count
 
