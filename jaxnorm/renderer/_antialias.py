@@ -95,7 +95,7 @@ from ._rasterize import (
     without_gradient,
 )
 from ._rasterizers import AbstractRasterizer, check_rasterizer
-from ._xla_cpu import gather, running_sum
+from ._xla_cpu import gather, materialize, running_sum
 
 # What a blending edge separates (`SilhouettePairs.kind`; see the module notes).
 OUTLINE, PART, GAP = 0, 1, 2
@@ -321,7 +321,9 @@ def _edge_crossings(mesh: Mesh, window: _WindowVertices, height: int, width: int
     silhouette = _silhouette_edges(mesh, window).reshape(-1)  # (3F,), edge-major
     start, end, own = _edge_endpoints(mesh)
     x, y = jax.lax.stop_gradient((window.x, window.y))
-    x0, y0, x1, y1 = x[start], y[start], x[end], y[end]
+    # Into memory once: fused into both halves of the entries below, the silhouette test
+    # and the endpoint gathers would run again for every entry of `first` and of `count`.
+    silhouette, x0, y0, x1, y1 = materialize((silhouette, x[start], y[start], x[end], y[end]))
     steep = jnp.abs(y1 - y0) >= jnp.abs(x1 - x0)
     low = jnp.concatenate([jnp.minimum(y0, y1), jnp.minimum(x0, x1)])
     high = jnp.concatenate([jnp.maximum(y0, y1), jnp.maximum(x0, x1)])

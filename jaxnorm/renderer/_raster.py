@@ -25,7 +25,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._camera import clip_to_window
 from .._numerics import safe_divide
-from ._xla_cpu import gather, running_sum, unstack
+from ._xla_cpu import gather, materialize, running_sum, unstack
 
 # Channels of the per-corner data after projection: window x, y, z, then attributes.
 X, Y, Z = 0, 1, 2
@@ -154,12 +154,20 @@ class Primitives(eqx.Module):
     - `row_start`, `num_rows`: `(2P,)` first covered pixel row and the number of rows.
     - `valid`: `(P,)` the primitive produces pixels (not culled, clipped away, degenerate or
       non-finite).
+    - `corners`: `(C, 3, P)` the primitive's corners sorted top to bottom (window `y`), the
+      same channels; `short_left`: `(P,)` the short edges (corner 0 -> 1 for the upper half,
+      1 -> 2 for the lower) are on the left, the long edge 0 -> 2 on the right. What
+      `edges` is made of, a third the size: the continuous half of rasterization reads its
+      pixels' spans from these (`pixel_span_ends`). `None` for halves given by their edges
+      alone (the native pass's reference).
     """
 
     edges: Float[Array, "4C Q"]
     row_start: Int[Array, " Q"]
     num_rows: Int[Array, " Q"]
     valid: Bool[Array, " P"]
+    corners: Float[Array, "C 3 P"] | None = None
+    short_left: Bool[Array, " P"] | None = None
 
 
 def setup_triangles(
@@ -201,18 +209,27 @@ def setup_triangles(
     valid = valid & (signed_area != 0)
 
     # Sort the corners top to bottom with a three-element sorting network (stable: equal y
-    # keep their order).
-    corners = unstack(data, axis=1)
+    # keep their order), on the corners' indices: the permutation is per primitive, and each
+    # channel is selected once (sorting the `(C, P)` corner data itself, then choosing each
+    # half's edges from it, made XLA evaluate the chain of selections at every element of
+    # every channel of the edges: most of triangle setup's time).
+    ys = unstack(data[Y])
+    order = [jnp.full(valid.shape, k, jnp.int8) for k in range(3)]
     for i, j in ((0, 1), (1, 2), (0, 1)):
-        swap = (corners[j][Y] < corners[i][Y])[None]
-        corners[i], corners[j] = (
-            jnp.where(swap, corners[j], corners[i]),
-            jnp.where(swap, corners[i], corners[j]),
+        swap = ys[j] < ys[i]
+        ys[i], ys[j] = jnp.where(swap, ys[j], ys[i]), jnp.where(swap, ys[i], ys[j])
+        order[i], order[j] = (
+            jnp.where(swap, order[j], order[i]), jnp.where(swap, order[i], order[j])
         )
-    x0, x1, x2 = (c[X] for c in corners)  # comparisons only: no gradient through these
-    y0, y1, y2 = (c[Y] for c in corners)
+    y0, y1, y2 = ys  # comparisons only: no gradient through these
+    unsorted = unstack(data, axis=1)
+    x0, x1, x2 = (_select_corner(unstack(data[X]), k) for k in order)
     # The middle corner is right of the long edge (top-bottom) when this cross is negative.
     short_left = (x2 - x0) * (y1 - y0) - (y2 - y0) * (x1 - x0) > 0
+    # Per primitive, into memory: fused into the selections below, the sorting network
+    # would run again for every element of every channel.
+    order, short_left = materialize((jnp.stack(order), short_left))
+    c0, c1, c2 = (_select_corner(unsorted, k[None]) for k in order)  # (C, P) each
 
     # Rows whose centre y = i + 0.5 satisfies y0 <= y < y1 (upper half), y1 <= y < y2 (lower).
     limit = height + 1.0
@@ -222,22 +239,37 @@ def setup_triangles(
     row_end = jnp.stack([boundary[1], boundary[2]], axis=-1).reshape(-1)
     valid_half = jnp.repeat(valid, 2)
     num_rows = jnp.where(valid_half, jnp.maximum(row_end - row_start, 0), 0)
-    # Edges of each half: the long edge 0 -> 2 and the short edge 0 -> 1 (upper) or 1 -> 2.
-    c0, c1, c2 = corners
-    left = short_left[None]
-
-    def half(short_a, short_b):
-        corners = (
-            jnp.where(left, short_a, c0),
-            jnp.where(left, short_b, c2),
-            jnp.where(left, c0, short_a),
-            jnp.where(left, c2, short_b),
-        )
-        return jnp.concatenate(corners)  # (4 C, P)
-
-    edges = jnp.stack([half(c0, c1), half(c1, c2)], axis=-1)  # (4 C, P, 2)
+    edges = jnp.stack(
+        [jnp.concatenate(_half_edges(c0, c1, c2, h, short_left[None])) for h in (0, 1)],
+        axis=-1,
+    )  # (4 C, P, 2)
     edges = edges.reshape(edges.shape[0], -1)
-    return Primitives(edges, row_start, num_rows, valid)
+    return Primitives(
+        edges, row_start, num_rows, valid, corners=jnp.stack([c0, c1, c2], axis=1),
+        short_left=short_left,
+    )
+
+
+def _half_edges(c0, c1, c2, lower, short_left) -> list[Array]:
+    """The left edge's start and end corners, then the right edge's, of the upper (`lower`
+    false) or lower half of a triangle with sorted corners `c0, c1, c2`: the long edge
+    `0 -> 2` and the short edge `0 -> 1` (upper) or `1 -> 2` (lower). The one home of the
+    rule, for the halves' edge table and for a pixel's own span (`pixel_span_ends`)."""
+    short_a = jnp.where(lower, c1, c0)
+    short_b = jnp.where(lower, c2, c1)
+    return [
+        jnp.where(short_left, short_a, c0),
+        jnp.where(short_left, short_b, c2),
+        jnp.where(short_left, c0, short_a),
+        jnp.where(short_left, c2, short_b),
+    ]
+
+
+def _select_corner(corners: list[Array], which: Array) -> Array:
+    """Corner `which` (0, 1 or 2, broadcast against the corners' data) of three corners'
+    data, by two selections: the values bit for bit, the derivative to the corner chosen."""
+    first, second, third = corners
+    return jnp.where(which == 0, first, jnp.where(which == 1, second, third))
 
 
 class Spans(eqx.Module):
@@ -291,6 +323,23 @@ def span_ends(edges: Float[Array, "4C Q"], half: Int[Array, " S"], row: Int[Arra
     corner = [rows[k * channels : (k + 1) * channels] for k in range(4)]
     y = row.astype(rows[0].dtype) + 0.5
     return jnp.stack(edge_point(corner[0], corner[1], y) + edge_point(corner[2], corner[3], y))
+
+
+def pixel_span_ends(prims: Primitives, half: Int[Array, " S"], row: Int[Array, " S"]):
+    """`span_ends(prims.edges, half, row)` (the same numbers, bit for bit), read from the
+    primitives' sorted corners: `3 C + 1` values gathered per point instead of the `4 C`
+    of the halves' edge table, which is never built."""
+    primitive = half // 2
+    corners = unstack(gather(prims.corners.reshape(-1, prims.corners.shape[-1]), primitive))
+    c0, c1, c2 = (corners[k::3] for k in range(3))  # channel-major: (C, 3) rows
+    lower = (half % 2) == 1
+    short_left = gather(prims.short_left, primitive)
+    ends = [
+        [_half_edges(a, b, c, lower, short_left)[k] for a, b, c in zip(c0, c1, c2)]
+        for k in range(4)
+    ]
+    y = row.astype(corners[0].dtype) + 0.5
+    return jnp.stack(edge_point(ends[0], ends[1], y) + edge_point(ends[2], ends[3], y))
 
 
 def covered_columns(

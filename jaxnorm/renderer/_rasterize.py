@@ -455,7 +455,7 @@ def visible_surface(
 
     Per pixel, in closed form from its triangle half and row (as nvdiffrast and diffren
     recompute barycentrics from the triangle id): the span's ends on the pixel's row
-    (`_raster.span_ends`), its first covered column, and the pixel's `t`, depth and position,
+    (`_raster.pixel_span_ends`), its first covered column, and the pixel's `t`, depth and position,
     from the (differentiable) geometry. The depth uses the operations the discrete half used
     per fragment (`_span_point`), so the two agree to the bit. No work per span slot or per
     fragment: per face, triangle setup only."""
@@ -466,7 +466,7 @@ def visible_surface(
     covered = half >= 0
     pixel = jnp.arange(width * height, dtype=jnp.int32)
     row, column = pixel // width, pixel % width
-    ends = unstack(_raster.span_ends(prims.edges, jnp.maximum(half, 0), row))
+    ends = unstack(_raster.pixel_span_ends(prims, jnp.maximum(half, 0), row))
     left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
     rows = _depth_rows(left, right)
     pixel_t, pixel_depth = _span_point(column, rows, covered)
