@@ -157,9 +157,9 @@ class Primitives(eqx.Module):
     - `corners`: `(C, 3, P)` the primitive's corners sorted top to bottom (window `y`), the
       same channels; `short_left`: `(P,)` the short edges (corner 0 -> 1 for the upper half,
       1 -> 2 for the lower) are on the left, the long edge 0 -> 2 on the right. What
-      `edges` is made of, a third the size: the continuous half of rasterization reads its
-      pixels' spans from these (`pixel_span_ends`). `None` for halves given by their edges
-      alone (the native pass's reference).
+      `edges` is made of, a third the size; `order`: `(3, P)` int8, which corner of the
+      primitive (0, 1, 2 as given) each sorted corner is. `None` for halves given by their
+      edges alone (the native pass's reference).
     """
 
     edges: Float[Array, "4C Q"]
@@ -168,6 +168,7 @@ class Primitives(eqx.Module):
     valid: Bool[Array, " P"]
     corners: Float[Array, "C 3 P"] | None = None
     short_left: Bool[Array, " P"] | None = None
+    order: Int[Array, "3 P"] | None = None
 
 
 def setup_triangles(
@@ -246,8 +247,30 @@ def setup_triangles(
     edges = edges.reshape(edges.shape[0], -1)
     return Primitives(
         edges, row_start, num_rows, valid, corners=jnp.stack([c0, c1, c2], axis=1),
-        short_left=short_left,
+        short_left=short_left, order=order,
     )
+
+
+def sorted_corners(
+    clip: Float[Array, "4 3 P"],
+    attributes: Float[Array, "A 3 P"],
+    valid: Bool[Array, " P"],
+    order: Int[Array, "3 P"],
+    width: int,
+    height: int,
+) -> Float[Array, "C 3 P"]:
+    """`Primitives.corners` of `setup_triangles`, from the decisions it made (`valid`,
+    `order`: no gradient) and the differentiable corners: the perspective divide, the
+    viewport and the corners taken in `order`, nothing else. The continuous half of
+    rasterization sets its triangles up with this, so that a frame decides culling, the
+    corner order and the covered rows once (in the discrete pass). The values of valid
+    primitives are `setup_triangles`' to the bit; the others are 0."""
+    positive = valid[None] & (clip[3] > 0)
+    window = clip_to_window(clip, width, height, positive)
+    data = jnp.concatenate([jnp.stack(window), attributes], axis=0)  # (C, 3, P)
+    data = jnp.where(valid[None, None], data, 0)
+    unsorted = unstack(data, axis=1)
+    return jnp.stack([_select_corner(unsorted, k[None]) for k in order], axis=1)
 
 
 def _half_edges(c0, c1, c2, lower, short_left) -> list[Array]:
@@ -325,15 +348,20 @@ def span_ends(edges: Float[Array, "4C Q"], half: Int[Array, " S"], row: Int[Arra
     return jnp.stack(edge_point(corner[0], corner[1], y) + edge_point(corner[2], corner[3], y))
 
 
-def pixel_span_ends(prims: Primitives, half: Int[Array, " S"], row: Int[Array, " S"]):
-    """`span_ends(prims.edges, half, row)` (the same numbers, bit for bit), read from the
-    primitives' sorted corners: `3 C + 1` values gathered per point instead of the `4 C`
-    of the halves' edge table, which is never built."""
+def pixel_span_ends(
+    corners: Float[Array, "C 3 P"],
+    short_left: Bool[Array, " P"],
+    half: Int[Array, " S"],
+    row: Int[Array, " S"],
+):
+    """`span_ends(edges, half, row)` (the same numbers, bit for bit) read from the
+    primitives' sorted corners and `short_left` (`Primitives`): `3 C + 1` values gathered
+    per point instead of the `4 C` of the halves' edge table, which is never built."""
     primitive = half // 2
-    corners = unstack(gather(prims.corners.reshape(-1, prims.corners.shape[-1]), primitive))
+    corners = unstack(gather(corners.reshape(-1, corners.shape[-1]), primitive))
     c0, c1, c2 = (corners[k::3] for k in range(3))  # channel-major: (C, 3) rows
     lower = (half % 2) == 1
-    short_left = gather(prims.short_left, primitive)
+    short_left = gather(short_left, primitive)
     ends = [
         [_half_edges(a, b, c, lower, short_left)[k] for a, b, c in zip(c0, c1, c2)]
         for k in range(4)

@@ -358,6 +358,10 @@ class Visibility(eqx.Module):
     - `clip`: `(4, V)` the vertices' clip coordinates it projected (as `GBuffer.clip`), no
       gradient.
     - `num_spans`, `num_fragments`, `longest_span`, `num_crossing`: as in `GBuffer`.
+    - `valid`, `order`, `short_left`: `(P,)`, `(3, P)` and `(P,)`, triangle setup's
+      decisions for each primitive (`_raster.Primitives`: it produces pixels, its corners
+      top to bottom, its short edges on the left), so that the continuous half sets up only
+      what has a gradient (`_raster.sorted_corners`): one triangle setup a frame.
     """
 
     half: Int[Array, " HW"]
@@ -368,6 +372,9 @@ class Visibility(eqx.Module):
     num_fragments: Int[Array, ""]
     longest_span: Int[Array, ""]
     num_crossing: Int[Array, ""]
+    valid: Bool[Array, " P"]
+    order: Int[Array, "3 P"]
+    short_left: Bool[Array, " P"]
 
 
 def without_gradient(tree):
@@ -444,6 +451,9 @@ def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Vi
         num_fragments=num_fragments,
         longest_span=longest,
         num_crossing=num_crossing,
+        valid=prims.valid,
+        order=prims.order,
+        short_left=prims.short_left,
     )
 
 
@@ -458,15 +468,23 @@ def visible_surface(
     (`_raster.pixel_span_ends`), its first covered column, and the pixel's `t`, depth and position,
     from the (differentiable) geometry. The depth uses the operations the discrete half used
     per fragment (`_span_point`), so the two agree to the bit. No work per span slot or per
-    fragment: per face, triangle setup only."""
+    fragment; per face, only what has a gradient (the corners' window coordinates and
+    attributes, `_raster.sorted_corners`): culling, the corner order and the covered rows
+    come from the discrete pass (`visibility`)."""
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
-    prims, _, _, vertex_clip = setup(mesh, camera, cull, dtype, caps.near_clipping)
+    vertex_clip = clip_vertices(mesh, camera, dtype)
+    clip, attributes, _, _, _ = _project(vertex_clip, mesh, dtype, caps.near_clipping, True)
+    corners = _raster.sorted_corners(
+        clip, attributes, visibility.valid, visibility.order, width, height
+    )
     half = visibility.half
     covered = half >= 0
     pixel = jnp.arange(width * height, dtype=jnp.int32)
     row, column = pixel // width, pixel % width
-    ends = unstack(_raster.pixel_span_ends(prims, jnp.maximum(half, 0), row))
+    ends = unstack(
+        _raster.pixel_span_ends(corners, visibility.short_left, jnp.maximum(half, 0), row)
+    )
     left, right = ends[: len(ends) // 2], ends[len(ends) // 2 :]
     rows = _depth_rows(left, right)
     pixel_t, pixel_depth = _span_point(column, rows, covered)

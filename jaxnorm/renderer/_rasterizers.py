@@ -123,6 +123,9 @@ class NativeRasterizer(AbstractRasterizer):
             num_fragments=counts[0],
             longest_span=counts[1],
             num_crossing=num_crossing,
+            valid=prims.valid,
+            order=prims.order,
+            short_left=prims.short_left,
         )
 
     def render_memory(self, width, height, num_faces, caps):
