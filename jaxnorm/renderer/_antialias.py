@@ -460,10 +460,10 @@ def _pairs_of_slots(
 ) -> SilhouettePairs:
     """The `SilhouettePairs` of the blending pairs `pair` (`2 p + rows`, increasing), each
     blended by edge entry `entry` (see `_EdgeCrossings`: `e` for rows, `E + e` for columns),
-    the first `num_blends` slots used."""
+    the first `num_blends` slots used (the others may hold anything: they are masked here)."""
     usable = jnp.arange(pair.shape[0], dtype=jnp.int32) < num_blends
     return SilhouettePairs(
-        jnp.where(usable, pair, 0), jnp.where(usable, entry, 0) % num_edges, inner_high,
+        jnp.where(usable, pair, 0), jnp.where(usable, entry, 0) % num_edges, inner_high & usable,
         jnp.where(usable, kind, OUTLINE), usable, count, num_blends,
     )
 

@@ -323,8 +323,9 @@ def silhouette_pairs(
     in increasing order (a pair's outline first, then the other side of a part or gap it
     bounds), the edge entry that blends each and `inner_high + 2 kind` (whether its inner
     pixel is the pair's higher one; `kind` as `SilhouettePairs.kind`), each `(4 H W,)` (two
-    slots per pixel pair) with -1 (0) after the last; `counts`: `[blends, crossings
-    walked]`. No gradient; under `vmap` a batch runs view by view.
+    slots per pixel pair), the first `counts[0]` slots written (the others are left
+    unwritten, so they hold anything: read only the first `counts[0]`); `counts`:
+    `[blends, crossings walked]`. No gradient; under `vmap` a batch runs view by view.
     """
     available, reason = native_status()
     if not available:

@@ -240,11 +240,7 @@ def setup_triangles(
     row_end = jnp.stack([boundary[1], boundary[2]], axis=-1).reshape(-1)
     valid_half = jnp.repeat(valid, 2)
     num_rows = jnp.where(valid_half, jnp.maximum(row_end - row_start, 0), 0)
-    edges = jnp.stack(
-        [jnp.concatenate(_half_edges(c0, c1, c2, h, short_left[None])) for h in (0, 1)],
-        axis=-1,
-    )  # (4 C, P, 2)
-    edges = edges.reshape(edges.shape[0], -1)
+    edges = _edge_table(c0, c1, c2, short_left)
     return Primitives(
         edges, row_start, num_rows, valid, corners=jnp.stack([c0, c1, c2], axis=1),
         short_left=short_left, order=order,
@@ -271,6 +267,15 @@ def sorted_corners(
     data = jnp.where(valid[None, None], data, 0)
     unsorted = unstack(data, axis=1)
     return jnp.stack([_select_corner(unsorted, k[None]) for k in order], axis=1)
+
+
+def _edge_table(c0: Array, c1: Array, c2: Array, short_left: Array) -> Float[Array, "4C Q"]:
+    """`Primitives.edges` from the sorted corners' channels `(C, P)` each."""
+    edges = jnp.stack(
+        [jnp.concatenate(_half_edges(c0, c1, c2, h, short_left[None])) for h in (0, 1)],
+        axis=-1,
+    )  # (4 C, P, 2)
+    return edges.reshape(edges.shape[0], -1)
 
 
 def _half_edges(c0, c1, c2, lower, short_left) -> list[Array]:
@@ -348,25 +353,37 @@ def span_ends(edges: Float[Array, "4C Q"], half: Int[Array, " S"], row: Int[Arra
     return jnp.stack(edge_point(corner[0], corner[1], y) + edge_point(corner[2], corner[3], y))
 
 
+# `pixel_span_ends` builds the halves' edge table when the image has at least this many
+# pixels per half: gathering a point's four edge ends from the table (by its half) is the
+# cheapest per point, and building it (72 numbers per primitive with attributes) the
+# dearest per primitive. Measured on XLA's CPU backend (icospheres, the continuous half
+# alone, in one process): with the table, 10-25 % faster at 1280 faces at 512^2-1024^2
+# (64-256 pixels per half); without it, 1.5x and 3x faster at 20480 faces at 512^2 and
+# 81920 faces at 256^2 (4 and 0.25 pixels per half).
+_TABLE_PIXELS_PER_HALF = 32
+
+
 def pixel_span_ends(
     corners: Float[Array, "C 3 P"],
     short_left: Bool[Array, " P"],
     half: Int[Array, " S"],
     row: Int[Array, " S"],
 ):
-    """`span_ends(edges, half, row)` (the same numbers, bit for bit) read from the
-    primitives' sorted corners and `short_left` (`Primitives`): `3 C + 1` values gathered
-    per point instead of the `4 C` of the halves' edge table, which is never built."""
+    """`span_ends(Primitives.edges, half, row)`, the same numbers bit for bit, from the
+    primitives' sorted corners and `short_left` (`Primitives`): through the halves' edge
+    table when there are many points per half (`_TABLE_PIXELS_PER_HALF`), else without it:
+    each point works out which sorted corner each of its span's four edge ends is
+    (`_half_edges`' rule on corner numbers) and gathers those."""
+    channels, _, num_primitives = corners.shape
+    if half.shape[0] >= _TABLE_PIXELS_PER_HALF * 2 * num_primitives:
+        return span_ends(_edge_table(*unstack(corners, axis=1), short_left), half, row)
     primitive = half // 2
-    corners = unstack(gather(corners.reshape(-1, corners.shape[-1]), primitive))
-    c0, c1, c2 = (corners[k::3] for k in range(3))  # channel-major: (C, 3) rows
     lower = (half % 2) == 1
-    short_left = gather(short_left, primitive)
-    ends = [
-        [_half_edges(a, b, c, lower, short_left)[k] for a, b, c in zip(c0, c1, c2)]
-        for k in range(4)
-    ]
-    y = row.astype(corners[0].dtype) + 0.5
+    left = gather(short_left, primitive)
+    ends = _half_edges(0, 1, 2, lower, left)  # the sorted corner (0-2) of each edge end
+    table = corners.reshape(channels, 3 * num_primitives)
+    ends = [unstack(gather(table, end * num_primitives + primitive)) for end in ends]
+    y = row.astype(corners.dtype) + 0.5
     return jnp.stack(edge_point(ends[0], ends[1], y) + edge_point(ends[2], ends[3], y))
 
 

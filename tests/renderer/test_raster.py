@@ -290,6 +290,40 @@ def test_the_pixel_s_span_recomputed_in_closed_form_is_the_enumerated_one():
     assert checked > 500
 
 
+@pytest.mark.parametrize("cull", ["none", "back"])
+@pytest.mark.parametrize("eye", [(0.5, 2.0, 2.5), (0.2, 0.3, 0.35)])  # the second clips
+def test_a_pixel_s_span_ends_by_either_route_are_the_edge_table_s(monkeypatch, eye, cull):
+    # `pixel_span_ends` reads a point's span from the sorted corners, through the halves'
+    # edge table or without it (chosen by the points per half): both must give, bit for
+    # bit, what `span_ends` gathers from triangle setup's own edge table, and the discrete
+    # pass's decisions (validity, corner order, short side) must be setup's.
+    from jaxnorm.renderer._buckets import padded_mesh
+    from jaxnorm.renderer._rasterize import _project, clip_vertices, setup
+
+    mesh = padded_mesh(jaxnorm.load_mesh("torus:24"))
+    cam = jaxnorm.Camera(eye, [0, 0, 0], width=48, height=40)
+    prims, _, _, _ = setup(mesh, cam, cull, jnp.float32, True)
+    clip, attributes, _, _, _ = _project(clip_vertices(mesh, cam, jnp.float32), mesh,
+                                         jnp.float32, True, True)
+    corners = _raster.sorted_corners(clip, attributes, prims.valid, prims.order, 48, 40)
+    valid = np.asarray(prims.valid)
+    assert valid.sum() > 100
+    np.testing.assert_array_equal(np.asarray(corners)[..., valid],
+                                  np.asarray(prims.corners)[..., valid])
+    halves = np.nonzero(np.repeat(valid, 2) & (np.asarray(prims.num_rows) > 0))[0]
+    rng = np.random.default_rng(0)
+    half = jnp.asarray(rng.choice(halves, 5000), jnp.int32)
+    row = jnp.asarray(prims.row_start)[half] + jnp.asarray(
+        rng.integers(0, 1 << 20, 5000) % np.maximum(np.asarray(prims.num_rows)[half], 1),
+        jnp.int32,
+    )
+    truth = np.asarray(_raster.span_ends(prims.edges, half, row))
+    for per_half in (0, 10**9):  # always the table, never the table
+        monkeypatch.setattr(_raster, "_TABLE_PIXELS_PER_HALF", per_half)
+        ends = _raster.pixel_span_ends(corners, prims.short_left, half, row)
+        np.testing.assert_array_equal(np.asarray(ends), truth)
+
+
 @pytest.mark.parametrize("n", [1, 127, 128, 129, 128 * 128, 128 * 128 + 5, 300_001])
 def test_running_sum_equals_cumsum(n):
     counts = np.random.default_rng(n).integers(0, 50, n).astype(np.int32)

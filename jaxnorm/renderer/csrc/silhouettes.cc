@@ -184,7 +184,7 @@ ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer wind
     return a.pair < b.pair || (a.pair == b.pair && Before(a, b));
   });
   // The kept crossings that blend (their own axis: rows for an edge more vertical than
-  // horizontal), in pair order, a pair's outline first; the rest of the outputs is -1.
+  // horizontal), in pair order, a pair's outline first.
   auto blends = [&](const Crossing<T>& c) {
     const bool rows = c.entry < num_edges;
     const T dx = x[c.end] - x[c.start];
@@ -217,10 +217,9 @@ ffi::Error Run(int64_t width, int64_t height, int64_t fused, ffi::AnyBuffer wind
     }
     run = stop;
   }
-  const int64_t num_slots = 4 * width * height;
-  std::fill(out_pair + kept, out_pair + num_slots, -1);
-  std::fill(out_entry + kept, out_entry + num_slots, -1);
-  std::fill(out_flags + kept, out_flags + num_slots, 0);
+  // The slots from `kept` on are left as they are: the caller reads the first `kept`
+  // (`_pairs_of_slots` masks the others). Filling them wrote 12 bytes for each of the
+  // 4 H W slots, most of the kernel's time at 512^2 and above.
   out_counts[0] = static_cast<int32_t>(kept);
   out_counts[1] = static_cast<int32_t>(std::min<int64_t>(crossings, INT32_MAX));
   return ffi::Error::Success();
