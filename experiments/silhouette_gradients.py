@@ -39,7 +39,7 @@ from tqdm import tqdm
 
 import jaxnorm
 from jaxnorm.renderer import CentreTriangle, SilhouetteWalk
-from jaxnorm.testing import Motion, silhouette_gradient_ratios
+from jaxnorm.testing import Motion, pixel_length, silhouette_gradient_ratios
 
 DISTANCE = 4.0
 FOV_Y = 40.0
@@ -52,7 +52,7 @@ def measure(level: int, size: int, rule, samples: int) -> dict:
     base = jnp.asarray(mesh.vertices)
     camera = jaxnorm.Camera(np.array([0, 0, DISTANCE], np.float32), np.zeros(3, np.float32),
                             width=size, height=size, fov_y=FOV_Y)
-    step = 2 * DISTANCE * np.tan(np.radians(FOV_Y / 2)) / size  # one pixel at the sphere
+    step = pixel_length(camera, DISTANCE)  # one pixel at the sphere
 
     def scene(theta):
         return mesh.with_vertices(base + theta[None]), camera

@@ -40,32 +40,15 @@ import jaxnorm
 from jaxnorm.testing import (
     Motion,
     parallax_slit,
+    pixel_length,
     ramp_weights,
     silhouette_gradient_ratios,
     spiked_sphere,
+    translated_vertices,
 )
 
 FLAT = jaxnorm.Material(ka=1.0, kd=0.0, ks=0.0, albedo=(1.0, 1.0, 1.0))
 LIGHT = jaxnorm.Light([0.0, 0.0, 1.0])
-
-
-def pixel(size: int, distance: float) -> float:
-    """World length of one pixel at `distance` from the scenes' camera (45 degrees)."""
-    return 2 * distance * np.tan(np.radians(22.5)) / size
-
-
-def moved(mesh, camera, mask=None, along=(1.0, 0.0, 0.0)):
-    """`theta -> (mesh, camera)`: the vertices (those in `mask`) moved by `theta[0] along`,
-    and all of them by `theta[1]` in y."""
-    base = jnp.asarray(mesh.vertices)
-    mask = np.ones(len(base), bool) if mask is None else mask
-    along = jnp.asarray(along, base.dtype)
-
-    def scene(theta):
-        shift = theta[0] * along + jnp.array([0.0, 1.0, 0.0], base.dtype) * theta[1]
-        return mesh.with_vertices(base + jnp.where(jnp.asarray(mask)[:, None], shift, 0)), camera
-
-    return scene
 
 
 # Sub-pixel placements of a scene (pixels along (0.3, 1)): the line samples' rounding at the
@@ -83,7 +66,7 @@ def placements(make, size, step, supersample, mask=None, weights=None):
         shift = jnp.asarray([[0.3 * offset * step, offset * step, 0.0]])
         mesh = mesh.with_vertices(jnp.asarray(mesh.vertices) + shift)
         (check,) = silhouette_gradient_ratios(
-            moved(mesh, camera, mask), jnp.zeros(2),
+            translated_vertices(mesh, camera, mask), jnp.zeros(2),
             [Motion(np.array([1.0, 0.0]), step, weights=weights)],
             supersample=supersample, samples=4,
         )
@@ -147,37 +130,45 @@ CASES = {
 
 
 def measure(what, size, supersample):
-    step3, step25 = pixel(size, 3.0), pixel(size, 2.5)
     if what in ("cones", "cone1", "cone5", "cones-x", "sphere"):
         cones = {"cones": 3, "cone1": 1, "cone5": 5, "cones-x": 3, "sphere": 0}[what]
         pointing = -1.0 if what == "cones-x" else 1.0
         mesh, camera = spiked_sphere(size, cones=cones, pointing=pointing)
-        row = ratios(moved(mesh, camera), size, step3, supersample)
+        step = pixel_length(camera, 3.0)
+        row = ratios(translated_vertices(mesh, camera), size, step, supersample)
         if what in ("cones", "sphere"):
-            row |= placements(lambda: spiked_sphere(size, cones=cones), size, step3, supersample)
+            row |= placements(lambda: spiked_sphere(size, cones=cones), size, step, supersample)
         return row
     if what.startswith("slit"):
         gap = float(what[4:] or 0.0)
         mesh, camera = parallax_slit(size, slit_px=gap)
-        row = ratios(moved(mesh, camera), size, step25, supersample)
+        step = pixel_length(camera, 2.5)
+        row = ratios(translated_vertices(mesh, camera), size, step, supersample)
         if what == "slit":
-            row |= placements(lambda: parallax_slit(size), size, step25, supersample)
+            row |= placements(lambda: parallax_slit(size), size, step, supersample)
         return row
     if what == "lit":
         mesh, camera, front = two_spheres_lit(size)
-        return ratios(moved(mesh, camera, front), size, pixel(size, 2.4), supersample,
-                      axes=("x",), material=jaxnorm.Material(),
+        return ratios(translated_vertices(mesh, camera, front), size, pixel_length(camera, 2.4),
+                      supersample, axes=("x",), material=jaxnorm.Material(),
                       light=jaxnorm.Light([2.0, 2.0, 3.0]))
     if what == "grow":
         mesh, camera = spiked_sphere(size)
-        apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * pixel(128, 3.0)
-        return conservation(moved(mesh, camera, apexes), size, step3, supersample) | placements(
-            lambda: spiked_sphere(size), size, step3, supersample, apexes, np.ones((size, size)))
+        step = pixel_length(camera, 3.0)
+        # 10 pixels of the 128-pixel picture the scene is laid out in, inside the outline.
+        apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * step * size / 128
+        return conservation(
+            translated_vertices(mesh, camera, apexes), size, step, supersample
+        ) | placements(
+            lambda: spiked_sphere(size), size, step, supersample, apexes, np.ones((size, size)))
     if what == "open":
         mesh, camera = parallax_slit(size, near_width=2.0)
+        step = pixel_length(camera, 2.5)
         near = np.arange(len(mesh.vertices)) < 4
-        return conservation(moved(mesh, camera, near), size, step25, supersample) | placements(
-            lambda: parallax_slit(size, near_width=2.0), size, step25, supersample, near,
+        return conservation(
+            translated_vertices(mesh, camera, near), size, step, supersample
+        ) | placements(
+            lambda: parallax_slit(size, near_width=2.0), size, step, supersample, near,
             np.ones((size, size)))
     raise ValueError(what)
 
@@ -186,7 +177,7 @@ def cone_maps(size: int = 128, supersample: int = 16):
     """Per-pixel d(image)/ds of the cone scene over one pixel of x motion: the gradient (mean
     of 4 forward-mode derivatives along the motion) and the supersampled truth."""
     mesh, camera = spiked_sphere(size)
-    step = pixel(size, 3.0)
+    step = pixel_length(camera, 3.0)
     base = jnp.asarray(mesh.vertices)
     fine = jaxnorm.Camera(camera.eye, camera.target, camera.up, width=size * supersample,
                           height=size * supersample, fov_y=45.0)

@@ -36,5 +36,7 @@ from ._scenes import parallax_slit as parallax_slit
 from ._scenes import spiked_sphere as spiked_sphere
 from ._silhouettes import Motion as Motion
 from ._silhouettes import SilhouetteGradientCheck as SilhouetteGradientCheck
+from ._silhouettes import pixel_length as pixel_length
 from ._silhouettes import ramp_weights as ramp_weights
 from ._silhouettes import silhouette_gradient_ratios as silhouette_gradient_ratios
+from ._silhouettes import translated_vertices as translated_vertices

@@ -114,6 +114,34 @@ class Motion:
             raise ValueError(f"A Motion needs a finite direction and a step > 0; got {self}.")
 
 
+def pixel_length(camera: Camera, distance: float) -> float:
+    """The world length of one pixel (its height) at `distance` in front of `camera` (world
+    units along the view axis; for an orthographic camera, at any distance): the step of a
+    `Motion` that moves a silhouette there by about one pixel."""
+    if camera.orthographic:
+        return 2 * float(camera.ortho_scale) / camera.height
+    return 2 * float(distance) * float(np.tan(np.radians(float(camera.fov_y) / 2))) / camera.height
+
+
+def translated_vertices(
+    mesh: Mesh, camera: Camera, mask=None, along=(1.0, 0.0, 0.0)
+) -> Scene:
+    """The scene `theta -> (mesh, camera)` of `silhouette_gradient_ratios` for a motion of
+    the vertices: those in `mask` (`(V,)` bool, default all) move by
+    `theta[0] * along + theta[1] * (0, 1, 0)`, the others stay; `theta` has shape `(2,)`
+    and `camera` does not move."""
+    base = jnp.asarray(mesh.vertices)
+    mask = jnp.asarray(np.ones(len(base), bool) if mask is None else mask)[:, None]
+    along = jnp.asarray(along, base.dtype)
+    up = jnp.asarray([0.0, 1.0, 0.0], base.dtype)
+
+    def scene(theta):
+        shift = theta[0] * along + theta[1] * up
+        return mesh.with_vertices(base + jnp.where(mask, shift, 0)), camera
+
+    return scene
+
+
 def silhouette_gradient_ratios(
     scene: Scene,
     theta,

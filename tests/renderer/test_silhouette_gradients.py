@@ -17,7 +17,7 @@ import pytest
 
 import jaxnorm
 from jaxnorm.renderer import CentreTriangle
-from jaxnorm.testing import Motion, ramp_weights, silhouette_gradient_ratios
+from jaxnorm.testing import Motion, pixel_length, ramp_weights, silhouette_gradient_ratios
 
 SPOT = Path(__file__).parents[1] / "data" / "meshes" / "spot.obj"
 TOLERANCE = 0.10  # the issue's bound on |gradient / truth - 1|
@@ -26,8 +26,8 @@ FOV_Y = 40.0
 
 
 def pixel(size: int, distance: float = EYE_DISTANCE) -> float:
-    """World length of one pixel at `distance` from the camera."""
-    return 2 * distance * np.tan(np.radians(FOV_Y / 2)) / size
+    """World length of one pixel at `distance` from the tests' camera."""
+    return pixel_length(camera(size, np.float64), distance)
 
 
 def camera(size: int, dtype, eye=(0.0, 0.0, EYE_DISTANCE), target=(0.0, 0.0, 0.0)):

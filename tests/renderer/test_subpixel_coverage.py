@@ -14,30 +14,15 @@ from jaxnorm.renderer import ScanlineRasterizer, corner_colours
 from jaxnorm.testing import (
     Motion,
     parallax_slit,
+    pixel_length,
     ramp_weights,
     silhouette_gradient_ratios,
     spiked_sphere,
+    translated_vertices,
 )
 
 FLAT = jaxnorm.Material(ka=1.0, kd=0.0, ks=0.0, albedo=(1.0, 1.0, 1.0))
 LIGHT = jaxnorm.Light([0.0, 0.0, 1.0])
-
-
-def pixel(size: int, distance: float) -> float:
-    return 2 * distance * np.tan(np.radians(22.5)) / size
-
-
-def moved(mesh, camera, mask=None):
-    """`theta -> (mesh, camera)`: the vertices in `mask` moved by `theta[0]` in x, all of
-    them by `theta[1]` in y."""
-    base = jnp.asarray(mesh.vertices)
-    mask = jnp.asarray(np.ones(len(base), bool) if mask is None else mask)[:, None]
-
-    def scene(theta):
-        shift = jnp.stack([theta[0], theta[1], jnp.zeros_like(theta[0])])
-        return mesh.with_vertices(base + jnp.where(mask, shift, 0)), camera
-
-    return scene
 
 
 def placed(mesh, offset):
@@ -50,15 +35,17 @@ def placed(mesh, offset):
 OFFSETS = (0.0, 0.25, 0.5, 0.75)
 
 
-def placed_ratios(make, size, step, supersample, mask=None, weights=None):
+def placed_ratios(make, distance, supersample, mask=None, weights=None):
     """`(per placement, over the placements)`: the x motion's ratio (of the vertices in
-    `mask`) at each sub-pixel placement, and the mean gradient over the mean truth."""
+    `mask`, one pixel at `distance`) at each sub-pixel placement, and the mean gradient over
+    the mean truth."""
     checks = []
     for offset in OFFSETS:
         mesh, camera = make()
+        step = pixel_length(camera, distance)
         mesh = placed(mesh, (0.3 * offset * step, offset * step))
         (check,) = silhouette_gradient_ratios(
-            moved(mesh, camera, mask), jnp.zeros(2),
+            translated_vertices(mesh, camera, mask), jnp.zeros(2),
             [Motion(np.array([1.0, 0.0]), step, weights=weights)],
             supersample=supersample, samples=4,
         )
@@ -71,7 +58,7 @@ def placed_ratios(make, size, step, supersample, mask=None, weights=None):
 def test_cones_tapering_to_a_point(size, tolerance):
     """Three cones, 2 px wide at the sphere, tapering to a point over 23 px (at 128 px): the
     blend of two background centres missed most of them (0.71 at 128 px, 0.31 at 64)."""
-    per, mean = placed_ratios(lambda: spiked_sphere(size), size, pixel(size, 3.0), 8)
+    per, mean = placed_ratios(lambda: spiked_sphere(size), 3.0, 8)
     assert abs(mean - 1) < tolerance, (mean, per)
     np.testing.assert_allclose(per, 1, atol=0.15)
 
@@ -80,7 +67,7 @@ def test_cones_tapering_to_a_point(size, tolerance):
 def test_slit_opened_by_parallax(size, tolerance):
     """A near and a far plate abutting in the picture; the motion opens a slit between them
     by parallax (before: 1.63 at 128 px)."""
-    per, mean = placed_ratios(lambda: parallax_slit(size), size, pixel(size, 2.5), 24)
+    per, mean = placed_ratios(lambda: parallax_slit(size), 2.5, 24)
     assert abs(mean - 1) < tolerance, (mean, per)
     np.testing.assert_allclose(per, 1, atol=0.15)
 
@@ -89,9 +76,9 @@ def test_slit_opened_by_parallax(size, tolerance):
 def test_vertical_motion(scene):
     size = 128
     mesh, camera = spiked_sphere(size) if scene == "cones" else parallax_slit(size)
-    step = pixel(size, 3.0 if scene == "cones" else 2.5)
+    step = pixel_length(camera, 3.0 if scene == "cones" else 2.5)
     (check,) = silhouette_gradient_ratios(
-        moved(mesh, camera), jnp.zeros(2),
+        translated_vertices(mesh, camera), jnp.zeros(2),
         [Motion(np.array([0.0, 1.0]), step, weights=ramp_weights(size, size, (0.25, 2.0)))],
         supersample=8 if scene == "cones" else 24, samples=4,
     )
@@ -103,11 +90,12 @@ def test_growing_cones_conserve_coverage(size):
     """The image sum of d(coverage)/ds against the true change of area, the cones' apexes
     moved outwards: every gained pixel lies on a part thinner than a pixel, which the blend
     of two background centres never saw (before: 0.48 of the truth at 128 px)."""
-    mesh, _ = spiked_sphere(size)
-    apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * pixel(128, 3.0)
+    mesh, camera = spiked_sphere(size)
+    # 10 pixels of the 128-pixel picture the scene is laid out in, inside the sphere's outline.
+    apexes = np.asarray(mesh.vertices)[:, 0] > 0.4 + 10 * pixel_length(camera, 3.0) * size / 128
     assert apexes.sum() == 3
-    per, mean = placed_ratios(lambda: spiked_sphere(size), size, pixel(size, 3.0), 8,
-                              mask=apexes, weights=np.ones((size, size)))
+    per, mean = placed_ratios(lambda: spiked_sphere(size), 3.0, 8, mask=apexes,
+                              weights=np.ones((size, size)))
     assert abs(mean - 1) < 0.05, (mean, per)
     np.testing.assert_allclose(per, 1, atol=0.15)
 
@@ -117,8 +105,8 @@ def test_opening_slit_conserves_coverage(size):
     """The same for the near plate alone moved (its far edge beyond the frame): the area
     lost is the slit's, narrower than a pixel throughout (before: 0.51 of the truth)."""
     near = np.arange(8) < 4
-    per, mean = placed_ratios(lambda: parallax_slit(size, near_width=2.0), size,
-                              pixel(size, 2.5), 24, mask=near, weights=np.ones((size, size)))
+    per, mean = placed_ratios(lambda: parallax_slit(size, near_width=2.0), 2.5, 24, mask=near,
+                              weights=np.ones((size, size)))
     assert abs(mean - 1) < 0.05, (mean, per)
     np.testing.assert_allclose(per, 1, atol=0.15)
 
@@ -135,7 +123,8 @@ def test_lit_outline_over_the_same_mesh():
     camera = jaxnorm.Camera((0.0, 0.0, 3.0), (0.0, 0.0, 0.0), width=size, height=size, fov_y=45.0)
     front = np.arange(len(vertices)) >= len(unit)
     (check,) = silhouette_gradient_ratios(
-        moved(mesh, camera, front), jnp.zeros(2), [Motion(np.array([1.0, 0.0]), pixel(size, 2.4))],
+        translated_vertices(mesh, camera, front), jnp.zeros(2),
+        [Motion(np.array([1.0, 0.0]), pixel_length(camera, 2.4))],
         supersample=8, samples=4, material=jaxnorm.Material(), light=jaxnorm.Light([2.0, 2.0, 3.0]),
     )
     assert check.conditioning > 0.2  # a well-conditioned measure

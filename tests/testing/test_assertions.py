@@ -241,3 +241,35 @@ def test_compare_to_slerp_measures_without_asserting():
     assert result.max_angle_deg == np.inf and result.max_length_error == np.inf
     assert result.sweep == "psi in [10, 30] deg (3 angles) x 5 values of t, float64"
     np.testing.assert_allclose(result.psi_deg, [10, 20, 30])
+
+
+@pytest.mark.parametrize("ortho_scale", [None, 1.5])
+def test_pixel_length_moves_a_projected_point_by_one_pixel(ortho_scale):
+    # The truth: project two points `pixel_length` apart (across the view axis, at the
+    # given distance) with the camera's own matrix; their window rows differ by one pixel.
+    from jaxnorm._camera import clip_to_window
+    from jaxnorm.testing import pixel_length
+
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=96, height=64, fov_y=40.0,
+                            ortho_scale=ortho_scale)
+    distance = 2.2
+    step = pixel_length(camera, distance)
+    points = np.array([[0.1, 0.2, 3.0 - distance], [0.1, 0.2 + step, 3.0 - distance]])
+    matrix = np.asarray(camera.matrix(), np.float64)
+    clip = matrix[:, :3] @ points.T + matrix[:, 3:]
+    _, y, _ = clip_to_window(jnp.asarray(clip), 96, 64, jnp.ones(2, bool))
+    assert abs(abs(float(y[1] - y[0])) - 1.0) < 1e-5
+
+
+def test_translated_vertices_moves_the_masked_vertices_only():
+    from jaxnorm.testing import translated_vertices
+
+    mesh = jaxnorm.load_mesh("icosphere:1")
+    camera = jaxnorm.Camera([0.0, 0.0, 3.0], [0.0, 0.0, 0.0], width=16, height=16)
+    mask = np.arange(len(mesh.vertices)) % 2 == 0
+    scene = translated_vertices(mesh, camera, mask, along=(0.0, 0.0, 2.0))
+    moved, same_camera = scene(jnp.asarray([0.25, -0.5]))
+    assert same_camera is camera
+    shift = np.asarray(moved.vertices) - np.asarray(mesh.vertices)
+    np.testing.assert_allclose(shift[mask], np.tile([0.0, -0.5, 0.5], (mask.sum(), 1)))
+    np.testing.assert_array_equal(shift[~mask], 0)
