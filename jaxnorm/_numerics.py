@@ -8,44 +8,26 @@ the usual `(..., 3)` layout and move the axis once at the boundary, inside the s
 `experiments/speed.py` measures the layouts side by side on XLA CPU: that boundary form is the
 fastest of the three tried (0.4-0.8x the time of a kernel that also returns its stacked
 `(3, N)` output, whose fusion XLA recomputes per component, and faster than `vmap` over rows).
+Components are read with `unstack` and scaled with `scaled` (`jaxnorm._xla_cpu`: what each
+works around in a backward pass on XLA's CPU backend).
 """
 
 import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-
-def components(v: Float[Array, "C ..."]) -> list[Float[Array, "..."]]:
-    """The components `v[0], ..., v[C-1]` of component-first vectors, by one split.
-
-    The same arrays as indexing; but the transpose of indexing one component is a pad of
-    the cotangent to the whole `(C, ...)` array, so a backward pass through `C` indexed
-    components moves `C^2` arrays where the split's transpose, one concatenate, moves `C`
-    (XLA's CPU backend does not merge the pads: in a render's gradient at 512², twenty of
-    them took 1.2-1.8 ms each)."""
-    return [jnp.squeeze(part, 0) for part in jnp.split(v, v.shape[0], axis=0)]
+from ._xla_cpu import scaled, unstack
 
 
 def dot(a: Float[Array, "3 ..."], b: Float[Array, "3 ..."]) -> Float[Array, "..."]:
     """Dot product of component-first vectors: `a[0] b[0] + a[1] b[1] + a[2] b[2]`."""
-    (a0, a1, a2), (b0, b1, b2) = components(a), components(b)
+    (a0, a1, a2), (b0, b1, b2) = unstack(a), unstack(b)
     return a0 * b0 + a1 * b1 + a2 * b2
-
-
-def scaled(s: Float[Array, "..."], v: Float[Array, "C ..."]) -> Float[Array, "C ..."]:
-    """`s[None] * v`: each component of the component-first `v` times the per-vector scalar
-    `s`, as one product per component (the same numbers).
-
-    The backward pass of `s[None] * v` with respect to `s` is a reduction over the component
-    axis, which XLA's CPU backend hands to a library kernel that runs it an order of
-    magnitude slower than the `C - 1` adds it amounts to (12-15 ms for `(3, 512²)` in a
-    render's gradient); here it is those adds, over `components(v)`."""
-    return jnp.stack([s * part for part in components(v)])
 
 
 def cross(a: Float[Array, "3 ..."], b: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
     """Cross product `a x b` of component-first vectors (the paper's eq. 1 and eq. 3)."""
-    (a0, a1, a2), (b0, b1, b2) = components(a), components(b)
+    (a0, a1, a2), (b0, b1, b2) = unstack(a), unstack(b)
     return jnp.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
@@ -92,7 +74,7 @@ def power_of_two_scale(m: Float[Array, "..."]) -> tuple[Float[Array, "..."], Flo
 
 def max_abs(v: Float[Array, "3 ..."]) -> Float[Array, "..."]:
     """Largest absolute component `max(|x|, |y|, |z|)` of component-first vectors."""
-    x, y, z = components(v)
+    x, y, z = unstack(v)
     return jnp.maximum(jnp.maximum(jnp.abs(x), jnp.abs(y)), jnp.abs(z))
 
 

@@ -59,7 +59,8 @@ import jax.numpy as jnp
 from equinox import AbstractVar
 from jaxtyping import Array, Float
 
-from .._numerics import dot, normalize_exact, scaled, tiny
+from .._numerics import dot, normalize_exact, tiny
+from .._xla_cpu import scaled
 from .base import AbstractPointwiseInterpolator, span_parameter
 from .factor import AbstractFactor, ExactFactor
 from .slerp import any_perpendicular

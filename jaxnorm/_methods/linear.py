@@ -5,7 +5,8 @@ from typing import ClassVar
 import equinox as eqx
 from jaxtyping import Array, Float
 
-from .._numerics import normalize_exact, normalize_unscaled, scaled
+from .._numerics import normalize_exact, normalize_unscaled
+from .._xla_cpu import scaled
 from .base import AbstractPointwiseInterpolator, span_parameter
 
 

@@ -26,7 +26,8 @@ from typing import ClassVar, NamedTuple
 import jax.numpy as jnp
 from jaxtyping import Array, Bool, Float
 
-from .._numerics import cross, dot, normalize_exact, scaled, tiny
+from .._numerics import cross, dot, normalize_exact, tiny
+from .._xla_cpu import scaled
 from .base import AbstractPointwiseInterpolator, span_parameter
 
 # Below this value of sin^2(psi) (psi < 0.01 rad) with na.nb >= 0, the series branch is used.

@@ -26,6 +26,8 @@ from .._camera import orthographic as orthographic
 from .._camera import perspective as perspective
 from .._camera import viewport as viewport
 from .._io import opposite_vertices as opposite_vertices
+from .._xla_cpu import release_freed_memory as release_freed_memory
+from .._xla_cpu import retain_freed_memory
 from ._antialias import AbstractSilhouetteRule as AbstractSilhouetteRule
 from ._antialias import CentreTriangle as CentreTriangle
 from ._antialias import SilhouetteWalk as SilhouetteWalk
@@ -70,8 +72,6 @@ from ._texture import Texture as Texture
 from ._texture import Trilinear as Trilinear
 from ._texture import Wrap as Wrap
 from ._texture import sample_texture as sample_texture
-from ._xla_cpu import release_freed_memory as release_freed_memory
-from ._xla_cpu import retain_freed_memory
 
 # Before the first program runs (and before XLA starts its threads): XLA's CPU runtime
 # allocates each execution's temporaries afresh, which glibc would otherwise map, and

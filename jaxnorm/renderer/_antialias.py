@@ -82,6 +82,7 @@ from jaxtyping import Array, Bool, Float, Int
 from .._camera import Camera, clip_to_window
 from .._io import Mesh
 from .._numerics import safe_divide
+from .._xla_cpu import gather, materialize, running_sum
 from . import _native, _raster
 from ._buckets import crossing_bucket, padded_mesh
 from ._flags import raise_flags
@@ -95,7 +96,6 @@ from ._rasterize import (
     without_gradient,
 )
 from ._rasterizers import AbstractRasterizer, check_rasterizer
-from ._xla_cpu import gather, materialize, running_sum
 
 # What a blending edge separates (`SilhouettePairs.kind`; see the module notes).
 OUTLINE, PART, GAP = 0, 1, 2

@@ -29,8 +29,8 @@ from .._methods.api import check_interpolator
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
 from .._numerics import normalize_exact
+from .._xla_cpu import gather
 from ._rasterize import GBuffer, is_traced
-from ._xla_cpu import gather
 
 MethodLike = AbstractInterpolator
 

@@ -25,7 +25,7 @@ from jaxtyping import Array, Bool, Float, Int
 
 from .._camera import clip_to_window
 from .._numerics import safe_divide
-from ._xla_cpu import gather, materialize, running_sum, unstack
+from .._xla_cpu import gather, materialize, running_sum, unstack
 
 # Channels of the per-corner data after projection: window x, y, z, then attributes.
 X, Y, Z = 0, 1, 2

@@ -21,9 +21,9 @@ from jaxtyping import Array, Bool, Float, Int
 from .._camera import Camera
 from .._io import Mesh
 from .._numerics import safe_divide
+from .._xla_cpu import gather, materialize, unstack
 from . import _raster
 from ._buckets import round_up, span_bucket
-from ._xla_cpu import gather, materialize, unstack
 
 # Channels of the per-corner attributes after X, Y, Z: world position, then normal.
 POSITION = slice(3, 6)

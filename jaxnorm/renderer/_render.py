@@ -30,6 +30,7 @@ from .._io import Mesh
 from .._memory import check_memory
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
+from .._xla_cpu import materialize
 from ._antialias import (
     AbstractSilhouetteRule,
     SilhouettePairs,
@@ -69,7 +70,6 @@ from ._rasterizers import (
     span_length_for,
 )
 from ._shade import AbstractShadingModel, Light, Material, Phong, shade
-from ._xla_cpu import materialize
 
 
 class RenderResult(eqx.Module):
@@ -156,11 +156,11 @@ def _render(
         surface.normal, position, camera.eye.astype(dtype), lights, material, shading,
         albedo=surface.albedo, specular=surface.specular, shininess=surface.shininess,
     )
-    colour = jnp.where(covered[None], colour, 0).astype(dtype)
+    # One materialized image for the blend to read and update, and for the move of its
+    # channel axis to read: XLA otherwise recomputes the shading in each reader's fusion
+    # (the move's is a transpose, which recomputes it per channel).
+    colour = materialize(jnp.where(covered[None], colour, 0).astype(dtype))
     if antialias is not None:
-        # One materialized image for the blend to read and update (else XLA may recompute
-        # the shading for each of its readers).
-        colour = materialize(colour)
         # Parts narrower than a pixel that no pixel centre shows take their corners'
         # colours, shaded for the blending slots only.
         def corners(face, corner):

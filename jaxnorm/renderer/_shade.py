@@ -12,8 +12,9 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
-from .._numerics import dot, normalize_exact, scaled
+from .._numerics import dot, normalize_exact
 from .._validation import as_host, check_at_least, check_coordinates, check_finite, is_traced
+from .._xla_cpu import scaled
 from ._normal_map import NormalMap
 from ._texture import Texture
 

@@ -8,8 +8,8 @@ import pytest
 import render_reference as ref
 
 import jaxnorm
+from jaxnorm._xla_cpu import running_sum
 from jaxnorm.renderer import _raster
-from jaxnorm.renderer._xla_cpu import running_sum
 
 LIGHTS = [((2.0, 1.5, 4.0), (1.0, 1.0, 1.0), False)]
 MATERIAL = (0.1, 0.7, 0.4, 16.0, (0.9, 0.6, 0.3))

@@ -19,7 +19,7 @@ FAULTS = """
 import resource
 import jax, jax.numpy as jnp
 import jaxnorm.renderer
-from jaxnorm.renderer._xla_cpu import retain_freed_memory
+from jaxnorm._xla_cpu import retain_freed_memory
 import sys
 n = int(sys.argv[1])
 x = jnp.linspace(0.0, 1.0, n)

@@ -1,7 +1,8 @@
 """Workarounds for XLA's CPU backend, each in one place with what it works around.
 
-The renderer's programs are written for XLA on CPU (the backend they run on; a GPU build
-would want other choices), where five things measured here cost much more than they should:
+The methods' and the renderer's programs are written for XLA on CPU (the backend they run
+on; a GPU build would want other choices), where six things measured here cost much more
+than they should:
 
 - `materialize`: XLA fuses a producer into each consumer that gathers from it and
   recomputes the producer per gathered element (a span's ends per fragment, a fragment's
@@ -17,8 +18,14 @@ would want other choices), where five things measured here cost much more than t
   per row, several times slower than one scatter of rows: the forward takes per row, the
   derivative gathers rows (measured here; no upstream issue found).
 - `unstack`: the transpose of indexing one row of a `(C, N)` array is a pad of the whole
-  array, so a backward pass over its `C` rows moves `C^2 N` numbers; a split transposes to one
-  concatenate (no upstream issue found).
+  array, and XLA's CPU backend does not merge the pads, so a backward pass over its `C` rows
+  moves `C^2 N` numbers (twenty such pads took 1.2-1.8 ms each in a render's gradient at
+  512²); a split transposes to one concatenate (no upstream issue found). Every component
+  read of the methods and the renderer goes through it.
+- `scaled`: the backward pass of `s[None] * v` with respect to `s` is a reduction over the
+  component axis, which XLA's CPU backend hands to a library kernel an order of magnitude
+  slower than the `C - 1` adds it amounts to (12-15 ms for `(3, 512²)` in a render's
+  gradient); one product per component instead (no upstream issue found).
 
 - `retain_freed_memory`: XLA's CPU runtime allocates a program's temporary buffers afresh at
   every execution, with `malloc`, mostly on its worker threads. glibc serves an allocation
@@ -43,7 +50,7 @@ import platform
 
 import jax
 import jax.numpy as jnp
-from jaxtyping import Array, Int
+from jaxtyping import Array, Float, Int
 
 # Block length of `running_sum`'s two levels.
 _SUM_BLOCK = 128
@@ -76,6 +83,13 @@ def unstack(array: Array, axis: int = 0) -> list[Array]:
     return [
         jnp.squeeze(part, axis) for part in jnp.split(array, array.shape[axis], axis=axis)
     ]
+
+
+def scaled(s: Float[Array, "..."], v: Float[Array, "C ..."]) -> Float[Array, "C ..."]:
+    """`s[None] * v`: each component of the component-first `v` times the per-vector scalar
+    `s`, as one product per component (the same numbers), so that the derivative with
+    respect to `s` is `C - 1` adds over `unstack(v)` rather than a reduction."""
+    return jnp.stack([s * part for part in unstack(v)])
 
 
 def materialize(tree):
