@@ -72,6 +72,7 @@ The edge topology (`Mesh.opposite`) is built once per mesh on the host.
 """
 
 import abc
+import functools
 from collections.abc import Callable
 
 import equinox as eqx
@@ -260,6 +261,15 @@ CornerColours = Float[Array, "C F 3"] | Callable[[Int[Array, " N"], Int[Array, "
 `(C, N)` (as `render` shades only the corners it needs)."""
 
 
+def _corner_table(
+    corner_colour: Callable[[Int[Array, " N"], Int[Array, " N"]], Array], num_faces: int
+) -> Float[Array, "C F 3"]:
+    """The table `(C, F, 3)` of a `CornerColours` function: every corner of the mesh once."""
+    faces = jnp.arange(num_faces, dtype=jnp.int32)
+    table = corner_colour(jnp.repeat(faces, 3), jnp.tile(jnp.arange(3), num_faces))
+    return table.reshape(table.shape[0], num_faces, 3)
+
+
 def _part_colours(
     slots: "PairSlots", u: Float[Array, " N"], corner_colour: CornerColours, num_faces: int,
     dtype,
@@ -268,9 +278,7 @@ def _part_colours(
     at the crossing (`u` from its start), in `dtype` (read by `PART` slots only)."""
     if callable(corner_colour) and 2 * slots.face.shape[0] > 3 * num_faces:
         # A long list (under jit, one slot per pixel pair): every corner of the mesh once.
-        faces = jnp.arange(num_faces, dtype=jnp.int32)
-        table = corner_colour(jnp.repeat(faces, 3), jnp.tile(jnp.arange(3), num_faces))
-        corner_colour = table.reshape(table.shape[0], num_faces, 3)
+        corner_colour = _corner_table(corner_colour, num_faces)
     if callable(corner_colour):  # two corners a slot, fewer than the mesh has
         first = corner_colour(slots.face, slots.corners[0])
         last = corner_colour(slots.face, slots.corners[1])
@@ -430,14 +438,18 @@ def pair_slots(pairs: SilhouettePairs, mesh: Mesh, width: int) -> PairSlots:
     )
 
 
-@eqx.filter_jit
-def _resized(pairs: SilhouettePairs, size: int) -> SilhouettePairs:
+def _in_slots(pairs: SilhouettePairs, size: int) -> SilhouettePairs:
+    """`pairs` cut or padded to `size` slots (see `resized_pairs`)."""
+
     def resized(a):
         if a.ndim == 0:
             return a
         return a[:size] if a.shape[0] >= size else jnp.pad(a, (0, size - a.shape[0]))
 
     return jax.tree_util.tree_map(resized, pairs)
+
+
+_resized = eqx.filter_jit(_in_slots)
 
 
 def resized_pairs(pairs: SilhouettePairs, size: int) -> SilhouettePairs:
@@ -765,6 +777,24 @@ def walk_capacity(capacity: int | None, height: int, width: int) -> int:
     return max(int(capacity), 1) if capacity is not None else 4 * height * width
 
 
+# The blend over a list whose blending slots are counted only at run time (the native walk's
+# slot per pixel pair, under a transform): the smallest of these lengths, and the whole
+# list, that holds them all (`_blend_lengths`).
+_FIRST_BLEND_LENGTH = 8192
+_BLEND_LENGTH_FACTOR = 16
+
+
+def _blend_lengths(num_slots: int) -> tuple[int, ...]:
+    """The prefix lengths `antialias_colour` chooses from for a list of `num_slots` slots:
+    `8192 x 16^k` up to a quarter of the list, then the whole list."""
+    lengths = []
+    length = _FIRST_BLEND_LENGTH
+    while 4 * length <= num_slots:
+        lengths.append(length)
+        length *= _BLEND_LENGTH_FACTOR
+    return (*lengths, num_slots)
+
+
 def antialias_colour(
     colour: Float[Array, "C H W"],
     gbuffer: GBuffer,
@@ -772,6 +802,7 @@ def antialias_colour(
     pairs: SilhouettePairs | None,
     corner_colour: CornerColours | None = None,
     background: Float[Array, " C"] | None = None,
+    select_by_count: bool = False,
 ) -> tuple[Float[Array, "C H W"], Int[Array, ""]]:
     """`antialias` without argument checks, the continuous half: `colour` blended over the
     `pairs` that `silhouette_pairs` found (`None`: `CentreTriangle`, which finds its pairs
@@ -779,24 +810,49 @@ def antialias_colour(
     `gbuffer.clip`), sub-pixel parts coloured by `corner_colour` (per padded face corner;
     `None`: the inner pixel's colour), gaps showing `background` (`None`: 0). Also returns
     the size of the rule's work list (`SilhouetteWalk`: the crossings; a capacity below it
-    leaves crossings out: the caller reports the overflow)."""
+    leaves crossings out: the caller reports the overflow).
+
+    `select_by_count`: the list is long and its blending slots (first in it) are counted only
+    at run time (`pairs.num_blends` traced: the native walk's slot per pixel pair under
+    `jit`), so the blend runs over the shortest prefix of `_blend_lengths` that holds them,
+    chosen at run time (`lax.switch`; under `vmap`, where the count is batched, every
+    prefix is evaluated and the right one selected): a frame with a few thousand silhouette
+    pairs pays for 8192 slots, not `4 H W`. The same numbers as the whole list, in value,
+    forward and reverse derivatives."""
     channels, height, width = colour.shape
     if height * width < 2 or mesh.num_faces == 0:  # no pair of pixels, or no edge
         return colour, jnp.zeros((), jnp.int32)
     if background is None:
         background = jnp.zeros(channels, colour.dtype)
     window = _window_vertices(gbuffer.clip.astype(colour.dtype), width, height)
+    background = background.astype(colour.dtype)
     if pairs is None:
         blends, count = _centre_triangle_blends(gbuffer, mesh, window)
-    else:
+        return _apply_blends(colour, blends, background), count
+
+    def blended(colour, pairs):
         slots = pair_slots(pairs, mesh, width)
         alpha, u = blend_weights(slots, window)
         part_colour = None
         if corner_colour is not None:
             part_colour = _part_colours(slots, u, corner_colour, mesh.num_faces, colour.dtype)
         blends = _Blends(slots.inner, slots.outer, alpha, slots.usable, slots.kind, part_colour)
-        count = pairs.count
-    return _apply_blends(colour, blends, background.astype(colour.dtype)), count
+        return _apply_blends(colour, blends, background)
+
+    lengths = _blend_lengths(pairs.usable.shape[0]) if select_by_count else ()
+    if len(lengths) < 2:
+        return blended(colour, pairs), pairs.count
+    if callable(corner_colour):
+        # Every corner of the mesh shaded once, outside the branches: each would otherwise
+        # hold (and compile) a copy of the shading.
+        corner_colour = _corner_table(corner_colour, mesh.num_faces)
+    # Every blending slot lies in the first `num_blends` ones (`SilhouettePairs`).
+    choice = jnp.sum(pairs.num_blends > jnp.asarray(lengths[:-1], jnp.int32))
+    branches = [
+        functools.partial(lambda n, colour, pairs: blended(colour, _in_slots(pairs, n)), n)
+        for n in lengths
+    ]
+    return jax.lax.switch(choice, branches, colour, pairs), pairs.count
 
 
 def antialias(
@@ -924,7 +980,11 @@ def antialias(
                 f"{corner_colour.shape}."
             )
         corner_colour = padded_corner_colours(corner_colour, padded.num_faces)
-    out, count = _antialias(colour, gbuffer, padded, pairs, corner_colour, background)
+    # Traced, native, no capacity: the whole list, the blend choosing its prefix at run time.
+    select_by_count = pairs is not None and num_blends is None and native and given is None
+    out, count = _antialias(
+        colour, gbuffer, padded, pairs, corner_colour, background, select_by_count
+    )
     if not rule.needs_capacity() or (native and (num_blends is not None or given is None)):
         return out  # no list was cut
     available = walk_capacity(given if native else capacity, *expected)
@@ -950,10 +1010,12 @@ _silhouette_pairs = eqx.filter_jit(silhouette_pairs)
 
 
 @eqx.filter_jit
-def _antialias(colour, gbuffer, mesh, pairs, corner_colour, background):
+def _antialias(colour, gbuffer, mesh, pairs, corner_colour, background, select_by_count):
     """The antialiased image and the rule's work-list size (the caller checks it: no host
     callback here, so the program can enter JAX's persistent compilation cache)."""
-    return antialias_colour(colour, gbuffer, mesh, pairs, corner_colour, background)
+    return antialias_colour(
+        colour, gbuffer, mesh, pairs, corner_colour, background, select_by_count
+    )
 
 
 def padded_corner_colours(corner_colour: Float[Array, "C F 3"], num_faces: int):

@@ -139,10 +139,12 @@ def _render(
     antialias: AbstractSilhouetteRule | None,
     visibility: Visibility,
     pairs: SilhouettePairs | None,
+    select_by_count: bool = False,
 ) -> RenderResult:
     """The render's continuous program (see `_resolve`): the same program whichever
     rasterizer resolved `visibility` and `pairs` (`caps` holds only what it reads:
-    `near_clipping` and `span_length`)."""
+    `near_clipping` and `span_length`). `select_by_count`: `pairs` is the native walk's
+    whole list, its blending slots counted at run time (`antialias_colour`)."""
     dtype = float_dtype(mesh, camera, lights, material)
     gbuffer = visible_surface(mesh, camera, visibility, caps, cull)
     # One materialized normal buffer for the shading to read: its several readers would
@@ -167,7 +169,8 @@ def _render(
             return corner_colours(mesh, camera.eye, lights, material, shading, dtype,
                                   corners=(face, corner))
 
-        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs, corners)
+        colour, num_pairs = antialias_colour(colour, gbuffer, mesh, pairs, corners,
+                                             select_by_count=select_by_count)
     else:
         num_pairs = jnp.zeros((), jnp.int32)
     return RenderResult(
@@ -400,9 +403,12 @@ def render(
     # The blend runs over the pairs the walk found, not over every slot of its list: a coarse
     # bucket of their number, read from the discrete program where it is concrete, else the
     # capacity given for them (`antialias_pairs`; the native walk's list has a slot for
-    # every pixel pair). Cut before the continuous program, which is then the same program
-    # whichever walk found them.
+    # every pixel pair), else (traced, no capacity) the shortest of a few prefixes of the
+    # native list that holds them, chosen inside the continuous program at run time. Cut
+    # before the continuous program, which is then the same program whichever walk found
+    # them.
     walk = None  # the crossings a list holds, checked (where traced) against their count
+    select_by_count = False  # the whole list, its blends counted at run time
     if pairs is not None:
         if rasterizer.uses_work_lists:
             walk = walk_capacity(used.antialias_pairs, camera.height, camera.width)
@@ -412,12 +418,14 @@ def render(
         elif used.antialias_pairs is not None:
             walk = walk_capacity(used.antialias_pairs, camera.height, camera.width)
             pairs = resized_pairs(pairs, walk)
+        else:
+            select_by_count = not rasterizer.uses_work_lists
     # Only what the continuous program reads: it is then one program for both rasterizers.
     continuous = Capacities(1, 1, used.span_length, used.near_clipping)
     result = _render(
         padded, camera, lights, material, methods,
         padded_triangle_method(triangle_method, mesh.num_faces), shading, cull, continuous,
-        rule, visibility, pairs,
+        rule, visibility, pairs, select_by_count,
     )
     if traced:
         image = _checked(result, mesh.faces, mesh.vertices.shape[0], used, recurrent, walk,
