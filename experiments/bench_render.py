@@ -8,7 +8,9 @@ Timed, each call finishing its work and returning host (numpy) arrays:
 
 - jaxnorm forward (`jaxnorm.render`, method "linear", antialiased and not), and forward +
   gradient of the mean image with respect to the vertex positions; jit-compiled once with mesh,
-  camera and light as arguments and capacities computed beforehand;
+  camera and light as arguments and capacities computed beforehand; and the forward and
+  gradient without capacities, as a user of the native rasterizer writes them (under `jit`
+  the blend then chooses its list's length at run time);
 - Mitsuba 3.9.1, variant `llvm_ad_rgb`, `direct` integrator, 1 sample per pixel: forward, and
   forward + gradient of the mean image with respect to the vertex positions;
 - OpenGL through moderngl on Mesa llvmpipe (headless EGL): forward, reading back the
@@ -36,6 +38,7 @@ Writes bench_render.json and bench_render.md (`--smoke`: bench_render_smoke.*) t
 """
 
 import dataclasses
+import functools
 import os
 import statistics
 import time
@@ -113,24 +116,29 @@ def make_scene(level: int, size: int) -> Scene:
 
 
 def jaxnorm_functions(capacities: jaxnorm.Capacities) -> dict[str, Callable]:
-    """The jaxnorm functions timed, each of `(mesh, camera, light)`."""
+    """The jaxnorm functions timed, each of `(mesh, camera, light)`: with the scene's
+    capacities, and (`*_no_capacities`) without, as the native rasterizer allows."""
 
-    def forward(mesh, camera, light, antialias=True):
+    def forward(mesh, camera, light, antialias=True, capacities=capacities):
         return jaxnorm.render(
             mesh, camera, jaxnorm.Light(light), capacities=capacities, antialias=antialias
         ).image
 
-    def gradient(mesh, camera, light):
+    def gradient(mesh, camera, light, capacities=capacities):
         def loss(vertices):
             moved = eqx.tree_at(lambda m: m.vertices, mesh, vertices)
-            return forward(moved, camera, light).mean()
+            return forward(moved, camera, light, capacities=capacities).mean()
 
         return jax.grad(loss)(mesh.vertices)
 
     def forward_no_aa(mesh, camera, light):
         return forward(mesh, camera, light, antialias=False)
 
-    return {"forward": forward, "forward_no_aa": forward_no_aa, "gradient": gradient}
+    functions = {"forward": forward, "forward_no_aa": forward_no_aa, "gradient": gradient}
+    if jaxnorm.renderer.native_status()[0]:
+        functions["forward_no_capacities"] = functools.partial(forward, capacities=None)
+        functions["gradient_no_capacities"] = functools.partial(gradient, capacities=None)
+    return functions
 
 
 def compile_function(fn: Callable, *args) -> tuple[Callable, float, float | None]:
@@ -358,9 +366,10 @@ def _fmt(value, digits=3):
 
 def summary_table(rows: list[dict]) -> str:
     lines = [
-        "| faces | pixels | jaxnorm fwd / fwd+grad | jaxnorm fwd, no AA | Mitsuba fwd / fwd+grad "
+        "| faces | pixels | jaxnorm fwd / fwd+grad | no capacities: fwd / fwd+grad "
+        "| jaxnorm fwd, no AA | Mitsuba fwd / fwd+grad "
         "| OpenGL fwd | vs Mitsuba fwd / grad | jaxnorm / OpenGL | AA overhead |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         mitsuba = (
@@ -372,7 +381,10 @@ def summary_table(rows: list[dict]) -> str:
         overhead = r.get("antialias_overhead")
         lines.append(
             f"| {r['faces']} | {r['size']}² | {_fmt(r['jaxnorm_forward_ms'])} / "
-            f"{_fmt(r['jaxnorm_gradient_ms'])} | {_fmt(r.get('jaxnorm_forward_no_aa_ms'))} | "
+            f"{_fmt(r['jaxnorm_gradient_ms'])} | "
+            f"{_fmt(r.get('jaxnorm_forward_no_capacities_ms'))} / "
+            f"{_fmt(r.get('jaxnorm_gradient_no_capacities_ms'))} | "
+            f"{_fmt(r.get('jaxnorm_forward_no_aa_ms'))} | "
             f"{mitsuba} | {opengl} | "
             f"{_fmt(r.get('speedup_vs_mitsuba_forward'))}x / "
             f"{_fmt(r.get('speedup_vs_mitsuba_gradient'))}x | "
