@@ -830,7 +830,7 @@ def antialias_colour(
         blends, count = _centre_triangle_blends(gbuffer, mesh, window)
         return _apply_blends(colour, blends, background), count
 
-    def blended(colour, pairs):
+    def blended(colour, pairs, corner_colour=corner_colour):
         slots = pair_slots(pairs, mesh, width)
         alpha, u = blend_weights(slots, window)
         part_colour = None
@@ -842,15 +842,31 @@ def antialias_colour(
     lengths = _blend_lengths(pairs.usable.shape[0]) if select_by_count else ()
     if len(lengths) < 2:
         return blended(colour, pairs), pairs.count
-    if callable(corner_colour):
-        # Every corner of the mesh shaded once, outside the branches: each would otherwise
-        # hold (and compile) a copy of the shading.
-        corner_colour = _corner_table(corner_colour, mesh.num_faces)
     # Every blending slot lies in the first `num_blends` ones (`SilhouettePairs`).
     choice = jnp.sum(pairs.num_blends > jnp.asarray(lengths[:-1], jnp.int32))
+    first = longer = corner_colour
+    if callable(corner_colour):
+        # The corners are shaded outside the branches (each would otherwise hold, and
+        # compile, a copy of the shading): every corner of the mesh once, unless the mesh
+        # has more corners than the first prefix's slots; then the first prefix shades its
+        # slots' own corners, and the table for the longer ones is shaded only when one of
+        # them is chosen.
+        def table():
+            return _corner_table(corner_colour, mesh.num_faces)
+
+        if 3 * mesh.num_faces <= 2 * lengths[0]:
+            first = longer = table()
+        else:
+            shape = jax.eval_shape(table)
+            longer = jax.lax.cond(
+                choice > 0, table, lambda: jnp.zeros(shape.shape, shape.dtype)
+            )
     branches = [
-        functools.partial(lambda n, colour, pairs: blended(colour, _in_slots(pairs, n)), n)
-        for n in lengths
+        functools.partial(
+            lambda n, part, colour, pairs: blended(colour, _in_slots(pairs, n), part),
+            n, first if k == 0 else longer,
+        )
+        for k, n in enumerate(lengths)
     ]
     return jax.lax.switch(choice, branches, colour, pairs), pairs.count
 

@@ -11,6 +11,7 @@ import pytest
 
 import jaxnorm
 from jaxnorm.renderer import _antialias
+from jaxnorm.testing import spiked_sphere
 
 pytestmark = pytest.mark.skipif(
     not jaxnorm.renderer.native_status()[0], reason="the whole list is the native walk's"
@@ -26,9 +27,10 @@ def test_prefix_lengths():
 
 
 # (first prefix length, factor, image width): each case its own image size, so that no
-# program traced with other lengths is reused. The sphere blends about 150-250 pairs.
+# program traced with other lengths is reused. The scene blends a few hundred pairs.
 CASES = {
-    "first prefix": (512, 4, 48),
+    "first prefix": (512, 4, 48),  # more corners than its slots: shaded per slot
+    "first prefix, corner table": (4096, 4, 64),  # fewer: every corner shaded once
     "middle prefix": (64, 4, 49),
     "deep prefix": (8, 2, 50),
     "whole list": (16, 1000, 51),
@@ -40,13 +42,16 @@ def test_jit_without_capacities_equals_the_eager_render(case, monkeypatch):
     first, factor, width = CASES[case]
     monkeypatch.setattr(_antialias, "_FIRST_BLEND_LENGTH", first)
     monkeypatch.setattr(_antialias, "_BLEND_LENGTH_FACTOR", factor)
-    mesh = jaxnorm.load_mesh("icosphere:2")
-    camera = jaxnorm.Camera([0.2, 0.1, 3.0], [0, 0, 0], width=width, height=40, fov_y=45.0)
+    # Cones narrower than a pixel: blends of sub-pixel parts, coloured by their corners.
+    mesh, camera = spiked_sphere(width, level=2)
     eager = jaxnorm.render(mesh, camera, LIGHT)
     blends = int(eager.num_antialias_pairs)
-    lengths = _antialias._blend_lengths(4 * width * 40)
+    lengths = _antialias._blend_lengths(4 * width * width)
     chosen = next(i for i, n in enumerate(lengths) if n >= blends)
-    expected = {"first prefix": 0, "whole list": len(lengths) - 1}
+    expected = {"first prefix": 0, "first prefix, corner table": 0,
+                "whole list": len(lengths) - 1}
+    corners = 3 * jaxnorm.renderer._buckets.face_bucket(mesh.num_faces)
+    assert (corners <= 2 * first) == (case == "first prefix, corner table")
     if case in expected:
         assert chosen == expected[case], (lengths, blends)
     else:
@@ -70,7 +75,7 @@ def test_jit_without_capacities_equals_the_eager_render(case, monkeypatch):
     if case not in ("middle prefix", "whole list"):
         return  # the derivatives: for two of the cases (each compiles four programs)
 
-    weights = jnp.asarray(np.random.default_rng(0).random((40, width, 3)), jnp.float32)
+    weights = jnp.asarray(np.random.default_rng(0).random((width, width, 3)), jnp.float32)
 
     def loss(vertices):
         return jnp.sum(weights * image(vertices))
