@@ -72,7 +72,6 @@ The edge topology (`Mesh.opposite`) is built once per mesh on the host.
 """
 
 import abc
-import functools
 from collections.abc import Callable
 
 import equinox as eqx
@@ -261,6 +260,12 @@ CornerColours = Float[Array, "C F 3"] | Callable[[Int[Array, " N"], Int[Array, "
 `(C, N)` (as `render` shades only the corners it needs)."""
 
 
+def _table_is_cheaper(num_slots: int, num_faces: int) -> bool:
+    """Whether shading every corner of the mesh once (`_corner_table`) shades fewer corners
+    than the two a slot of `num_slots` slots need."""
+    return 2 * num_slots > 3 * num_faces
+
+
 def _corner_table(
     corner_colour: Callable[[Int[Array, " N"], Int[Array, " N"]], Array], num_faces: int
 ) -> Float[Array, "C F 3"]:
@@ -276,7 +281,7 @@ def _part_colours(
 ) -> Float[Array, "C N"]:
     """The colour of the part a slot's edge bounds: the edge's corner colours interpolated
     at the crossing (`u` from its start), in `dtype` (read by `PART` slots only)."""
-    if callable(corner_colour) and 2 * slots.face.shape[0] > 3 * num_faces:
+    if callable(corner_colour) and _table_is_cheaper(slots.face.shape[0], num_faces):
         # A long list (under jit, one slot per pixel pair): every corner of the mesh once.
         corner_colour = _corner_table(corner_colour, num_faces)
     if callable(corner_colour):  # two corners a slot, fewer than the mesh has
@@ -854,20 +859,17 @@ def antialias_colour(
         def table():
             return _corner_table(corner_colour, mesh.num_faces)
 
-        if 3 * mesh.num_faces <= 2 * lengths[0]:
+        if _table_is_cheaper(lengths[0], mesh.num_faces):
             first = longer = table()
         else:
             shape = jax.eval_shape(table)
             longer = jax.lax.cond(
                 choice > 0, table, lambda: jnp.zeros(shape.shape, shape.dtype)
             )
-    branches = [
-        functools.partial(
-            lambda n, part, colour, pairs: blended(colour, _in_slots(pairs, n), part),
-            n, first if k == 0 else longer,
-        )
-        for k, n in enumerate(lengths)
-    ]
+    def prefix(length, part):
+        return lambda colour, pairs: blended(colour, _in_slots(pairs, length), part)
+
+    branches = [prefix(n, first if k == 0 else longer) for k, n in enumerate(lengths)]
     return jax.lax.switch(choice, branches, colour, pairs), pairs.count
 
 
