@@ -10,7 +10,8 @@ Timed, each call finishing its work and returning host (numpy) arrays:
   gradient of the mean image with respect to the vertex positions; jit-compiled once with mesh,
   camera and light as arguments and capacities computed beforehand; and the forward and
   gradient without capacities, as a user of the native rasterizer writes them (under `jit`
-  the blend then chooses its list's length at run time);
+  the blend then chooses its list's length at run time, and near clipping stays on), and
+  once more with only near clipping switched off (`Capacities(1, 1, 1, near_clipping=False)`);
 - Mitsuba 3.9.1, variant `llvm_ad_rgb`, `direct` integrator, 1 sample per pixel: forward, and
   forward + gradient of the mean image with respect to the vertex positions;
 - OpenGL through moderngl on Mesa llvmpipe (headless EGL): forward, reading back the
@@ -138,6 +139,12 @@ def jaxnorm_functions(capacities: jaxnorm.Capacities) -> dict[str, Callable]:
     if jaxnorm.renderer.native_status()[0]:
         functions["forward_no_capacities"] = functools.partial(forward, capacities=None)
         functions["gradient_no_capacities"] = functools.partial(gradient, capacities=None)
+        # Without capacities under `jit` near clipping stays on (traced vertices cannot tell
+        # whether a triangle crosses the near plane): the same calls with it switched off,
+        # the native rasterizer reading nothing else of these (`render`'s `capacities`).
+        no_clipping = jaxnorm.Capacities(1, 1, 1, near_clipping=False)
+        functions["forward_no_clipping"] = functools.partial(forward, capacities=no_clipping)
+        functions["gradient_no_clipping"] = functools.partial(gradient, capacities=no_clipping)
     return functions
 
 
@@ -367,9 +374,9 @@ def _fmt(value, digits=3):
 def summary_table(rows: list[dict]) -> str:
     lines = [
         "| faces | pixels | jaxnorm fwd / fwd+grad | no capacities: fwd / fwd+grad "
-        "| jaxnorm fwd, no AA | Mitsuba fwd / fwd+grad "
+        "| no capacities, no near clipping | jaxnorm fwd, no AA | Mitsuba fwd / fwd+grad "
         "| OpenGL fwd | vs Mitsuba fwd / grad | jaxnorm / OpenGL | AA overhead |",
-        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         mitsuba = (
@@ -384,6 +391,8 @@ def summary_table(rows: list[dict]) -> str:
             f"{_fmt(r['jaxnorm_gradient_ms'])} | "
             f"{_fmt(r.get('jaxnorm_forward_no_capacities_ms'))} / "
             f"{_fmt(r.get('jaxnorm_gradient_no_capacities_ms'))} | "
+            f"{_fmt(r.get('jaxnorm_forward_no_clipping_ms'))} / "
+            f"{_fmt(r.get('jaxnorm_gradient_no_clipping_ms'))} | "
             f"{_fmt(r.get('jaxnorm_forward_no_aa_ms'))} | "
             f"{mitsuba} | {opengl} | "
             f"{_fmt(r.get('speedup_vs_mitsuba_forward'))}x / "
