@@ -211,6 +211,50 @@ def test_clip_near_keeps_unclipped_corners_bit_for_bit():
     np.testing.assert_array_equal(np.asarray(out_attributes[:, :, 0::2]), np.asarray(attributes))
 
 
+def test_clip_near_without_a_crossing_triangle_is_the_clipping_of_it():
+    # With no triangle crossing the near plane clip_near skips the clipping arithmetic (a
+    # run-time choice); one crossing triangle more makes it clip them all. The two must give
+    # the same primitives, values and gradients, for triangles in front of the plane and
+    # behind it (w > 0 and w < 0).
+    rng = np.random.default_rng(5)
+    front = rng.uniform(0.5, 2.0, size=(4, 3, 4))
+    behind = front.copy()
+    behind[2] = -behind[3] - rng.uniform(0.1, 1.0, size=(3, 4))  # z + w < 0 at every corner
+    behind[3, :, 2:] *= -1.0
+    crossing = front[:, :, :1].copy()
+    crossing[2, 0] = -crossing[3, 0] - 0.5
+    clip = jnp.asarray(np.concatenate([front, behind], axis=2))
+    attributes = jnp.asarray(rng.normal(size=(3, 3, 8)))
+    clip_near = jax.jit(_raster.clip_near)
+    alone = clip_near(clip, attributes)
+    with_crossing = clip_near(
+        jnp.concatenate([clip, jnp.asarray(crossing)], axis=2),
+        jnp.concatenate([attributes, attributes[:, :, :1]], axis=2),
+    )
+    assert bool(with_crossing[2][-2])  # the crossing triangle was clipped
+    valid = np.asarray(alone[2])
+    assert valid.tolist() == [True, False] * 4 + [False, False] * 4
+    np.testing.assert_array_equal(np.asarray(with_crossing[2][:16]), valid)
+    for got, expected in zip(alone[:2], with_crossing[:2]):
+        np.testing.assert_array_equal(
+            np.asarray(got)[:, :, valid], np.asarray(expected)[:, :, :16][:, :, valid]
+        )
+
+    def valid_sum(clip, attributes, extra):
+        out = clip_near(jnp.concatenate([clip, extra[0]], axis=2),
+                        jnp.concatenate([attributes, extra[1]], axis=2))
+        weights = jnp.arange(1.0, 1.0 + out[0][:, :, :16].size).reshape(out[0][:, :, :16].shape)
+        return jnp.sum(jnp.where(valid, out[0][:, :, :16] * weights, 0)) + jnp.sum(
+            jnp.where(valid, out[1][:, :, :16] ** 2, 0)
+        )
+
+    no_extra = (jnp.zeros((4, 3, 0)), jnp.zeros((3, 3, 0)))
+    extra = (jnp.asarray(crossing), attributes[:, :, :1])
+    grad = jax.grad(valid_sum, argnums=(0, 1))
+    for got, expected in zip(grad(clip, attributes, no_extra), grad(clip, attributes, extra)):
+        np.testing.assert_array_equal(np.asarray(got), np.asarray(expected))
+
+
 # Every case padded with zero counts (which own no segment) to one length, with one capacity:
 # one compilation for all of them.
 ENUMERATE_LENGTH, ENUMERATE_CAPACITY = 5, 16
