@@ -1,7 +1,7 @@
 """Workarounds for XLA's CPU backend, each in one place with what it works around.
 
 The methods' and the renderer's programs are written for XLA on CPU (the backend they run
-on; a GPU build would want other choices), where six things measured here cost much more
+on; a GPU build would want other choices), where seven things measured here cost much more
 than they should:
 
 - `materialize`: XLA fuses a producer into each consumer that gathers from it and
@@ -27,6 +27,14 @@ than they should:
   slower than the `C - 1` adds it amounts to (12-15 ms for `(3, 512²)` in a render's
   gradient); one product per component instead (no upstream issue found).
 
+- `unfolded`: under `jit`, the arrays a caller closed over (a mesh's normals and faces,
+  when a loss moves only its vertices) are constants of the program, and XLA's constant
+  folding evaluates the work on them at compile time, element by element in its
+  evaluator: 2.5-4.6 s compiling a gradient of an 81920-face mesh, for its normals'
+  finiteness test alone (openxla/xla#1652, jax-ml/jax#14655). An optimization barrier on
+  them (which XLA does not fold through) leaves that work to run time, where it takes
+  microseconds.
+
 - `retain_freed_memory`: XLA's CPU runtime allocates a program's temporary buffers afresh at
   every execution, with `malloc`, mostly on its worker threads. glibc serves an allocation
   above its mmap threshold (which adapts, but never past 32 MiB on 64-bit: `mallopt(3)`,
@@ -50,6 +58,7 @@ import platform
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float, Int
 
 # Block length of `running_sum`'s two levels.
@@ -108,6 +117,25 @@ def materialize(tree):
         return leaf.at[leaf.shape[0]].set(jnp.zeros((), leaf.dtype), mode="drop")
 
     return jax.tree_util.tree_map(barrier, tree)
+
+
+def unfolded(tree):
+    """`tree` with its arrays passed through one `jax.lax.optimization_barrier`, so that XLA
+    does not constant-fold the work on those that are constants of the program (see the
+    module notes; under a trace, an array made from a closed-over value is a tracer that
+    lowers to a constant, so every array goes through). For use under `jit`, where the
+    barrier is part of the traced program; values and derivatives are unchanged."""
+    leaves, structure = jax.tree_util.tree_flatten(tree)
+    arrays = [
+        k for k, leaf in enumerate(leaves)
+        if isinstance(leaf, (jax.Array, np.ndarray)) and np.ndim(leaf) > 0
+    ]
+    if not arrays:
+        return tree
+    barred = jax.lax.optimization_barrier(tuple(jnp.asarray(leaves[k]) for k in arrays))
+    for k, leaf in zip(arrays, barred):
+        leaves[k] = leaf
+    return jax.tree_util.tree_unflatten(structure, leaves)
 
 
 def gather(table: Array, index: Int[Array, " n"]) -> Array:

@@ -377,6 +377,14 @@ class Visibility(eqx.Module):
     short_left: Bool[Array, " P"]
 
 
+def values_unknown(tree) -> bool:
+    """Some leaf of `tree` has no value here even without its gradient: under `jit` or
+    `vmap` of it, not under an un-jitted `jax.grad`, whose values without their gradient
+    are concrete. (Nothing traced is known at once: the gradient's stops, each an eager
+    operation outside a trace, are only applied to a traced tree.)"""
+    return is_traced(tree) and is_traced(without_gradient(tree))
+
+
 def without_gradient(tree):
     """`tree` with `jax.lax.stop_gradient` on its floating arrays (other leaves unchanged).
 

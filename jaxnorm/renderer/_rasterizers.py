@@ -26,6 +26,7 @@ import numpy as np
 from .._camera import Camera
 from .._io import Mesh
 from .._memory import check_memory, native_render_memory, render_memory
+from .._xla_cpu import unfolded
 from . import _native
 from ._buckets import padded_mesh, round_up
 from ._rasterize import (
@@ -42,6 +43,7 @@ from ._rasterize import (
     is_traced,
     known_int,
     setup,
+    values_unknown,
     visibility_of,
     visible_surface,
     without_gradient,
@@ -215,8 +217,8 @@ def free_capacities(mesh: Mesh, camera: Camera) -> Capacities:
     placeholders: the first two are not used, the last is set from the discrete pass's
     longest span (`span_length_for`)."""
     near_clipping = True
-    mesh, camera = without_gradient(mesh), without_gradient(camera)
-    if not is_traced((mesh, camera)) and mesh.num_faces > 0:
+    if not values_unknown((mesh, camera)) and mesh.num_faces > 0:
+        mesh, camera = without_gradient(mesh), without_gradient(camera)
         matrix = np.asarray(_clip_matrix(camera), np.float64)
         vertices = np.asarray(mesh.vertices, np.float64)
         clip = matrix[:, :3] @ vertices.T + matrix[:, 3:]
@@ -316,6 +318,10 @@ def rasterize(
         rasterizer.render_memory(camera.width, camera.height, padded.num_faces, caps),
         "lower the image size or use a coarser mesh",
     )
+    if values_unknown((mesh, camera)):
+        # Under `jit`, what the caller closed over is a constant of its program: not folded
+        # by XLA (see `render`).
+        padded, camera = unfolded((padded, camera))
     visibility = resolve_visibility(padded, camera, caps, cull, rasterizer)
     if capacities is None and not rasterizer.uses_work_lists:
         caps = caps._replace(span_length=span_length_for(visibility, camera))

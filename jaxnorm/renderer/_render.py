@@ -30,7 +30,7 @@ from .._io import Mesh
 from .._memory import check_memory
 from .._methods.base import AbstractInterpolator
 from .._methods.linear import Linear
-from .._xla_cpu import materialize
+from .._xla_cpu import materialize, unfolded
 from ._antialias import (
     AbstractSilhouetteRule,
     SilhouettePairs,
@@ -60,6 +60,7 @@ from ._rasterize import (
     float_dtype,
     is_traced,
     known_int,
+    values_unknown,
     visible_surface,
     without_gradient,
 )
@@ -284,7 +285,11 @@ def render(
     - `capacities`: static work-list sizes, needed only by the pure-JAX rasterizer
       (`ScanlineRasterizer`). The native rasterizer (the default where it is available, see
       `rasterizer`) has no work lists and needs none, also under `jit`/`vmap`/`grad`; given
-      some, it reads only `near_clipping` and `span_length`. With `ScanlineRasterizer`,
+      some, it reads only `near_clipping` and `span_length`. (Without them under `jit`, near
+      clipping stays on, as traced vertices may cross the near plane: triangle setup then
+      handles two primitives per face, up to twice its time on large meshes. For a scene that
+      stays in front of the plane, pass `jaxnorm.capacities(mesh, camera)` computed outside.)
+      With `ScanlineRasterizer`,
       default: computed by `jaxnorm.capacities` (an eager pre-pass, possible when `mesh` and
       `camera` are not traced; compute it once and pass it when rendering a scene
       repeatedly, and always inside `jit`/`vmap`/`grad` of the mesh or camera).
@@ -392,6 +397,11 @@ def render(
     if rule is None or not rule.needs_capacity():
         used = used._replace(antialias_pairs=None)
     dtype = float_dtype(mesh, camera, lights, material)
+    if values_unknown((mesh, camera, lights, material, methods, triangle_method)):
+        # Under `jit`, what the caller closed over is a constant of its program: not folded
+        # by XLA. (Not under an un-jitted `grad`, whose programs take every array as an
+        # argument and would be compiled again for the barrier's outputs.)
+        padded, camera, lights, material = unfolded((padded, camera, lights, material))
     # The discrete work first, a program of its own without gradients: a gradient of the
     # render then runs this forward program again rather than compiling a linearized copy
     # of it (see `Visibility`).
