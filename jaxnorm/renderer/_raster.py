@@ -103,35 +103,12 @@ def clip_near(
     clip coordinates linearly in clip space and the attributes (all `noperspective`) linearly
     in window space (see `_window_parameter`).
 
-    Where no triangle crosses the plane (decided at run time, so also under `jit`), the
-    clipping arithmetic is skipped: every triangle is its own first primitive and every
-    second one is empty, as clipping gives them.
-
     **Returns:**
 
-    `(clip, attributes, valid)` for the `2 F` primitives; `valid` is False for empty ones
-    (whose values are unspecified). An unclipped triangle keeps its corners bit for bit.
+    `(clip, attributes, valid)` for the `2 F` primitives; `valid` is False for empty ones.
+    An unclipped triangle keeps its corners bit for bit.
     """
-    distance = clip[2] + clip[3]  # (3, F): in front of the plane where >= 0
-    inside = distance >= 0
-    crossing = jnp.any(jnp.any(inside, axis=0) & ~jnp.all(inside, axis=0))
-    return jax.lax.cond(crossing, _clipped, _unclipped, clip, attributes, distance)
-
-
-def _unclipped(clip: Array, attributes: Array, distance: Array) -> tuple[Array, Array, Array]:
-    """`clip_near` of triangles none of which crosses the near plane: each triangle in
-    front of it is its first primitive, unchanged; the others and every second primitive
-    are empty."""
-    data = jnp.concatenate([clip, attributes], axis=0)
-    prims = jnp.stack([data, jnp.zeros_like(data)], axis=-1)  # (C, 3, F, 2)
-    prims = prims.reshape(prims.shape[:2] + (-1,))
-    front = jnp.all(distance >= 0, axis=0)
-    valid = jnp.stack([front, jnp.zeros_like(front)], axis=-1).reshape(-1)
-    return prims[:4], prims[4:], valid
-
-
-def _clipped(clip: Array, attributes: Array, distance: Array) -> tuple[Array, Array, Array]:
-    """`clip_near` by Sutherland-Hodgman, for any triangles."""
+    distance = clip[2] + clip[3]  # (3, F)
     inside = distance >= 0
     n_inside = jnp.sum(inside, axis=0)
     # Rotate the corners so the odd one out comes first: the single inside corner (1 inside)

@@ -10,6 +10,7 @@ need: the span's ends, the pixel's span parameter `t`, depth and world position.
 colours are computed afterwards, once per pixel (`pixel_normals`, `shade`).
 """
 
+from collections.abc import Callable
 from typing import Literal, NamedTuple
 
 import equinox as eqx
@@ -187,14 +188,11 @@ def clip_vertices(mesh: Mesh, camera: Camera, dtype) -> Float[Array, "4 V"]:
     return matrix[:, :3] @ mesh.vertices.astype(dtype).T + matrix[:, 3:]
 
 
-def _project(
-    vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, near_clipping: bool, with_attributes: bool
-):
-    """Corners to clip space and near clipping.
-
-    Returns `(clip, attributes, valid, face, num_crossing)` (`attributes`: world position and
-    normal, or no channel without `with_attributes`). Without clipping, triangles with a
-    corner in front of the near plane are dropped and counted in `num_crossing`."""
+def _corners(vertex_clip: Float[Array, "4 V"], mesh: Mesh, dtype, with_attributes: bool):
+    """Each triangle's corners: `(clip, attributes, behind, num_crossing)`, the clip
+    coordinates `(4, 3, F)`, the attributes `(A, 3, F)` (world position and normal, or no
+    channel without `with_attributes`), which corners are behind the near plane `(3, F)`,
+    and how many triangles cross it."""
     corners = mesh.faces.T  # (3, F)
     clip = gather(vertex_clip, corners)  # (4, 3, F)
     if with_attributes:
@@ -203,15 +201,61 @@ def _project(
         attributes = jnp.concatenate([positions, normals], axis=0)
     else:
         attributes = jnp.zeros((0,) + clip.shape[1:], dtype)
-    behind = clip[2] + clip[3] < 0  # (3, F): corner in front of the near plane
+    behind = clip[2] + clip[3] < 0
     num_crossing = jnp.sum(jnp.any(behind, axis=0) & ~jnp.all(behind, axis=0)).astype(jnp.int32)
-    if near_clipping:
+    return clip, attributes, behind, num_crossing
+
+
+# From this many (padded) faces, triangle setup with near clipping chooses at run time to
+# skip clipping where no triangle crosses the near plane (`_per_primitive`). Its programs then
+# hold a second triangle setup, about 1 s more compiling (measured at 320 faces, 64^2), for
+# a frame faster by about a third under `jit` without capacities (icosphere at 256^2,
+# forward / forward+gradient: 10.6 / 27.8 -> 7.1 / 22.4 ms at 5120 faces, 38-49 / 83-96 ->
+# 30-31 / 56-60 ms at 81920), which smaller meshes do not repay.
+SKIP_CLIPPING_FACES = 4096
+
+
+def _per_primitive(
+    per_primitive: Callable, clip: Array, attributes: Array, behind: Bool[Array, "3 F"],
+    keep: Bool[Array, " F"], near_clipping: bool, crossing: Int[Array, ""],
+):
+    """`(per_primitive(clip, attributes, valid), face)` over the primitives the triangles
+    make, and the face of each primitive `(P,)`. `per_primitive` maps primitives' corners
+    `(4, 3, n)`, `(A, 3, n)` and validity `(n,)` to arrays whose last axis is per primitive
+    or per half (`n` or `2 n`); triangles not in `keep` are dropped. The primitives:
+
+    - without `near_clipping`: `P = F`, primitive `f` is triangle `f`, dropped where a corner
+      is behind the near plane (the caller checks that none crosses it);
+    - with `near_clipping`: `P = 2 F`, `_raster.clip_near`'s (triangle `f` owns primitives
+      `2 f` and `2 f + 1`); but from `SKIP_CLIPPING_FACES` faces, where `crossing` (the
+      number of triangles crossing the near plane) is 0, primitive `f` is triangle `f` as
+      without near clipping and primitives `F ...` are empty (valid False, no rows:
+      `per_primitive`'s outputs padded with zeros), so that `per_primitive` does half of
+      clipping's work. Both layouts keep the triangles' order (ties keep the order of
+      submission). The choice is made at run time (a `jax.lax.cond`, so also under `jit`;
+      under `vmap` of a batched `crossing` both ways run)."""
+    num_faces = clip.shape[-1]
+    in_front = ~jnp.any(behind, axis=0) & keep
+    if not near_clipping:
+        return per_primitive(clip, attributes, in_front), jnp.arange(num_faces, dtype=jnp.int32)
+
+    def by_clipping(clip, attributes):
         clip, attributes, valid = _raster.clip_near(clip, attributes)
-        face = jnp.arange(valid.shape[0], dtype=jnp.int32) // 2
-    else:
-        valid = ~jnp.any(behind, axis=0)
-        face = jnp.arange(valid.shape[0], dtype=jnp.int32)
-    return clip, attributes, valid, face, num_crossing
+        return per_primitive(clip, attributes, valid & jnp.repeat(keep, 2))
+
+    primitive = jnp.arange(2 * num_faces, dtype=jnp.int32)
+    if num_faces < SKIP_CLIPPING_FACES:
+        return by_clipping(clip, attributes), primitive // 2
+
+    def unclipped(clip, attributes):
+        out = per_primitive(clip, attributes, in_front)
+        return jax.tree_util.tree_map(
+            lambda a: jnp.concatenate([a, jnp.zeros_like(a)], axis=-1), out
+        )
+
+    clipped = crossing > 0
+    out = jax.lax.cond(clipped, by_clipping, unclipped, clip, attributes)
+    return out, jnp.where(clipped, primitive // 2, primitive % num_faces)
 
 
 def setup(
@@ -225,18 +269,28 @@ def setup(
 ):
     """Triangle setup: `(primitives, face of each primitive, triangles crossing near, the
     vertices' clip coordinates)`. With `attributes=False` the primitives carry window
-    coordinates only (what counting the work needs: a program a third the size)."""
+    coordinates only (what counting the work needs: a program a third the size). With
+    `near_clipping`, the triangles are clipped where one crosses the near plane, and
+    otherwise laid out as clipping's primitives without its work (`_per_primitive`)."""
     vertex_clip = clip_vertices(mesh, camera, dtype)
-    clip, corner_data, valid, face, crossing = _project(
-        vertex_clip, mesh, dtype, near_clipping, attributes
-    )
-    if not attributes:
+    clip, corner_data, behind, crossing = _corners(vertex_clip, mesh, dtype, attributes)
+    if attributes:
+        keep = jnp.ones(clip.shape[-1], bool)
+    else:
         # With attributes, a primitive whose attributes are not finite is dropped (see
         # `setup_triangles`); without them the same primitives are, so that every stage sees
         # the same triangles. (Non-finite positions give non-finite window coordinates,
         # which `setup_triangles` drops either way: the normals are what is left.)
-        valid = valid & jnp.all(jnp.isfinite(mesh.normals), axis=(1, 2))[face]
-    prims = _raster.setup_triangles(clip, corner_data, valid, camera.width, camera.height, cull)
+        keep = jnp.all(jnp.isfinite(mesh.normals), axis=(1, 2))
+
+    def setup_primitives(clip, corner_data, valid):
+        return _raster.setup_triangles(
+            clip, corner_data, valid, camera.width, camera.height, cull
+        )
+
+    prims, face = _per_primitive(
+        setup_primitives, clip, corner_data, behind, keep, near_clipping, crossing
+    )
     return prims, face, crossing, vertex_clip
 
 
@@ -465,6 +519,32 @@ def visibility_of(mesh: Mesh, camera: Camera, caps: Capacities, cull: str) -> Vi
     )
 
 
+def sorted_primitive_corners(
+    vertex_clip: Float[Array, "4 V"], mesh: Mesh, camera: Camera, visibility: Visibility,
+    near_clipping: bool,
+) -> Float[Array, "C 3 P"]:
+    """The continuous half's triangle setup: `_raster.sorted_corners` of the primitives
+    (`setup`'s, in its layout) from the differentiable vertices `vertex_clip` and the
+    discrete pass's decisions in `visibility` (validity, corner order, and whether it
+    clipped: `num_crossing > 0`)."""
+    dtype = vertex_clip.dtype
+    clip, attributes, behind, _ = _corners(vertex_clip, mesh, dtype, True)
+
+    def corners(clip, attributes, _):
+        # The layout's first `n` primitives (all of them, or the unclipped first half).
+        n = clip.shape[-1]
+        return _raster.sorted_corners(
+            clip, attributes, visibility.valid[:n], visibility.order[:, :n], camera.width,
+            camera.height,
+        )
+
+    sorted_corners, _ = _per_primitive(
+        corners, clip, attributes, behind, jnp.ones(clip.shape[-1], bool), near_clipping,
+        visibility.num_crossing,
+    )
+    return sorted_corners
+
+
 @eqx.filter_jit
 def visible_surface(
     mesh: Mesh, camera: Camera, visibility: Visibility, caps: Capacities, cull: str
@@ -482,10 +562,7 @@ def visible_surface(
     dtype = float_dtype(mesh, camera)
     width, height = camera.width, camera.height
     vertex_clip = clip_vertices(mesh, camera, dtype)
-    clip, attributes, _, _, _ = _project(vertex_clip, mesh, dtype, caps.near_clipping, True)
-    corners = _raster.sorted_corners(
-        clip, attributes, visibility.valid, visibility.order, width, height
-    )
+    corners = sorted_primitive_corners(vertex_clip, mesh, camera, visibility, caps.near_clipping)
     half = visibility.half
     covered = half >= 0
     pixel = jnp.arange(width * height, dtype=jnp.int32)

@@ -286,13 +286,14 @@ def render(
       (`ScanlineRasterizer`). The native rasterizer (the default where it is available, see
       `rasterizer`) has no work lists and needs none, also under `jit`/`vmap`/`grad`; given
       some, it reads only `near_clipping` and `span_length`. (Without them under `jit`, near
-      clipping stays on, as traced vertices may cross the near plane: triangle setup then
-      handles two primitives per face, up to twice its time on large meshes. For a scene that
-      stays in front of the plane, pass `jaxnorm.capacities(mesh, camera)` computed outside.)
-      With `ScanlineRasterizer`,
-      default: computed by `jaxnorm.capacities` (an eager pre-pass, possible when `mesh` and
-      `camera` are not traced; compute it once and pass it when rendering a scene
-      repeatedly, and always inside `jit`/`vmap`/`grad` of the mesh or camera).
+      clipping stays on, as traced vertices may cross the near plane: each frame then checks
+      whether a triangle crosses it and, from a few thousand faces, sets up one primitive per
+      face when none does, two otherwise. For a scene that stays in front of the plane,
+      `jaxnorm.capacities(mesh, camera)` computed outside switches it off.) With
+      `ScanlineRasterizer`, default: computed by `jaxnorm.capacities` (an eager pre-pass,
+      possible when `mesh` and `camera` are not traced; compute it once and pass it when
+      rendering a scene repeatedly, and always inside `jit`/`vmap`/`grad` of the mesh or
+      camera).
     - `triangle_method`: `(F,)` integer index into the `method` tuple for each triangle.
     - `fallback`: a method used on the spans whose end normals lie outside the domain of a
       single `method` (`method.out_of_domain`), e.g. `fallback=jaxnorm.Linear()` for a polynomial

@@ -10,6 +10,7 @@ import render_reference as ref
 import jaxnorm
 from jaxnorm._xla_cpu import running_sum
 from jaxnorm.renderer import _raster
+from jaxnorm.renderer._rasterize import SKIP_CLIPPING_FACES
 
 LIGHTS = [((2.0, 1.5, 4.0), (1.0, 1.0, 1.0), False)]
 MATERIAL = (0.1, 0.7, 0.4, 16.0, (0.9, 0.6, 0.3))
@@ -211,48 +212,57 @@ def test_clip_near_keeps_unclipped_corners_bit_for_bit():
     np.testing.assert_array_equal(np.asarray(out_attributes[:, :, 0::2]), np.asarray(attributes))
 
 
-def test_clip_near_without_a_crossing_triangle_is_the_clipping_of_it():
-    # With no triangle crossing the near plane clip_near skips the clipping arithmetic (a
-    # run-time choice); one crossing triangle more makes it clip them all. The two must give
-    # the same primitives, values and gradients, for triangles in front of the plane and
-    # behind it (w > 0 and w < 0).
-    rng = np.random.default_rng(5)
-    front = rng.uniform(0.5, 2.0, size=(4, 3, 4))
-    behind = front.copy()
-    behind[2] = -behind[3] - rng.uniform(0.1, 1.0, size=(3, 4))  # z + w < 0 at every corner
-    behind[3, :, 2:] *= -1.0
-    crossing = front[:, :, :1].copy()
-    crossing[2, 0] = -crossing[3, 0] - 0.5
-    clip = jnp.asarray(np.concatenate([front, behind], axis=2))
-    attributes = jnp.asarray(rng.normal(size=(3, 3, 8)))
-    clip_near = jax.jit(_raster.clip_near)
-    alone = clip_near(clip, attributes)
-    with_crossing = clip_near(
-        jnp.concatenate([clip, jnp.asarray(crossing)], axis=2),
-        jnp.concatenate([attributes, attributes[:, :, :1]], axis=2),
+def test_near_clipping_without_a_crossing_triangle_renders_as_clipping_does():
+    # With near clipping on (as under `jit` without capacities) and no triangle crossing the
+    # near plane, triangle setup skips clipping and lays the triangles out without its second
+    # primitives (a run-time choice, in the discrete and the continuous program alike); one
+    # more triangle crossing the plane far outside the view makes it clip them all. Image,
+    # visible faces, depth and gradient must be the same both ways. (A mesh large enough
+    # for the choice to be made, `SKIP_CLIPPING_FACES`.)
+    mesh = jaxnorm.load_mesh("icosphere:4")
+    assert mesh.num_faces >= SKIP_CLIPPING_FACES
+    light = jaxnorm.Light([2.0, 2.0, 3.0])
+    eye = np.array([0.3, 0.2, 3.0])
+    forward = -eye / np.linalg.norm(eye)
+    right = np.cross(forward, [0.0, 1.0, 0.0])
+    right /= np.linalg.norm(right)
+    cam = jaxnorm.Camera(eye, [0, 0, 0], width=40, height=36)
+    # 0.5 behind the camera and 1 in front of it, 3 to the side (71 degrees, outside the view)
+    outside = eye + np.array([[-0.5, 3.0], [1.0, 3.0], [1.0, 4.0]]) @ np.stack([forward, right])
+    v = np.asarray(mesh.vertices)
+    outside = outside.astype(v.dtype)
+    crossing_mesh = jaxnorm.Mesh(
+        np.concatenate([v, outside]),
+        np.concatenate([np.asarray(mesh.faces), [[len(v), len(v) + 1, len(v) + 2]]]),
+        np.concatenate([np.asarray(mesh.normals), np.full((1, 3, 3), 0.6)]),
     )
-    assert bool(with_crossing[2][-2])  # the crossing triangle was clipped
-    valid = np.asarray(alone[2])
-    assert valid.tolist() == [True, False] * 4 + [False, False] * 4
-    np.testing.assert_array_equal(np.asarray(with_crossing[2][:16]), valid)
-    for got, expected in zip(alone[:2], with_crossing[:2]):
-        np.testing.assert_array_equal(
-            np.asarray(got)[:, :, valid], np.asarray(expected)[:, :, :16][:, :, valid]
-        )
+    # (Outside the view it needs no clipping, which `capacities` knows: switched on here.)
+    caps = jaxnorm.capacities(crossing_mesh, cam)._replace(near_clipping=True)
 
-    def valid_sum(clip, attributes, extra):
-        out = clip_near(jnp.concatenate([clip, extra[0]], axis=2),
-                        jnp.concatenate([attributes, extra[1]], axis=2))
-        weights = jnp.arange(1.0, 1.0 + out[0][:, :, :16].size).reshape(out[0][:, :, :16].shape)
-        return jnp.sum(jnp.where(valid, out[0][:, :, :16] * weights, 0)) + jnp.sum(
-            jnp.where(valid, out[1][:, :, :16] ** 2, 0)
-        )
+    @jax.jit
+    def frame(scene, vertices):
+        result = jaxnorm.render(scene.with_vertices(vertices), cam, light, capacities=caps)
+        return result.image, result.triangle, result.depth, result.num_crossing
 
-    no_extra = (jnp.zeros((4, 3, 0)), jnp.zeros((3, 3, 0)))
-    extra = (jnp.asarray(crossing), attributes[:, :, :1])
-    grad = jax.grad(valid_sum, argnums=(0, 1))
-    for got, expected in zip(grad(clip, attributes, no_extra), grad(clip, attributes, extra)):
-        np.testing.assert_array_equal(np.asarray(got), np.asarray(expected))
+    def loss(vertices, scene):
+        return jnp.mean(frame(scene, vertices)[0] ** 2)
+
+    vertices = jnp.asarray(v)
+    with_outside = jnp.concatenate([vertices, jnp.asarray(outside)])
+    alone = frame(mesh, vertices)
+    clipped = frame(crossing_mesh, with_outside)
+    assert int(alone[3]) == 0 and int(clipped[3]) == 1
+    assert (np.asarray(alone[1]) >= 0).sum() > 600
+    np.testing.assert_array_equal(np.asarray(alone[1]), np.asarray(clipped[1]))
+    # (Equal to the bit with XLA's default options; the suite's cheap ones round some
+    # operations differently in the two programs, by an ulp.)
+    for got, expected in zip([alone[0], alone[2]], [clipped[0], clipped[2]]):
+        np.testing.assert_allclose(np.asarray(got), np.asarray(expected), rtol=1e-13, atol=1e-15)
+    grad = jax.jit(jax.grad(loss))
+    np.testing.assert_allclose(
+        np.asarray(grad(vertices, mesh)), np.asarray(grad(with_outside, crossing_mesh))[: len(v)],
+        rtol=1e-11, atol=1e-15,
+    )
 
 
 # Every case padded with zero counts (which own no segment) to one length, with one capacity:
@@ -342,14 +352,21 @@ def test_a_pixel_s_span_ends_by_either_route_are_the_edge_table_s(monkeypatch, e
     # bit, what `span_ends` gathers from triangle setup's own edge table, and the discrete
     # pass's decisions (validity, corner order, short side) must be setup's.
     from jaxnorm.renderer._buckets import padded_mesh
-    from jaxnorm.renderer._rasterize import _project, clip_vertices, setup
+    from jaxnorm.renderer._rasterize import Visibility, setup, sorted_primitive_corners
 
     mesh = padded_mesh(jaxnorm.load_mesh("torus:24"))
     cam = jaxnorm.Camera(eye, [0, 0, 0], width=48, height=40)
-    prims, _, _, _ = setup(mesh, cam, cull, jnp.float32, True)
-    clip, attributes, _, _, _ = _project(clip_vertices(mesh, cam, jnp.float32), mesh,
-                                         jnp.float32, True, True)
-    corners = _raster.sorted_corners(clip, attributes, prims.valid, prims.order, 48, 40)
+    prims, _, num_crossing, vertex_clip = setup(mesh, cam, cull, jnp.float32, True)
+    # Near clipping on; only the second view has triangles it clips.
+    assert (int(num_crossing) > 0) == (eye[2] < 1)
+    unused = dict.fromkeys(
+        ["half", "triangle", "depth", "clip", "num_spans", "num_fragments", "longest_span",
+         "short_left"]
+    )
+    decisions = Visibility(
+        num_crossing=num_crossing, valid=prims.valid, order=prims.order, **unused
+    )
+    corners = sorted_primitive_corners(vertex_clip, mesh, cam, decisions, True)
     valid = np.asarray(prims.valid)
     assert valid.sum() > 100
     np.testing.assert_array_equal(np.asarray(corners)[..., valid],
