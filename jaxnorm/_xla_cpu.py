@@ -47,12 +47,23 @@ than they should:
   freed memory, in one arena, serves the next run from the same pages (no upstream issue
   found; jemalloc and tcmalloc, the usual `LD_PRELOAD` remedy, keep freed memory too).
 
-Everything here computes the same numbers as the plain JAX it replaces.
+- `classic_emitters`: XLA 0.10's CPU backend emits each fusion with its MLIR fusion emitters
+  by default, which compile the renderer's programs in about twice the time its classic
+  loop emitters take (a 5120-face frame at 512²: 5.6 against 3.7 s, its gradient 16.6
+  against 10.3 s), and run the warm frame about as fast, or up to 1.5x slower. A process that
+  runs its programs once (a command's image) asks for the classic ones; later XLA has only
+  the fusion emitters (openxla/xla#48001) and aborts on the flag.
+
+Everything here computes the same numbers as the plain JAX it replaces, but for
+`classic_emitters`, whose programs compute the same operations in IEEE arithmetic (rounding
+may differ where one emitter contracts a multiply-add the other does not).
 """
 
+import contextlib
 import ctypes
 import ctypes.util
 import functools
+import importlib.metadata
 import os
 import platform
 
@@ -236,3 +247,32 @@ def _glibc() -> ctypes.CDLL | None:
     except (OSError, AttributeError):
         return None
     return libc
+
+
+CLASSIC_EMITTERS_FLAG = "--xla_cpu_use_fusion_emitters=false"
+
+
+def has_classic_emitters() -> bool:
+    """Whether this XLA knows `CLASSIC_EMITTERS_FLAG` (jaxlib 0.10; newer XLA aborts the
+    process on the unknown flag, openxla/xla#48001)."""
+    return importlib.metadata.version("jaxlib").startswith("0.10.")
+
+
+@contextlib.contextmanager
+def classic_emitters():
+    """Within the block, `XLA_FLAGS` asks for XLA's classic loop emitters where this XLA has
+    them and the caller's `XLA_FLAGS` does not choose (see the module notes). XLA reads the
+    variable once, when the process makes its CPU backend (its first computation), so this
+    takes effect only for a block that makes it, as a command's process does; afterwards the
+    variable is put back (processes started later see the caller's)."""
+    previous = os.environ.get("XLA_FLAGS")
+    chosen = previous is not None and "xla_cpu_use_fusion_emitters" in previous
+    if not chosen and has_classic_emitters():
+        os.environ["XLA_FLAGS"] = f"{previous or ''} {CLASSIC_EMITTERS_FLAG}".strip()
+    try:
+        yield
+    finally:
+        if previous is None:
+            os.environ.pop("XLA_FLAGS", None)
+        else:
+            os.environ["XLA_FLAGS"] = previous

@@ -14,21 +14,22 @@ path is in the environment variable `JAXNORM_TEST_RUN_DIR` (the experiment smoke
 see tests/experiments/smoke_runs.py)."""
 
 import gc
-import importlib.metadata
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
 
-FAST_COMPILE_FLAGS = ("--xla_backend_optimization_level=0", "--xla_cpu_use_fusion_emitters=false")
+from jaxnorm._xla_cpu import CLASSIC_EMITTERS_FLAG, has_classic_emitters
+
+FAST_COMPILE_FLAGS = ("--xla_backend_optimization_level=0", CLASSIC_EMITTERS_FLAG)
 _FLAGS_CHOSEN = "JAXNORM_TEST_XLA_FLAGS_CHOSEN"
 
 
 def _accepted(flags: list[str]) -> bool:
     """This XLA knows every one of `flags` (an unknown flag in XLA_FLAGS aborts the process:
     probe them in a child process, unless this is jaxlib 0.10, which has them all)."""
-    if importlib.metadata.version("jaxlib").startswith("0.10."):
+    if has_classic_emitters():
         return set(flags) <= set(FAST_COMPILE_FLAGS)
     probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
     env = {**os.environ, "XLA_FLAGS": " ".join(flags), "JAX_PLATFORMS": "cpu"}

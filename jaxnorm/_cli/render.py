@@ -527,6 +527,16 @@ def _quick_compiling():
 
 
 def run(args: argparse.Namespace) -> int:
+    from jaxnorm._xla_cpu import classic_emitters
+
+    # Programs that run once (an image, a method's image) compile faster with XLA's classic
+    # emitters; a benchmark's warm frames and the views' batch keep XLA's defaults.
+    once = not args.bench and not args.views
+    with classic_emitters() if once else contextlib.nullcontext():
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     import numpy as np
 
     import jaxnorm
