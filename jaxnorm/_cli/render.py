@@ -546,11 +546,12 @@ def _run(args: argparse.Namespace) -> int:
     _check_outputs(args)
     if args.compare:
         methods = _compare_methods(args)
-        mesh, camera, light, material = _scene(args)
-        with _quick_compiling():  # each method's image once
+        with _quick_compiling():  # the scene's and each method's image's programs run once
+            mesh, camera, light, material = _scene(args)
             return _compare(args, mesh, camera, light, material, methods)
     method = method_from_spec(args.method)
-    mesh, camera, light, material = _scene(args)
+    with _quick_compiling():  # reading the mesh, its normals, the camera and light: once
+        mesh, camera, light, material = _scene(args)
     options = _render_options(args)
     if args.views:
         return _views(args, mesh, camera, light, material, method, options)
