@@ -13,8 +13,9 @@ PYTHON313 ?= $(shell command -v python3.13 >/dev/null && python3.13 -V >/dev/nul
 VENV313 := .venv313
 # The suite runs on every core (pytest-xdist), each test file in one worker so that its
 # module fixtures and compiled programs are made once; PYTEST_WORKERS=0 runs it in one process.
+# The 15 slowest tests are listed at the end (where the suite's time goes).
 PYTEST_WORKERS ?= auto
-PYTEST_PARALLEL := -n $(PYTEST_WORKERS) --dist loadfile
+PYTEST_PARALLEL := -n $(PYTEST_WORKERS) --dist loadfile --durations=15
 PY313 := $(VENV313)/bin/python
 
 .PHONY: demo test test-py313 lint clean
