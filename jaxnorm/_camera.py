@@ -16,6 +16,9 @@ from ._numerics import cross, dot, max_abs, power_of_two_scale
 from ._validation import as_host, check_coordinates, check_finite, is_traced
 
 
+# One program instead of some twenty eager operations (each compiled on first use), as a
+# command's camera and light are made once.
+@jax.jit
 def look_at(
     eye: Float[ArrayLike, "3"], target: Float[ArrayLike, "3"], up: Float[ArrayLike, "3"]
 ) -> Float[Array, "4 4"]:

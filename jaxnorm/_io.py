@@ -520,8 +520,6 @@ def read_mesh_file(path: str) -> FileMesh:
     and no normals recomputed). PLY normals (`nx ny nz`, which trimesh's reader drops) and
     texture coordinates (`s t`, `u v`, `texture_u texture_v`, or a per-face `texcoord` list on
     triangles) are taken from the file's own elements."""
-    import trimesh
-
     if os.path.isdir(path):
         raise ValueError(f"Mesh file {path!r} is a directory, not a mesh file.")
     if not os.path.exists(path):
@@ -560,6 +558,7 @@ def read_mesh_file(path: str) -> FileMesh:
         elif extension == ".ply":
             import io
 
+            import trimesh
             from trimesh.exchange.ply import load_ply
 
             kwargs = load_ply(io.BytesIO(data), fix_texture=False, skip_materials=True)
@@ -569,9 +568,13 @@ def read_mesh_file(path: str) -> FileMesh:
         elif extension == ".off":
             result = _trimesh_file_mesh(_read_off(data))
         elif extension in (".glb", ".gltf"):
+            import trimesh
+
             scene = trimesh.load(path, force="scene", process=False)
             result = _scene_file_mesh(scene, path)
         else:
+            import trimesh
+
             loaded = trimesh.load(path, force="mesh", process=False)
             if not isinstance(loaded, trimesh.Trimesh):
                 raise ValueError(
@@ -1021,8 +1024,8 @@ def load_mesh(source, normals: str | float | None = None, *, colours: bool = Tru
     """
     if isinstance(source, Mesh):
         return source
-    import trimesh
-
+    # trimesh is imported only where it is used: an OBJ file is read without it, and importing
+    # it is a large part of a command's start.
     if isinstance(source, str | os.PathLike) and os.path.lexists(source):
         path = os.fspath(source)
         stored = read_mesh_file_cached(path)
@@ -1040,6 +1043,8 @@ def load_mesh(source, normals: str | float | None = None, *, colours: bool = Tru
             )
         default = "face" if source.startswith("box") else "vertex"
         return Mesh.from_trimesh(builtin_mesh(source), default if normals is None else normals)
+    import trimesh
+
     if isinstance(source, trimesh.Trimesh | trimesh.Scene):
         return Mesh.from_trimesh(
             source, "vertex" if normals is None else normals, colours=colours

@@ -6,12 +6,15 @@
 """
 
 import abc
+import functools
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
+from .._camera import look_at
 from .._numerics import dot, normalize_exact
 from .._validation import as_host, check_at_least, check_coordinates, check_finite, is_traced
 from .._xla_cpu import scaled
@@ -95,13 +98,20 @@ class Light(eqx.Module):
         light towards `-f + (2/3) (s + u)`. Scale-free: a scene scaled by `k` with its camera
         gets its light scaled by `k`.
         """
-        view = camera.view_matrix()
-        right, up, back = view[0, :3], view[1, :3], view[2, :3]
-        offset = (2 / 3) * (right + up)
-        if directional:
-            return cls(back + offset, directional=True)
-        distance = dot(-back, camera.target - camera.eye)
-        return cls(camera.eye + distance * offset)
+        towards = _following(camera.eye, camera.target, camera.up, directional)
+        return cls(towards, directional=directional)
+
+
+@functools.partial(jax.jit, static_argnums=3)
+def _following(eye, target, up, directional: bool) -> Float[Array, "3"]:
+    """`Light.following`'s position (or direction) for a camera's `eye`, `target`, `up`: one
+    program, as a command's light is made once."""
+    view = look_at(eye, target, up)
+    right, up, back = view[0, :3], view[1, :3], view[2, :3]
+    offset = (2 / 3) * (right + up)
+    if directional:
+        return back + offset
+    return eye + dot(-back, target - eye) * offset
 
 
 class Material(eqx.Module):
