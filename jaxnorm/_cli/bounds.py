@@ -2,8 +2,6 @@
 
 import argparse
 
-from fitting import to_json
-
 from .formats import NULL_REASONS, add_bounds_options, run_bounds
 
 
@@ -104,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
             f"{fmt}_fma_max_rel_error": f"infinite: f is 0 at a {fmt} value of the domain",
             **{f"shader.{k}": v for k, v in NULL_REASONS.items()},
         }
-        print(to_json(out, reasons, indent=2))
+        print(fitting.to_json(out, reasons, indent=2))
         return 0
     print(f"p(z) = {' + '.join(f'{c:g} z^{k}' for k, c in enumerate(coefficients))}")
     print(f"against {args.function} on [{a!r}, {b!r}]")

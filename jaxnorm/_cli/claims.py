@@ -4,8 +4,6 @@ import argparse
 import json
 import os
 
-from fitting import to_json
-
 
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -94,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
         speed_evidence=evidence, fine=args.fine, claims=args.claims or None
     ).to_dict()
     if args.json:
+        from fitting import to_json
+
         print(to_json(table, indent=2))
         return 0
     if table["recovered_domain"] is not None:

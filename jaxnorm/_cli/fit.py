@@ -2,8 +2,6 @@
 
 import argparse
 
-from fitting import to_json
-
 from . import CommandError
 from .formats import DegreeTable, add_fit_options, run_fit
 
@@ -311,7 +309,7 @@ def run(args: argparse.Namespace) -> int:
             "max_rel_error": "infinite: f vanishes on the domain, so the relative error is "
             "unbounded",
         }
-        print(to_json(out, reasons, indent=2))
+        print(fitting.to_json(out, reasons, indent=2))
         return 0
     print(f"minimax ({weight} error) of {args.function} on [{a!r}, {b!r}], degree {args.degree}")
     print(f"  iterations       {out['iterations']}")
@@ -417,7 +415,7 @@ def run_rational(args: argparse.Namespace, expr, a: float, b: float) -> int:
         "notes": list(expr.notes),
     }
     if args.json:
-        print(to_json(out, {}, indent=2))
+        print(fitting.to_json(out, {}, indent=2))
         return 0
     print(
         f"best rational ({weight} error) of {args.function} on [{a!r}, {b!r}], type ({m}, {n})"

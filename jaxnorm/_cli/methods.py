@@ -32,12 +32,10 @@ def parse_interpolator(spec: str):
     """The interpolator object named by `spec` (see the module docstring); `ValueError` naming
     the choices otherwise."""
     import jaxnorm
-    from jaxnorm.paper import INTERPOLATORS
 
+    # Every label of `jaxnorm.paper.INTERPOLATORS` is read by the rules below (tested), so the
+    # paper's reproduction is imported only for the message of an unknown method.
     spec = spec.strip()
-    for method in INTERPOLATORS:
-        if method.label == spec:
-            return method
     if spec.endswith("]") and "[" in spec:
         return _from_label(spec)
     name, colon, option = spec.partition(":")
@@ -67,6 +65,8 @@ def parse_interpolator(spec: str):
             raise ValueError(
                 f"spherical_recurrence:M needs a positive integer span length M; got {option!r}"
             ) from None
+    from jaxnorm.paper import INTERPOLATORS
+
     labels = ", ".join(m.label for m in INTERPOLATORS)
     raise ValueError(
         f"unknown method {spec!r}; choose one of {labels} (or NAME:OPTION, see --help)"

@@ -6,8 +6,6 @@ import math
 import os
 import sys
 
-from fitting import to_json
-
 from . import CommandError
 from .methods import parse_interpolator
 
@@ -574,6 +572,8 @@ def _run(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     if args.bench:
+        from fitting import to_json
+
         print(to_json(bench(mesh, camera, light, material, method, args.bench, options)))
     return 0
 

@@ -25,8 +25,6 @@ import numpy as np
 from equinox import AbstractVar
 from jaxtyping import Array, ArrayLike, Float
 
-from fitting import horner
-
 from .._numerics import tiny
 
 if TYPE_CHECKING:  # equinox's advice for type checkers
@@ -148,6 +146,8 @@ class PolynomialFactor(AbstractFactor):
         return self.name if self.name is not None else f"poly{self.degree}"
 
     def __call__(self, z: Float[Array, "..."]) -> Float[Array, "..."]:
+        from fitting import horner  # on first use: importing fitting is a large part of a start
+
         return horner(jnp.asarray(self.coefficients).astype(z.dtype), z)
 
 

@@ -23,8 +23,6 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from fitting import horner
-
 from .._numerics import dot, normalize_exact, normalize_unscaled
 from .base import AbstractNormalizer
 
@@ -112,5 +110,7 @@ class Taylor(AbstractNormalizer):
     unit_output: ClassVar[bool] = False
 
     def __call__(self, v: Float[Array, "3 ..."]) -> Float[Array, "3 ..."]:
+        from fitting import horner  # on first use: importing fitting is a large part of a start
+
         coefficients = jnp.asarray(TAYLOR_COEFFICIENTS, dtype=v.dtype)
         return v * horner(coefficients, dot(v, v) - 1)[None]

@@ -194,11 +194,13 @@ def xla_fuses(dtype) -> bool:
     options (`jit(...).lower(...).compile(compiler_options)`) may round the pure-JAX depths
     differently in the last bit, and the two passes then agree on the winners up to ties of
     that size only."""
-    dtype = jnp.dtype(dtype)
+    dtype = np.dtype(dtype)
+    # The inputs are made on the host (1/3 correctly rounded, as XLA divides) and passed as
+    # arguments, so that the probe is one program and XLA cannot fold it.
+    a = np.full(64, -1, dtype)
+    s = np.full(64, 1, dtype) / np.full(64, 3, dtype)
+    b = np.full(64, 2, dtype)
     with jax.ensure_compile_time_eval():
-        a = jnp.full(64, -1, dtype)
-        s = jnp.full(64, 1, dtype) / jnp.full(64, 3, dtype)
-        b = jnp.full(64, 2, dtype)
         value = jax.jit(lambda a, s, b: a + s * (b - a))(a, s, b)
         return bool(np.any(np.asarray(value) != 0))
 

@@ -1,6 +1,7 @@
 """Method names exist only on the command line: every label and NAME:OPTION form parses to
 the method object it names, and bad names are one-line errors."""
 
+import equinox as eqx
 import pytest
 from cli_contract import error
 
@@ -19,6 +20,7 @@ EXTRA = (
 def test_labels_round_trip(method):
     parsed = parse_interpolator(method.label)
     assert type(parsed) is type(method) and parsed.label == method.label
+    assert eqx.tree_equal(parsed, method)  # the same options and factor coefficients
 
 
 def test_name_option_forms():

@@ -119,3 +119,26 @@ def test_every_public_renderer_name_has_one_home():
     # package only (the top level or jaxnorm.paper), so the star-imports never collide
     homes = set(JAXNORM) | set(RENDERER) | set(PAPER)
     assert _public(jaxnorm.renderer) <= homes
+
+
+# A command's first image waits for what it imports: rendering an OBJ file reads it with
+# jaxnorm's own reader, and a method without a polynomial factor needs no fitting (nor
+# optimistix, which fitting's statuses extend) and not the paper's reproduction.
+RENDER_OBJ = """
+import sys
+from jaxnorm._cli import main
+code = main(["render", sys.argv[1], "-o", sys.argv[2], "--width", "8", "--height", "8"])
+print("RESULT", code, ",".join(m for m in sys.argv[3:] if m in sys.modules))
+"""
+
+
+def test_rendering_an_obj_file_imports_neither_fitting_trimesh_nor_the_paper(tmp_path):
+    path = tmp_path / "triangle.obj"
+    path.write_text("v -1 -1 0\nv 1 -1 0\nv 0 1 0\nf 1 2 3\n")
+    unused = ["fitting", "optimistix", "trimesh", "jaxnorm.paper", "jaxnorm.testing"]
+    done = subprocess.run(
+        [sys.executable, "-c", RENDER_OBJ, str(path), str(tmp_path / "out.png"), *unused],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert done.stdout.split("RESULT")[-1].split() == ["0"], done.stdout
