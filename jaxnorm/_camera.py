@@ -13,7 +13,7 @@ from jaxtyping import Array, ArrayLike, Float
 
 from ._io import Mesh
 from ._numerics import cross, dot, max_abs, power_of_two_scale
-from ._validation import as_host, check_coordinates, check_finite, is_traced
+from ._validation import as_array, as_host, check_coordinates, check_finite, is_traced
 
 
 # One program instead of some twenty eager operations (each compiled on first use), as a
@@ -254,9 +254,9 @@ class Camera(eqx.Module):
                 check_finite(f"Camera `{name}`", v, dtype)
                 if name in ("eye", "target"):
                     check_coordinates(f"Camera `{name}` coordinates", v, dtype)
-        self.eye, self.target, self.up = (jnp.asarray(v).astype(dtype) for v in vectors.values())
+        self.eye, self.target, self.up = (as_array(v, dtype) for v in vectors.values())
         self.fov_y, self.near, self.far, self.ortho_scale = (
-            jnp.asarray(v).astype(dtype) for v in scalars.values()
+            as_array(v, dtype) for v in scalars.values()
         )
         _check_concrete(self)
 

@@ -17,7 +17,14 @@ from jaxtyping import Array, ArrayLike, Float, Int
 
 from ._memory import BYTES_PER_FACE, check_memory
 from ._numerics import normalize_exact, power_of_two_scale
-from ._validation import as_host, check_at_least, check_coordinates, check_finite, is_traced
+from ._validation import (
+    as_array,
+    as_host,
+    check_at_least,
+    check_coordinates,
+    check_finite,
+    is_traced,
+)
 
 
 class Mesh(eqx.Module):
@@ -120,8 +127,8 @@ class Mesh(eqx.Module):
         # gives a tracer even for concrete faces.
         host_faces = None if is_traced(faces) else np.asarray(faces)
         host_vertices = None if is_traced(vertices) else np.asarray(vertices)
-        vertices = jnp.asarray(vertices).astype(dtype)
-        faces = jnp.asarray(faces).astype(jnp.int32)
+        vertices = as_array(vertices, dtype)
+        faces = as_array(faces, jnp.int32)
         num_faces = faces.shape[0]
         if normals is None:
             flat = _flat_normals(vertices, faces)
@@ -137,7 +144,7 @@ class Mesh(eqx.Module):
                 )
             opposite = opposite.astype(jnp.int32)
         elif host_faces is not None:
-            opposite = jnp.asarray(opposite_vertices(host_faces, host_vertices))
+            opposite = as_array(opposite_vertices(host_faces, host_vertices), jnp.int32)
         if colours is not None:
             colours = _per_corner("colours", colours, faces, vertices.shape[0], dtype, at_least=0)
         if uvs is not None:
@@ -225,7 +232,7 @@ def _per_corner(
         check_finite(f"Mesh `{name}`", values, dtype)
         if at_least is not None:
             check_at_least(f"Mesh `{name}`", values, at_least)
-    values = jnp.asarray(values).astype(dtype)
+    values = as_array(values, dtype)
     per_corner = (faces.shape[0], 3, channels)
     if values.shape == (num_vertices, channels) and values.shape != per_corner:
         return values[faces]

@@ -23,6 +23,7 @@ import numpy as np
 from jaxtyping import Array, ArrayLike, Float
 
 from ._numerics import cross, dot, norm, normalize_exact, power_of_two_scale, tiny
+from ._validation import as_array, as_host
 
 Weighting = Literal["uniform", "area", "angle"]
 _WEIGHTINGS = ("uniform", "area", "angle")
@@ -92,9 +93,9 @@ def _mesh_arrays(vertices, faces) -> tuple[Array, np.ndarray]:
         vertices, faces = vertices.vertices, vertices.faces
     if hasattr(vertices, "vertices") and hasattr(vertices, "faces"):
         raise ValueError("Pass a trimesh.Trimesh alone (faces=None), not together with `faces`.")
-    vertices = jnp.asarray(vertices)
-    if not jnp.issubdtype(vertices.dtype, jnp.floating):
-        vertices = vertices.astype(jnp.result_type(float))
+    vertices = as_host(vertices)
+    floating = jnp.issubdtype(jnp.result_type(vertices), jnp.floating)
+    vertices = as_array(vertices, jnp.result_type(vertices if floating else float))
     if vertices.ndim != 2 or vertices.shape[1] != 3:
         raise ValueError(f"`vertices` must have shape (V, 3); got {vertices.shape}.")
     if isinstance(faces, jax.core.Tracer):

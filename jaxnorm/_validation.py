@@ -17,6 +17,17 @@ def is_traced(*values) -> bool:
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(values))
 
 
+def as_array(value, dtype) -> jax.Array:
+    """`value` as a JAX array of `dtype` (uncommitted, as `jnp.asarray` makes it). A host
+    value (numpy array, list, Python number) is cast on the host and copied to the device
+    with `jax.device_put`, which runs no program: `jnp.asarray` of a host value compiles a
+    small program for each new shape and dtype on first use, a cost that a command's or a
+    session's first frame waits for. A JAX array or tracer is cast with `astype`."""
+    if isinstance(value, jax.Array | jax.core.Tracer):
+        return value.astype(dtype)
+    return jax.device_put(np.asarray(value, dtype))
+
+
 def as_host(value):
     """`value` itself if it is a JAX array or tracer or a Python scalar (which keeps its weak
     type in dtype promotion), else `np.asarray(value)`: float64 input stays float64 (no

@@ -113,7 +113,7 @@ def padded_mesh(mesh: Mesh) -> Mesh:
     # operations (under `jax.grad` of an un-jitted loss) would each compile a program.
     traced = [k for k, array in enumerate(arrays) if isinstance(array, jax.core.Tracer)]
     padded = [
-        array if k in traced else jnp.asarray(_pad(np, np.asarray(array), *rows))
+        array if k in traced else jax.device_put(_pad(np, np.asarray(array), *rows))
         for k, (array, rows) in enumerate(zip(arrays, plan))
     ]
     if traced:

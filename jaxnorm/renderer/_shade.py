@@ -16,7 +16,14 @@ from jaxtyping import Array, ArrayLike, Float
 
 from .._camera import look_at
 from .._numerics import dot, normalize_exact
-from .._validation import as_host, check_at_least, check_coordinates, check_finite, is_traced
+from .._validation import (
+    as_array,
+    as_host,
+    check_at_least,
+    check_coordinates,
+    check_finite,
+    is_traced,
+)
 from .._xla_cpu import scaled
 from ._normal_map import NormalMap
 from ._texture import Texture
@@ -73,9 +80,8 @@ class Light(eqx.Module):
         if not is_traced(colour):
             check_finite("Light colour", colour, dtype)
             check_at_least("Light colour", colour, 0)
-        position, colour = jnp.asarray(position), jnp.asarray(colour)
-        self.position = position.astype(dtype)
-        self.colour = colour.astype(dtype)
+        self.position = as_array(position, dtype)
+        self.colour = as_array(colour, dtype)
         self.directional = bool(directional)
 
 
@@ -178,9 +184,8 @@ class Material(eqx.Module):
                 continue
             check_finite(f"Material `{name}`", value, dtype)
             check_at_least(f"Material `{name}`", value, 0, strict=name == "shininess")
-        arrays = [jnp.asarray(v) for v in raw.values()]
         self.ka, self.kd, self.ks, self.shininess, self.albedo = (
-            v.astype(dtype) for v in arrays
+            as_array(v, dtype) for v in raw.values()
         )
         if self.albedo.shape[-1:] != (3,):
             raise ValueError(f"Material `albedo` must have shape (3,); got {self.albedo.shape}.")
