@@ -174,17 +174,16 @@ def _corner_angles(vertices: Array, faces: Array) -> Float[Array, "F 3"]:
     corners = vertices.T[:, faces]  # (3, F, 3)
     # Angles do not depend on the scale: the common power of two keeps the products finite.
     corners = corners * _edge_scale(corners[:, :, 1:] - corners[:, :, :1])
-    angles = []
-    for i in range(3):
-        e1 = corners[:, :, (i + 1) % 3] - corners[:, :, i]
-        e2 = corners[:, :, (i + 2) % 3] - corners[:, :, i]
-        sine = norm(cross(e1, e2))
-        cosine = dot(e1, e2)
-        ok = (dot(e1, e1) > tiny(cosine.dtype)) & (dot(e2, e2) > tiny(cosine.dtype))
-        ok = ok & (sine * sine + cosine * cosine > tiny(cosine.dtype))
-        angle = jnp.arctan2(jnp.where(ok, sine, 0), jnp.where(ok, cosine, 1))
-        angles.append(jnp.where(ok, angle, 0))
-    return jnp.stack(angles, axis=1)
+    # The three corners at once, along the last axis (one set of kernels, not three: a third
+    # of the compiling): corner i's edges go to corners i + 1 and i + 2.
+    e1 = jnp.roll(corners, -1, axis=2) - corners
+    e2 = jnp.roll(corners, -2, axis=2) - corners
+    sine = norm(cross(e1, e2))
+    cosine = dot(e1, e2)
+    ok = (dot(e1, e1) > tiny(cosine.dtype)) & (dot(e2, e2) > tiny(cosine.dtype))
+    ok = ok & (sine * sine + cosine * cosine > tiny(cosine.dtype))
+    angle = jnp.arctan2(jnp.where(ok, sine, 0), jnp.where(ok, cosine, 1))
+    return jnp.where(ok, angle, 0)
 
 
 def _check_weighting(weighting: str) -> None:
