@@ -271,6 +271,14 @@ def run_child(mode, size, level, root, cache_dir=None, mesh_path="", cli_cache="
 _EACH = ("render_s", "grad_s", "grad_over_warm_s", "cli_s", "import_jax_s")
 
 
+def _commit(root: str) -> str:
+    """The commit a source tree is at (`git describe --always --dirty`), recorded instead of
+    its path, which names nothing outside this machine."""
+    described = subprocess.run(["git", "-C", root, "describe", "--always", "--dirty"],
+                               capture_output=True, text=True)
+    return described.stdout.strip() or "not a git checkout"
+
+
 def _medians(rows: list[dict]) -> dict:
     """Medians of the numeric figures; the other figures of the first row; the main
     figures (`_EACH`) of every process too."""
@@ -429,7 +437,7 @@ def main(argv=None):
         roots = {"baseline": os.path.abspath(args.baseline), **roots}
     result = measure(roots, size, level, repeats, args.meshes and not args.smoke)
     payload = {"machine": machine_info(), "repeats": repeats, "size": size, "level": level,
-               "roots": roots, "results": result}
+               "trees": {name: _commit(root) for name, root in roots.items()}, "results": result}
     out = prepare_out(args.out)
     name = "bench_first_frame_smoke" if args.smoke else "bench_first_frame"
     write_json(os.path.join(out, f"{name}.json"), payload)
