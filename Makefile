@@ -60,11 +60,13 @@ $(VENV313)/.test-installed: pyproject.toml | $(PY313)
 # the slowest compilations of the suite, the plain install (a fresh virtual environment), and
 # the silhouette gradients against supersampled coverage but for their float64 case (each
 # case compiles a supersampled render and a batch of gradients), the sub-pixel coverage
-# scenes at 128 px (their 64-px cases run here) and the deeper blend prefixes of the jit
-# without capacities (its first prefixes run here): 2-3 minutes each under XLA's defaults.
+# scenes' conservation cases (their vertical motion, outline and forward cases run here) and
+# the deeper blend prefixes of the jit without capacities (its first prefixes run here):
+# 2-3 minutes each under XLA's defaults.
 PY313_SUBSET := --ignore=tests/experiments \
 	-k "not finite_differences and not through_silhouettes and not plain_install \
-	and (not silhouette_gradients or float64) and not (subpixel_coverage and 128) \
+	and (not silhouette_gradients or float64) \
+	and not (subpixel_coverage and (tapering or parallax or growing or opening)) \
 	and not (jit_without_capacities_equals_the_eager_render and (middle or whole or deep))"
 
 test-py313: $(VENV313)/.test-installed
